@@ -1,0 +1,47 @@
+#!/usr/bin/env bash
+# One idempotent setup: .venv from requirements.txt, the ROS CMake path fix, colcon build.
+# Each step runs only when its inputs changed since the last successful run, so a second
+# run with nothing changed is a few hashes (well under 10 s).
+set -euo pipefail
+root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+cd "$root"
+
+PYTHON=${PYTHON:-python3.11}
+venv="$root/.venv"
+export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
+
+hash_of() { cat "$@" 2>/dev/null | sha256sum | cut -d' ' -f1; }
+
+# 1. Python environment, pinned.
+req_hash=$(hash_of requirements.txt scripts/fix_ros_cmake.py)
+if [ ! -x "$venv/bin/python" ] || [ "$(cat "$venv/.glocdiff-requirements" 2>/dev/null)" != "$req_hash" ]; then
+  echo "setup: creating $venv from requirements.txt (about 2 minutes)"
+  if ! command -v "$PYTHON" >/dev/null; then
+    echo "setup: $PYTHON not found; set PYTHON to a Python 3.11 interpreter" >&2; exit 1
+  fi
+  [ -x "$venv/bin/python" ] || "$PYTHON" -m venv "$venv"
+  "$venv/bin/python" -m pip install --quiet --upgrade 'pip==26.3' 2>&1 | grep -v "is ignored" || true
+  "$venv/bin/python" -m pip install --quiet --no-deps -r requirements.txt 2>&1 | grep -v "is ignored" || true
+  "$venv/bin/python" -m pip check >/dev/null || { "$venv/bin/python" -m pip check; exit 1; }
+  "$venv/bin/python" scripts/fix_ros_cmake.py
+  rm -rf build install log   # a new interpreter invalidates the CMake cache
+  echo "$req_hash" > "$venv/.glocdiff-requirements"
+fi
+
+# 2. Workspace build. glocdiff_ros is a symlink install, so Python edits need no rebuild;
+# interface files, package manifests and entry points do.
+src_hash=$( (find src -type f \( -name '*.msg' -o -name '*.srv' -o -name '*.action' \
+      -o -name 'package.xml' -o -name 'CMakeLists.txt' -o -name 'setup.py' -o -name 'setup.cfg' \
+      -o -path '*/launch/*' -o -path '*/resource/*' \) | sort | xargs sha256sum; echo "$req_hash") | sha256sum | cut -d' ' -f1)
+if [ ! -f install/setup.bash ] || [ "$(cat install/.glocdiff-src 2>/dev/null)" != "$src_hash" ]; then
+  echo "setup: colcon build"
+  # shellcheck disable=SC1091
+  source "$venv/bin/activate"
+  export AMENT_PREFIX_PATH="$venv" CMAKE_PREFIX_PATH="$venv"
+  colcon build --symlink-install --base-paths src --event-handlers console_direct- \
+    --cmake-args -DBUILD_TESTING=OFF -DPython3_EXECUTABLE="$venv/bin/python" >log_colcon.txt 2>&1 \
+    || { tail -40 log_colcon.txt; echo "setup: colcon build failed (full log: log_colcon.txt)" >&2; exit 1; }
+  rm -f log_colcon.txt
+  echo "$src_hash" > install/.glocdiff-src
+fi
+echo "setup: ready (source env.sh)"

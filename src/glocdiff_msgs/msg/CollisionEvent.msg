@@ -1,0 +1,11 @@
+# A blocked move: the commanded motion would have penetrated geometry and was stopped.
+# Published by the simulator (or a bumper driver) on /sim/collision.
+
+# stamp: time of the collision; frame_id: "map".
+std_msgs/Header header
+
+# Robot pose at the collision, map frame.
+geometry_msgs/Pose pose
+
+# Total collisions counted in this episode, including this one.
+uint32 count

@@ -1,0 +1,3 @@
+from glocdiff_ros.tools.cli import main
+
+raise SystemExit(main())

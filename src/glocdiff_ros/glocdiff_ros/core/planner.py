@@ -1,0 +1,212 @@
+"""Shortest paths on the floor plan (the paper's directional cue, A* on the plan).
+
+For a fixed goal we compute one exact Dijkstra field over the 8-connected grid (tcod, in C)
+and answer every new start by hill-climbing it: the robot asks for a path every cycle, the
+goal changes rarely. Step weights are 70 (straight) and 99 (diagonal, 99/70 = 1.41429 vs
+sqrt(2) = 1.41421), times a per-cell cost of 1 + wall_cost near walls, so paths are within
+0.01% of the exact 8-connected optimum of the same cost.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections import OrderedDict
+
+import cv2
+import numpy as np
+import tcod.path
+
+from glocdiff_ros.core.errors import PlanningError
+from glocdiff_ros.core.floorplan import FloorPlan
+from glocdiff_ros.core.geometry import polyline_length
+
+_STRAIGHT, _DIAGONAL = 70, 99
+_COST_SCALE = 4  # per-cell cost is an integer: 4 = 1.0, so wall_cost resolves to 0.25
+_UNREACHED = np.iinfo(np.int32).max
+
+
+@dataclasses.dataclass
+class PlannerConfig:
+    """Floor-plan planner parameters (names follow Nav2 where Nav2 has the concept)."""
+
+    robot_radius: float = 0.18        # m; cells closer than this to an obstacle are not traversable
+    wall_cost: float = 0.5            # extra cost per step near walls (the authors used +0.5 at 0.1 m)
+    wall_cost_distance: float = 0.10  # m beyond robot_radius within which wall_cost applies
+    snap_distance: float = 0.5        # m; a start/goal in an obstacle moves to free space this close
+    lethal_threshold: int = 65        # OccupancyGrid value from which a cell is an obstacle
+    unknown_is_obstacle: bool = True  # -1 cells are obstacles
+    cache_goals: int = 4              # goal fields kept
+
+
+@dataclasses.dataclass
+class PlanResult:
+    """A path from start to goal in world coordinates, with what the planner had to adjust."""
+
+    path: np.ndarray          # (N, 2) metres, map frame; first point the start, last the goal
+    length: float             # metres along path
+    cost: float               # weighted length (metres x cell cost), the quantity minimised
+    start_snap: float         # metres the start was moved to reach free space (0 if not)
+    goal_snap: float          # metres the goal was moved
+    goal: np.ndarray          # (2,) goal actually used (after snapping)
+
+
+class FloorPlanPlanner:
+    """Shortest paths on one floor plan; per-goal distance fields are cached."""
+
+    def __init__(self, floorplan: FloorPlan, config: PlannerConfig | None = None):
+        self.floorplan = floorplan
+        self.config = config or PlannerConfig()
+        res = floorplan.resolution
+        obstacles = floorplan.obstacle_mask(self.config.lethal_threshold, self.config.unknown_is_obstacle)
+        free = (~obstacles).astype(np.uint8)
+        # Distance (m) from each cell centre to the nearest obstacle cell.
+        self.clearance = cv2.distanceTransform(free, cv2.DIST_L2, cv2.DIST_MASK_PRECISE) * res
+        self.traversable = self.clearance > self.config.robot_radius
+        cost = np.zeros(free.shape, dtype=np.int32)
+        cost[self.traversable] = _COST_SCALE
+        near = self.traversable & (self.clearance <= self.config.robot_radius + self.config.wall_cost_distance)
+        cost[near] = int(round(_COST_SCALE * (1.0 + self.config.wall_cost)))
+        self.cost = cost  # [row, col]
+        self._fields: OrderedDict[tuple[int, int], np.ndarray] = OrderedDict()
+
+    # -- queries ---------------------------------------------------------------------------
+    def plan(self, start_xy, goal_xy) -> PlanResult:
+        """Shortest path from start to goal. Raises PlanningError with a named code."""
+        start_xy = _finite_point(start_xy, "start")
+        goal_xy = _finite_point(goal_xy, "goal")
+        goal_cell, goal_snap = self.goal_cell(goal_xy)
+        field = self.distance_field(goal_cell)
+        start_cell, start_snap = self._start_cell(start_xy, field)
+        cells = tcod.path.hillclimb2d(field, (start_cell[1], start_cell[0]), True, True)[:, ::-1]
+        pts = self.floorplan.cell_to_world(cells)
+        # The path begins at the robot and ends at the goal, not at their cell centres.
+        pts[0] = start_xy if start_snap == 0.0 else pts[0]
+        goal_used = goal_xy if goal_snap == 0.0 else pts[-1].copy()
+        if len(pts) == 1:
+            pts = np.vstack([pts, goal_used])
+        else:
+            pts[-1] = goal_used
+        return PlanResult(path=pts, length=polyline_length(pts),
+                          cost=self.path_cost(cells), start_snap=start_snap, goal_snap=goal_snap,
+                          goal=np.asarray(goal_used, dtype=float))
+
+    def goal_cell(self, goal_xy):
+        """The goal's cell (col, row), snapped to traversable space; errors name the problem."""
+        cell = self.floorplan.world_to_cell(goal_xy)
+        if not self.floorplan.in_bounds(cell):
+            w, h = self.floorplan.size_m
+            ox, oy = self.floorplan.origin[:2]
+            raise PlanningError(PlanningError.GOAL_OUTSIDE_MAP,
+                                f"goal ({goal_xy[0]:.2f}, {goal_xy[1]:.2f}) is outside the map "
+                                f"[{ox:.2f}, {ox + w:.2f}] x [{oy:.2f}, {oy + h:.2f}]")
+        snapped = self._snap(cell, goal_xy, self.traversable)
+        if snapped is None:
+            raise PlanningError(PlanningError.GOAL_IN_OBSTACLE,
+                                f"goal ({goal_xy[0]:.2f}, {goal_xy[1]:.2f}) is in an obstacle (or within "
+                                f"robot_radius {self.config.robot_radius} m of one) and no free cell is "
+                                f"within snap_distance {self.config.snap_distance} m")
+        return snapped
+
+    def distance_field(self, goal_cell) -> np.ndarray:
+        """Exact weighted distance to goal_cell for every cell ([row, col], int32); cached."""
+        key = (int(goal_cell[0]), int(goal_cell[1]))
+        field = self._fields.get(key)
+        if field is not None:
+            self._fields.move_to_end(key)
+            return field
+        field = tcod.path.maxarray(self.cost.shape, dtype=np.int32)
+        field[key[1], key[0]] = 0
+        tcod.path.dijkstra2d(field, self.cost, _STRAIGHT, _DIAGONAL, out=field)
+        self._fields[key] = field
+        while len(self._fields) > max(1, self.config.cache_goals):
+            self._fields.popitem(last=False)
+        return field
+
+    def path_cost(self, cells) -> float:
+        """Weighted length in metres of a cell path, with exact step lengths (1 and sqrt 2)."""
+        cells = np.asarray(cells)
+        if len(cells) < 2:
+            return 0.0
+        steps = np.abs(np.diff(cells, axis=0)).sum(axis=1)
+        step_len = np.where(steps == 2, math.sqrt(2.0), 1.0)
+        entered = self.cost[cells[1:, 1], cells[1:, 0]] / _COST_SCALE
+        return float((step_len * entered).sum() * self.floorplan.resolution)
+
+    # -- helpers ---------------------------------------------------------------------------
+    def _start_cell(self, start_xy, field):
+        cell = self.floorplan.world_to_cell(start_xy)
+        if not self.floorplan.in_bounds(cell):
+            raise PlanningError(PlanningError.START_OUTSIDE_MAP,
+                                f"start ({start_xy[0]:.2f}, {start_xy[1]:.2f}) is outside the map")
+        reachable = field != _UNREACHED
+        snapped = self._snap(cell, start_xy, reachable)
+        if snapped is not None:
+            return snapped
+        if self.traversable[cell[1], cell[0]] or self._snap(cell, start_xy, self.traversable) is not None:
+            raise PlanningError(PlanningError.NO_PATH,
+                                f"no path from ({start_xy[0]:.2f}, {start_xy[1]:.2f}) to the goal: "
+                                "they lie in unconnected parts of the floor plan")
+        raise PlanningError(PlanningError.START_IN_OBSTACLE,
+                            f"start ({start_xy[0]:.2f}, {start_xy[1]:.2f}) is in an obstacle and no free "
+                            f"cell is within snap_distance {self.config.snap_distance} m")
+
+    def _snap(self, cell, xy, allowed: np.ndarray):
+        """Nearest allowed cell within snap_distance of xy -> ((col, row), metres moved), or None."""
+        c, r = int(cell[0]), int(cell[1])
+        if allowed[r, c]:
+            return (c, r), 0.0
+        res = self.floorplan.resolution
+        k = int(math.ceil(self.config.snap_distance / res)) + 1
+        r0, r1 = max(0, r - k), min(allowed.shape[0], r + k + 1)
+        c0, c1 = max(0, c - k), min(allowed.shape[1], c + k + 1)
+        rows, cols = np.nonzero(allowed[r0:r1, c0:c1])
+        if len(rows) == 0:
+            return None
+        cand = np.stack([cols + c0, rows + r0], axis=1)
+        centres = self.floorplan.cell_to_world(cand)
+        d = np.linalg.norm(centres - np.asarray(xy, dtype=float), axis=1)
+        i = int(np.argmin(d))
+        if d[i] > self.config.snap_distance:
+            return None
+        return (int(cand[i, 0]), int(cand[i, 1])), float(d[i])
+
+
+def _finite_point(xy, name):
+    try:
+        p = np.asarray(xy, dtype=float).reshape(-1)[:2]
+    except (TypeError, ValueError):
+        raise PlanningError(PlanningError.INVALID_INPUT, f"{name} must be (x, y), got {xy!r}") from None
+    if p.shape != (2,) or not np.isfinite(p).all():
+        raise PlanningError(PlanningError.INVALID_INPUT, f"{name} must be two finite numbers, got {xy!r}")
+    return p
+
+
+def exact_grid_cost(cost_cells: np.ndarray, start_cell, goal_cell, resolution: float) -> float:
+    """Reference optimum: textbook heapq Dijkstra with float weights (1, sqrt 2) x cell cost.
+
+    cost_cells: float (H, W), 0 = blocked. Cells are (col, row). Slow (pure Python): tests and
+    the benchmark use it to check FloorPlanPlanner, nothing else should.
+    """
+    import heapq
+
+    h, w = cost_cells.shape
+    sc, sr = start_cell
+    gc, gr = goal_cell
+    dist = np.full((h, w), np.inf)
+    dist[sr, sc] = 0.0
+    heap = [(0.0, sr, sc)]
+    moves = [(dr, dc, math.hypot(dr, dc)) for dr in (-1, 0, 1) for dc in (-1, 0, 1) if dr or dc]
+    while heap:
+        d, r, c = heapq.heappop(heap)
+        if d > dist[r, c]:
+            continue
+        if r == gr and c == gc:
+            return d * resolution
+        for dr, dc, step in moves:
+            nr, nc = r + dr, c + dc
+            if 0 <= nr < h and 0 <= nc < w and cost_cells[nr, nc] > 0:
+                nd = d + step * cost_cells[nr, nc]
+                if nd < dist[nr, nc]:
+                    dist[nr, nc] = nd
+                    heapq.heappush(heap, (nd, nr, nc))
+    return math.inf
