@@ -13,6 +13,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/NavStatus.msg"
   "msg/CollisionEvent.msg"
   "srv/LoadEpisode.srv"
+  "srv/SetGoal.srv"
   "action/NavigateToGoal.action"
   DEPENDENCIES builtin_interfaces std_msgs geometry_msgs
 )

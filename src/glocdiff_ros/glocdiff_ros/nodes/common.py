@@ -1,0 +1,156 @@
+"""What every node shares: config dataclasses as ROS parameters, message conversions,
+diagnostics, and a main() that exits cleanly on Ctrl-C / SIGTERM."""
+from __future__ import annotations
+
+import dataclasses
+import math
+import sys
+import traceback
+
+import numpy as np
+import rclpy
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import Point, Pose, PoseStamped, PoseWithCovarianceStamped, Quaternion
+from nav_msgs.msg import OccupancyGrid
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.node import Node
+
+from glocdiff_ros.core.errors import GlocDiffError
+from glocdiff_ros.core.floorplan import FloorPlan
+from glocdiff_ros.core.geometry import quaternion_from_yaw, yaw_from_quaternion
+
+
+# -- parameters ---------------------------------------------------------------------------
+def declare_config(node: Node, cls, prefix: str = ""):
+    """Declare one ROS parameter per dataclass field (defaults from the dataclass), and
+    return the dataclass filled from the parameters. The params YAML mirrors the fields."""
+    values = {}
+    for f in dataclasses.fields(cls):
+        default = f.default if f.default is not dataclasses.MISSING else f.default_factory()
+        name = prefix + f.name
+        value = node.declare_parameter(name, list(default) if isinstance(default, tuple) else default).value
+        if isinstance(default, tuple):
+            value = tuple(value)
+        elif isinstance(default, float) and isinstance(value, int):
+            value = float(value)
+        values[f.name] = value
+    return cls(**values)
+
+
+# -- conversions --------------------------------------------------------------------------
+def stamp_to_sec(stamp: Time) -> float:
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def sec_to_stamp(t: float) -> Time:
+    sec = math.floor(t)
+    return Time(sec=int(sec), nanosec=int(round((t - sec) * 1e9)) % 1_000_000_000)
+
+
+def pose_to_xyyaw(pose: Pose) -> tuple[float, float, float]:
+    q = pose.orientation
+    return (pose.position.x, pose.position.y, yaw_from_quaternion(q.x, q.y, q.z, q.w))
+
+
+def xyyaw_to_pose(x: float, y: float, yaw: float) -> Pose:
+    qx, qy, qz, qw = quaternion_from_yaw(yaw)
+    return Pose(position=Point(x=float(x), y=float(y), z=0.0), orientation=Quaternion(x=qx, y=qy, z=qz, w=qw))
+
+
+def finite_pose(pose: tuple) -> bool:
+    return all(math.isfinite(v) for v in pose)
+
+
+def pose_msg_xyyaw(msg) -> tuple[float, float, float]:
+    """(x, y, yaw) of a Pose, PoseStamped, PoseWithCovarianceStamped or Odometry."""
+    if isinstance(msg, PoseWithCovarianceStamped):
+        return pose_to_xyyaw(msg.pose.pose)
+    if isinstance(msg, PoseStamped):
+        return pose_to_xyyaw(msg.pose)
+    if isinstance(msg, Pose):
+        return pose_to_xyyaw(msg)
+    return pose_to_xyyaw(msg.pose.pose)  # nav_msgs/Odometry
+
+
+def points_to_msg(xy: np.ndarray) -> list[Point]:
+    return [Point(x=float(x), y=float(y), z=0.0) for x, y in np.asarray(xy, dtype=float)]
+
+
+def msg_to_points(points) -> np.ndarray:
+    return np.array([[p.x, p.y] for p in points], dtype=float).reshape(-1, 2)
+
+
+def floorplan_to_msg(plan: FloorPlan, stamp: Time, frame_id: str = "map") -> OccupancyGrid:
+    msg = OccupancyGrid()
+    msg.header.stamp = stamp
+    msg.header.frame_id = frame_id
+    msg.info.map_load_time = stamp
+    msg.info.resolution = float(plan.resolution)
+    msg.info.width = plan.width
+    msg.info.height = plan.height
+    msg.info.origin = xyyaw_to_pose(*plan.origin)
+    msg.data = plan.grid.astype(np.int8).ravel().tolist()
+    return msg
+
+
+def msg_to_floorplan(msg: OccupancyGrid) -> FloorPlan:
+    grid = np.asarray(msg.data, dtype=np.int8).reshape(msg.info.height, msg.info.width)
+    return FloorPlan(grid=grid, resolution=msg.info.resolution, origin=pose_to_xyyaw(msg.info.origin))
+
+
+# -- diagnostics --------------------------------------------------------------------------
+class Diagnostics:
+    """A DiagnosticArray on /diagnostics once a second: level, message and key values."""
+
+    OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
+
+    def __init__(self, node: Node, period: float = 1.0):
+        self._node = node
+        self._pub = node.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.level, self.message, self.values = self.OK, "starting", {}
+        node.create_timer(period, self.publish)
+
+    def set(self, level, message: str, **values):
+        self.level, self.message = level, message
+        self.values.update({k: str(v) for k, v in values.items()})
+
+    def publish(self):
+        msg = DiagnosticArray()
+        msg.header.stamp = self._node.get_clock().now().to_msg()
+        status = DiagnosticStatus(level=self.level, name=self._node.get_fully_qualified_name(),
+                                  message=self.message, hardware_id="glocdiff")
+        status.values = [KeyValue(key=k, value=v) for k, v in self.values.items()]
+        msg.status = [status]
+        self._pub.publish(msg)
+
+
+# -- process ------------------------------------------------------------------------------
+def run_node(node_factory, args=None, threads: int = 2) -> int:
+    """Create the node and spin it. Returns 0 on Ctrl-C / SIGTERM; bad configuration
+    (GlocDiffError) is one logged line and exit 2, anything else a traceback and exit 1."""
+    rclpy.init(args=args if args is not None else sys.argv)
+    node = None
+    code = 0
+    try:
+        node = node_factory()
+        executor = MultiThreadedExecutor(num_threads=threads)
+        executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        code = 0
+    except GlocDiffError as e:
+        print(f"[FATAL] {e}", file=sys.stderr, flush=True)
+        code = 2
+    except Exception:  # noqa: BLE001 - the process must say why it died
+        traceback.print_exc()
+        code = 1
+    finally:
+        if node is not None:
+            try:
+                node.destroy_node()
+            except Exception:  # noqa: BLE001
+                pass
+        if rclpy.ok():
+            rclpy.try_shutdown()
+    return code

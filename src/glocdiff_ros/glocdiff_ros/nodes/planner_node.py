@@ -1,0 +1,166 @@
+"""planner_node: floor plan in, A* path and path guidance out (paper: directional cue).
+
+Loads the map YAML (`yaml_filename`, as Nav2's map_server), latches /floorplan, takes the
+goal from /planner/set_goal (the navigator) or /goal_pose (RViz), the pose from
+/localization/pose, and publishes /plan and /glocdiff/path_guidance at `publish_rate`.
+"""
+from __future__ import annotations
+
+import threading
+
+import numpy as np
+from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
+from nav_msgs.msg import OccupancyGrid, Path
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+from glocdiff_msgs.msg import PathGuidance
+from glocdiff_msgs.srv import SetGoal
+from glocdiff_ros.core.errors import FloorPlanError, PlanningError
+from glocdiff_ros.core.floorplan import load_floorplan
+from glocdiff_ros.core.geometry import world_to_agent
+from glocdiff_ros.core.guidance import GuidanceConfig, path_guidance
+from glocdiff_ros.core.planner import FloorPlanPlanner, PlannerConfig
+from glocdiff_ros.nodes.common import (Diagnostics, declare_config, finite_pose, floorplan_to_msg,
+                                       points_to_msg, pose_msg_xyyaw, run_node, stamp_to_sec,
+                                       xyyaw_to_pose)
+
+LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
+_CODES = {
+    PlanningError.GOAL_OUTSIDE_MAP: SetGoal.Response.GOAL_OUTSIDE_MAP,
+    PlanningError.GOAL_IN_OBSTACLE: SetGoal.Response.GOAL_IN_OBSTACLE,
+    PlanningError.NO_PATH: SetGoal.Response.NO_PATH,
+    PlanningError.INVALID_INPUT: SetGoal.Response.GOAL_OUTSIDE_MAP,
+}
+
+
+class PlannerNode(Node):
+    def __init__(self):
+        super().__init__("planner_node")
+        yaml_filename = self.declare_parameter("yaml_filename", "").value
+        self.frame_id = self.declare_parameter("frame_id", "map").value
+        self.robot_frame = self.declare_parameter("robot_frame", "base_link").value
+        rate = float(self.declare_parameter("publish_rate", 10.0).value)
+        self.pose_timeout = float(self.declare_parameter("pose_timeout", 1.0).value)
+        self.planner_config = declare_config(self, PlannerConfig)
+        self.guidance_config = declare_config(self, GuidanceConfig, "guidance.")
+        if not yaml_filename:
+            raise FloorPlanError("planner_node: parameter 'yaml_filename' (the map YAML) is not set")
+        self.floorplan = load_floorplan(yaml_filename)
+        self.planner = FloorPlanPlanner(self.floorplan, self.planner_config)
+        self.get_logger().info(
+            f"loaded {yaml_filename}: {self.floorplan.width}x{self.floorplan.height} cells at "
+            f"{self.floorplan.resolution} m")
+
+        self._lock = threading.Lock()
+        self.goal = None        # (x, y) map frame, after snapping
+        self.pose = None        # (x, y, yaw)
+        self.pose_stamp = None
+        self.diag = Diagnostics(self)
+        self.map_pub = self.create_publisher(OccupancyGrid, "/floorplan", LATCHED)
+        self.map_pub.publish(floorplan_to_msg(self.floorplan, self.get_clock().now().to_msg(), self.frame_id))
+        self.plan_pub = self.create_publisher(Path, "/plan", 10)
+        self.guidance_pub = self.create_publisher(PathGuidance, "/glocdiff/path_guidance", 10)
+        self.create_subscription(PoseWithCovarianceStamped, "/localization/pose", self._on_pose, 10)
+        self.create_subscription(PoseStamped, "/goal_pose", self._on_goal_pose, 10)
+        self.create_service(SetGoal, "/planner/set_goal", self._on_set_goal)
+        self.create_timer(1.0 / rate, self._tick)
+        self.diag.set(Diagnostics.OK, "no goal")
+
+    # -- inputs ----------------------------------------------------------------------------
+    def _on_pose(self, msg: PoseWithCovarianceStamped):
+        pose = pose_msg_xyyaw(msg)
+        if not finite_pose(pose):
+            self.get_logger().warn(f"ignoring non-finite pose {pose}", throttle_duration_sec=2.0)
+            return
+        with self._lock:
+            self.pose, self.pose_stamp = pose, msg.header.stamp
+
+    def _set_goal(self, goal_msg: PoseStamped):
+        """Validate and store a goal -> (error_code, message, goal_used, path_length)."""
+        if goal_msg.header.frame_id not in ("", self.frame_id):
+            return (SetGoal.Response.GOAL_OUTSIDE_MAP,
+                    f"goal frame '{goal_msg.header.frame_id}' is not the map frame '{self.frame_id}'", None, 0.0)
+        xy = np.array([goal_msg.pose.position.x, goal_msg.pose.position.y])
+        try:
+            cell, snap = self.planner.goal_cell(xy)
+            goal_used = self.floorplan.cell_to_world(np.array(cell)) if snap > 0 else xy
+            length = 0.0
+            with self._lock:
+                pose = self.pose
+            if pose is not None:
+                length = self.planner.plan(pose[:2], goal_used).length
+        except PlanningError as e:
+            return _CODES.get(e.code, SetGoal.Response.NO_PATH), e.message, None, 0.0
+        with self._lock:
+            self.goal = np.asarray(goal_used, dtype=float)
+        note = f"goal moved {snap:.2f} m to free space" if snap > 0 else ""
+        return SetGoal.Response.NONE, note, goal_used, length
+
+    def _on_goal_pose(self, msg: PoseStamped):
+        code, message, _, _ = self._set_goal(msg)
+        if code != SetGoal.Response.NONE:
+            self.get_logger().error(f"goal refused: {message}")
+        else:
+            self.get_logger().info(f"goal set to ({msg.pose.position.x:.2f}, {msg.pose.position.y:.2f}) {message}")
+
+    def _on_set_goal(self, req: SetGoal.Request, resp: SetGoal.Response):
+        if req.clear:
+            with self._lock:
+                self.goal = None
+            resp.accepted, resp.error_code = True, SetGoal.Response.NONE
+            return resp
+        code, message, goal_used, length = self._set_goal(req.goal)
+        resp.accepted = code == SetGoal.Response.NONE
+        resp.error_code = code
+        resp.message = message
+        resp.path_length = float(length)
+        if goal_used is not None:
+            resp.goal_used.x, resp.goal_used.y = float(goal_used[0]), float(goal_used[1])
+        if not resp.accepted:
+            self.get_logger().error(f"goal refused: {message}")
+        return resp
+
+    # -- output ----------------------------------------------------------------------------
+    def _tick(self):
+        with self._lock:
+            goal, pose, stamp = self.goal, self.pose, self.pose_stamp
+        if goal is None or pose is None:
+            self.diag.set(Diagnostics.OK, "waiting for " + ("a goal" if goal is None else "a pose"))
+            return
+        age = stamp_to_sec(self.get_clock().now().to_msg()) - stamp_to_sec(stamp)
+        if age > self.pose_timeout:
+            self.diag.set(Diagnostics.WARN, f"pose is {age:.1f} s old")
+            self.get_logger().warn(f"pose is {age:.1f} s old; not planning", throttle_duration_sec=2.0)
+            return
+        try:
+            result = self.planner.plan(pose[:2], goal)
+        except PlanningError as e:
+            self.diag.set(Diagnostics.ERROR, e.message)
+            self.get_logger().error(f"planning failed: {e.message}", throttle_duration_sec=2.0)
+            return
+        path = Path()
+        path.header.stamp, path.header.frame_id = stamp, self.frame_id
+        for x, y in result.path:
+            ps = PoseStamped()
+            ps.header = path.header
+            ps.pose = xyyaw_to_pose(x, y, 0.0)
+            path.poses.append(ps)
+        self.plan_pub.publish(path)
+        guidance = PathGuidance()
+        guidance.header.stamp, guidance.header.frame_id = stamp, self.robot_frame
+        guidance.points = points_to_msg(path_guidance(result.path, pose, self.guidance_config))
+        guidance.spacing = float(self.guidance_config.spacing)
+        guidance.path_length = float(result.length)
+        g = world_to_agent(result.goal, pose)
+        guidance.goal.x, guidance.goal.y = float(g[0]), float(g[1])
+        self.guidance_pub.publish(guidance)
+        self.diag.set(Diagnostics.OK, "planning", path_length=f"{result.length:.2f}")
+
+
+def main(args=None):
+    return run_node(PlannerNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

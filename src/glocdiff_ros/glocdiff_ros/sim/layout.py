@@ -1,0 +1,125 @@
+"""Procedural building layouts: rooms, corridors and doors, as wall rectangles.
+
+Binary space partition of a rectangle: every split adds one wall with a door (sometimes
+two), so all rooms connect; split lines avoid existing door openings, so a door is never
+narrowed by a later wall. Pure numpy: the simulator turns walls into MuJoCo boxes, the
+planner benchmark rasterises them.
+"""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from glocdiff_ros.core.floorplan import FloorPlan
+
+
+@dataclasses.dataclass
+class LayoutConfig:
+    width: float = 12.0          # m, outer size
+    height: float = 10.0         # m
+    wall_thickness: float = 0.1  # m
+    min_room: float = 2.5        # m, smallest room side
+    max_room: float = 6.0        # m, rooms larger than this are always split
+    door_width: tuple = (0.9, 1.3)  # m, range; at least 0.8 m as the issue asks
+    corridor_width: float = 1.4  # m, width of corridors cut along long splits
+    corridor_prob: float = 0.3   # share of long splits that become corridors
+    extra_door_prob: float = 0.3 # chance of a second door in a wall (loops)
+
+
+@dataclasses.dataclass
+class Layout:
+    """Walls as axis-aligned rectangles (x0, y0, x1, y1) in metres, origin at (0, 0)."""
+
+    width: float
+    height: float
+    walls: np.ndarray              # (N, 4)
+    rooms: list                    # [(x0, y0, x1, y1)] interior of each room
+    doors: list                    # [(x0, y0, x1, y1)] door openings
+
+    def rasterize(self, resolution: float, margin: float = 0.0) -> FloorPlan:
+        """Floor plan (walls only) at `resolution` m/cell; margin adds free space around."""
+        w = int(round((self.width + 2 * margin) / resolution))
+        h = int(round((self.height + 2 * margin) / resolution))
+        occ = np.zeros((h, w), dtype=bool)
+        for x0, y0, x1, y1 in self.walls:
+            c0 = int(np.floor((x0 + margin) / resolution + 1e-9))
+            c1 = int(np.ceil((x1 + margin) / resolution - 1e-9))
+            r0 = int(np.floor((y0 + margin) / resolution + 1e-9))
+            r1 = int(np.ceil((y1 + margin) / resolution - 1e-9))
+            occ[max(r0, 0):max(r1, 0), max(c0, 0):max(c1, 0)] = True
+        grid = np.where(occ, 100, 0).astype(np.int8)
+        return FloorPlan(grid=grid, resolution=resolution, origin=(-margin, -margin, 0.0))
+
+
+def generate_layout(seed: int, config: LayoutConfig | None = None) -> Layout:
+    cfg = config or LayoutConfig()
+    rng = np.random.default_rng(seed)
+    t = cfg.wall_thickness
+    W, H = cfg.width, cfg.height
+    walls = [(0, 0, W, t), (0, H - t, W, H), (0, 0, t, H), (W - t, 0, W, H)]
+    doors: list = []   # (axis, coord, lo, hi): axis 'h' wall at y=coord spanning x in [lo, hi]
+    rooms: list = []
+
+    def blocked(axis, s, lo, hi):
+        """A split at s (axis 'v': x = s) over [lo, hi] would cut a door in a bounding wall."""
+        margin = t + 0.2
+        for d_axis, coord, dlo, dhi in doors:
+            if d_axis != axis and lo - t <= coord <= hi + t and dlo - margin < s < dhi + margin:
+                return True
+        return False
+
+    def add_wall(axis, s, lo, hi):
+        """Wall at s from lo to hi with one or two doors; lo/hi are inner faces of the bounds."""
+        length = hi - lo
+        n_doors = 2 if (length > 5.0 and rng.random() < cfg.extra_door_prob) else 1
+        spans = []
+        for k in range(n_doors):
+            dw = float(rng.uniform(*cfg.door_width))
+            seg_lo = lo + k * length / n_doors + 0.15
+            seg_hi = lo + (k + 1) * length / n_doors - 0.15 - dw
+            if seg_hi <= seg_lo:
+                dlo = lo + (length - dw) / 2
+            else:
+                dlo = float(rng.uniform(seg_lo, seg_hi))
+            spans.append((dlo, dlo + dw))
+        cur = lo
+        for dlo, dhi in spans:
+            if dlo > cur:
+                walls.append((s - t / 2, cur, s + t / 2, dlo) if axis == "v" else (cur, s - t / 2, dlo, s + t / 2))
+            doors.append((axis, s, dlo, dhi))
+            cur = dhi
+        if hi > cur:
+            walls.append((s - t / 2, cur, s + t / 2, hi) if axis == "v" else (cur, s - t / 2, hi, s + t / 2))
+
+    def split(x0, y0, x1, y1, depth=0):
+        w, h = x1 - x0, y1 - y0
+        can_v = w >= 2 * cfg.min_room + t
+        can_h = h >= 2 * cfg.min_room + t
+        big = max(w, h) > cfg.max_room
+        if not (can_v or can_h) or (not big and rng.random() < 0.35 and depth > 1):
+            rooms.append((x0, y0, x1, y1))
+            return
+        axis = "v" if (can_v and (w >= h or not can_h)) else "h"
+        lo_b, hi_b = (x0, x1) if axis == "v" else (y0, y1)
+        span_lo, span_hi = (y0, y1) if axis == "v" else (x0, x1)
+        for _ in range(30):
+            s = float(rng.uniform(lo_b + cfg.min_room + t / 2, hi_b - cfg.min_room - t / 2))
+            if not blocked(axis, s, span_lo, span_hi):
+                break
+        else:
+            rooms.append((x0, y0, x1, y1))
+            return
+        add_wall(axis, s, span_lo, span_hi)
+        if axis == "v":
+            split(x0, y0, s - t / 2, y1, depth + 1)
+            split(s + t / 2, y0, x1, y1, depth + 1)
+        else:
+            split(x0, y0, x1, s - t / 2, depth + 1)
+            split(x0, s + t / 2, x1, y1, depth + 1)
+
+    split(t, t, W - t, H - t)
+    door_rects = []
+    for axis, s, lo, hi in doors:
+        door_rects.append((s - t / 2, lo, s + t / 2, hi) if axis == "v" else (lo, s - t / 2, hi, s + t / 2))
+    return Layout(width=W, height=H, walls=np.array(walls, dtype=float), rooms=rooms, doors=door_rects)

@@ -1,0 +1,282 @@
+"""`glocdiff bringup <graph.yaml>`: start a node graph as separate processes.
+
+ros2 launch is not installable from the wheels, so this small supervisor does its job: one
+process per node with its params files, log lines prefixed with the node name, and one
+shutdown path (Ctrl-C, SIGTERM, or a node exiting non-zero stops all, SIGINT first, then
+SIGTERM, then SIGKILL). Tests start their graphs through the same ProcessGraph.
+
+Graph file:
+    use_sim_time: true            # optional, passed to every node
+    nodes:
+      - name: planner             # log prefix; also the ROS node name
+        executable: planner_node  # found as <prefix>/lib/glocdiff_ros/<exe>, like ros2 run
+        params: [planner.yaml]    # relative to the graph file
+        parameters: {publish_rate: 5.0}   # inline overrides
+        exit_on_done: false       # true: when it exits 0, stop the graph and return 0
+      - name: helper
+        command: [python, helper.py]      # instead of executable: any command
+"""
+from __future__ import annotations
+
+import dataclasses
+import fcntl
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import yaml
+
+from glocdiff_ros.core.errors import GlocDiffError
+
+PACKAGE = "glocdiff_ros"
+
+
+class GraphError(GlocDiffError):
+    """A graph file that cannot be started; the message names the file and the entry."""
+
+
+@dataclasses.dataclass
+class NodeSpec:
+    name: str
+    argv: list
+    exit_on_done: bool = False
+
+
+def find_executable(executable: str, package: str = PACKAGE) -> str:
+    """<prefix>/lib/<package>/<executable> on AMENT_PREFIX_PATH, as `ros2 run` looks it up."""
+    for prefix in filter(None, os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep)):
+        candidate = Path(prefix) / "lib" / package / executable
+        if candidate.is_file() and os.access(candidate, os.X_OK):
+            return str(candidate)
+    raise GraphError(f"executable '{executable}' of package '{package}' not found under AMENT_PREFIX_PATH "
+                     "(run `make setup` and `source env.sh`)")
+
+
+def _format_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (list, tuple)):
+        return "[" + ",".join(_format_value(x) for x in v) + "]"
+    if isinstance(v, str):
+        return v if v else "''"
+    return repr(v)
+
+
+def node_argv(entry: dict, base: Path, use_sim_time=None, where: str = "") -> list:
+    """Command line of one graph entry."""
+    if "command" in entry:
+        argv = [str(a) for a in entry["command"]]
+    elif "executable" in entry:
+        argv = [find_executable(entry["executable"], entry.get("package", PACKAGE))]
+    else:
+        raise GraphError(f"{where}: needs 'executable' or 'command'")
+    argv += [str(a) for a in entry.get("args", [])]
+    ros_args = []
+    if "executable" in entry:
+        ros_args += ["-r", f"__node:={entry['name']}"] if entry.get("rename", False) else []
+    for p in entry.get("params", []) or []:
+        path = Path(p) if os.path.isabs(p) else base / p
+        if not path.is_file():
+            raise GraphError(f"{where}: params file not found: {path}")
+        ros_args += ["--params-file", str(path)]
+    params = dict(entry.get("parameters", {}) or {})
+    if use_sim_time is not None and "use_sim_time" not in params:
+        params["use_sim_time"] = bool(use_sim_time)
+    for k, v in params.items():
+        ros_args += ["-p", f"{k}:={_format_value(v)}"]
+    for src, dst in (entry.get("remappings", {}) or {}).items():
+        ros_args += ["-r", f"{src}:={dst}"]
+    if ros_args:
+        argv += ["--ros-args"] + ros_args
+    return argv
+
+
+def load_graph(path, overrides: dict | None = None) -> list[NodeSpec]:
+    """Parse a graph file into NodeSpecs. overrides: {node_name: {param: value}}."""
+    path = Path(path)
+    if not path.is_file():
+        raise GraphError(f"{path}: graph file not found")
+    try:
+        doc = yaml.safe_load(path.read_text()) or {}
+    except yaml.YAMLError as e:
+        raise GraphError(f"{path}: not valid YAML ({e})") from None
+    entries = doc.get("nodes")
+    if not isinstance(entries, list) or not entries:
+        raise GraphError(f"{path}: needs a non-empty 'nodes' list")
+    specs, names = [], set()
+    for i, entry in enumerate(entries):
+        where = f"{path}: nodes[{i}]"
+        if not isinstance(entry, dict) or "name" not in entry:
+            raise GraphError(f"{where}: each node needs a 'name'")
+        if entry["name"] in names:
+            raise GraphError(f"{where}: duplicate node name '{entry['name']}'")
+        names.add(entry["name"])
+        entry = dict(entry)
+        if overrides and entry["name"] in overrides:
+            entry["parameters"] = {**(entry.get("parameters") or {}), **overrides[entry["name"]]}
+        specs.append(NodeSpec(entry["name"], node_argv(entry, path.parent, doc.get("use_sim_time"), where),
+                              bool(entry.get("exit_on_done", False))))
+    return specs
+
+
+def child_env(domain_id: int | None = None, extra: dict | None = None) -> dict:
+    env = dict(os.environ)
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"  # never leave loopback
+    env["PYTHONUNBUFFERED"] = "1"
+    env.setdefault("RCUTILS_COLORIZED_OUTPUT", "0")
+    if domain_id is not None:
+        env["ROS_DOMAIN_ID"] = str(domain_id)
+    if extra:
+        env.update(extra)
+    return env
+
+
+class ProcessGraph:
+    """Processes started together and stopped together; output prefixed by name."""
+
+    def __init__(self, env: dict | None = None, out=None, prefix_width: int = 12):
+        self.env = env or child_env()
+        self.out = out or sys.stdout
+        self.procs: dict[str, subprocess.Popen] = {}
+        self.specs: dict[str, NodeSpec] = {}
+        self.lines: dict[str, list[str]] = {}
+        self._width = prefix_width
+        self._threads: list[threading.Thread] = []
+        self._print_lock = threading.Lock()
+
+    def start(self, spec: NodeSpec) -> subprocess.Popen:
+        if spec.name in self.procs:
+            raise GraphError(f"a process named '{spec.name}' is already running")
+        proc = subprocess.Popen(spec.argv, env=self.env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                                stdin=subprocess.DEVNULL, start_new_session=True, text=True, bufsize=1)
+        self.procs[spec.name], self.specs[spec.name] = proc, spec
+        self.lines[spec.name] = []
+        t = threading.Thread(target=self._pump, args=(spec.name, proc), daemon=True)
+        t.start()
+        self._threads.append(t)
+        return proc
+
+    def _pump(self, name, proc):
+        tag = f"[{name}]".ljust(self._width + 2)
+        for line in proc.stdout:
+            line = line.rstrip("\n")
+            self.lines[name].append(line)
+            with self._print_lock:
+                try:
+                    print(f"{tag} {line}", file=self.out, flush=True)
+                except ValueError:  # output closed at interpreter exit
+                    return
+
+    def output(self, name: str) -> str:
+        return "\n".join(self.lines.get(name, []))
+
+    def running(self) -> list[str]:
+        return [n for n, p in self.procs.items() if p.poll() is None]
+
+    def wait_any(self, poll: float = 0.05, should_stop=lambda: False):
+        """Block until a process exits (-> (name, code)) or should_stop() (-> None)."""
+        while True:
+            for name, proc in self.procs.items():
+                code = proc.poll()
+                if code is not None and not getattr(proc, "_gd_seen", False):
+                    proc._gd_seen = True
+                    return name, code
+            if should_stop() or not self.running():
+                return None
+            time.sleep(poll)
+
+    def stop(self, name: str, timeout: float = 5.0) -> int | None:
+        """SIGINT, then SIGTERM, then SIGKILL to the process group; returns the exit code."""
+        proc = self.procs[name]
+        for sig, wait in ((signal.SIGINT, timeout), (signal.SIGTERM, 3.0), (signal.SIGKILL, 3.0)):
+            if proc.poll() is not None:
+                break
+            try:
+                os.killpg(proc.pid, sig)
+            except ProcessLookupError:
+                break
+            try:
+                proc.wait(wait)
+            except subprocess.TimeoutExpired:
+                continue
+        try:  # stragglers of the group (a node's own children)
+            os.killpg(proc.pid, signal.SIGKILL)
+        except (ProcessLookupError, PermissionError):
+            pass
+        return proc.poll()
+
+    def stop_all(self, timeout: float = 5.0):
+        names = self.running()
+        for name in names:  # signal all first, so they shut down in parallel
+            try:
+                os.killpg(self.procs[name].pid, signal.SIGINT)
+            except ProcessLookupError:
+                pass
+        for name in list(self.procs):
+            self.stop(name, timeout)
+        for t in self._threads:
+            t.join(timeout=1.0)
+
+
+def run_graph(specs: list[NodeSpec], env: dict | None = None) -> int:
+    """Run until Ctrl-C/SIGTERM (-> 0), a node exits non-zero (-> its code), an exit_on_done
+    node exits 0 (-> 0), or every node has exited (-> 0)."""
+    graph = ProcessGraph(env=env)
+    stop = threading.Event()
+    previous = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT, signal.SIGTERM)}
+    code = 0
+    try:
+        for spec in specs:
+            graph.start(spec)
+        while True:
+            event = graph.wait_any(should_stop=stop.is_set)
+            if event is None:
+                break
+            name, rc = event
+            if rc != 0:
+                print(f"[bringup] {name} exited with code {rc}; stopping the graph", file=sys.stderr, flush=True)
+                code = rc
+                break
+            if graph.specs[name].exit_on_done:
+                print(f"[bringup] {name} finished; stopping the graph", flush=True)
+                break
+    finally:
+        graph.stop_all()
+        for s, h in previous.items():
+            signal.signal(s, h)
+    return code
+
+
+class DomainLease:
+    """A ROS_DOMAIN_ID no other process on this machine holds (an flock per id).
+
+    1..101 are the ids whose DDS ports stay out of Linux's ephemeral range; the caller's own
+    ROS_DOMAIN_ID is skipped so tests never talk to a graph the user is running.
+    """
+
+    def __init__(self, first: int = 1, last: int = 101):
+        self.domain_id, self._fd = None, None
+        own = os.environ.get("ROS_DOMAIN_ID", "")
+        start = first + os.getpid() % (last - first + 1)
+        for k in range(last - first + 1):
+            did = first + (start - first + k) % (last - first + 1)
+            if str(did) == own:
+                continue
+            fd = os.open(f"/tmp/glocdiff-domain-{did}.lock", os.O_CREAT | os.O_RDWR, 0o666)
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:
+                os.close(fd)
+                continue
+            self.domain_id, self._fd = did, fd
+            return
+        raise GraphError(f"no free ROS_DOMAIN_ID in {first}..{last}")
+
+    def release(self):
+        if self._fd is not None:
+            os.close(self._fd)
+            self._fd = None

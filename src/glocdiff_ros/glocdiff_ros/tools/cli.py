@@ -1,0 +1,76 @@
+"""The `glocdiff` command: bringup, demo, bench, world tools. Subcommands import lazily so
+that `glocdiff --help` is fast and a missing optional piece fails only its own command."""
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+def _bringup(args) -> int:
+    from glocdiff_ros.tools.bringup import load_graph, run_graph
+
+    overrides = {}
+    for item in args.set or []:
+        try:
+            target, value = item.split("=", 1)
+            node, param = target.split(".", 1)
+        except ValueError:
+            print(f"glocdiff bringup: --set wants node.param=value, got {item!r}", file=sys.stderr)
+            return 2
+        overrides.setdefault(node, {})[param] = _parse_value(value)
+    return run_graph(load_graph(args.graph, overrides))
+
+
+def _parse_value(text: str):
+    import yaml
+
+    return yaml.safe_load(text)
+
+
+def _bench(args) -> int:
+    if args.what == "planner":
+        from glocdiff_ros.tools.bench_planner import main as bench_main
+    else:
+        print(f"glocdiff bench: unknown benchmark {args.what!r}", file=sys.stderr)
+        return 2
+    return bench_main(args.rest)
+
+
+def _demo(args) -> int:
+    from glocdiff_ros.tools.demo import main as demo_main
+
+    return demo_main(args.rest)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="glocdiff", description=__doc__)
+    sub = p.add_subparsers(dest="command", required=True)
+    b = sub.add_parser("bringup", help="start a node graph (params/<graph>.yaml) as separate processes")
+    b.add_argument("graph", help="graph file, e.g. params/planner_demo.yaml")
+    b.add_argument("--set", action="append", metavar="NODE.PARAM=VALUE", help="override a node parameter")
+    b.set_defaults(func=_bringup)
+    d = sub.add_parser("demo", help="the main job: run the graph on a generated apartment and report")
+    d.add_argument("rest", nargs=argparse.REMAINDER)
+    d.set_defaults(func=_demo)
+    be = sub.add_parser("bench", help="benchmarks that print their figures (last line: JSON)")
+    be.add_argument("what", choices=["planner"])
+    be.add_argument("rest", nargs=argparse.REMAINDER)
+    be.set_defaults(func=_bench)
+    return p
+
+
+def main(argv=None) -> int:
+    from glocdiff_ros.core.errors import GlocDiffError
+
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except GlocDiffError as e:
+        print(f"glocdiff {args.command}: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
