@@ -244,7 +244,7 @@ def save_floorplan(plan: FloorPlan, yaml_path, image_format: str = "png") -> Pat
         "origin": [float(v) for v in plan.origin],
         "negate": 0,
         "occupied_thresh": 0.65,
-        "free_thresh": 0.25,
+        "free_thresh": 0.196,  # 205 (unknown) stays unknown: 1 - 205/255 = 0.196 is not < 0.196
     }
     path.write_text(yaml.safe_dump(doc, sort_keys=False))
     return path

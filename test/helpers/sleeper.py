@@ -1,0 +1,19 @@
+"""Test process for the supervisor: prints, then sleeps, exits with a code, or ignores SIGINT."""
+import signal
+import sys
+import time
+
+mode = sys.argv[1]
+print(f"sleeper {mode} up", flush=True)
+if mode == "exit":
+    time.sleep(float(sys.argv[3]) if len(sys.argv) > 3 else 0.3)
+    sys.exit(int(sys.argv[2]))
+if mode == "stubborn":
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+try:
+    while True:
+        time.sleep(0.05)
+except KeyboardInterrupt:
+    print("sleeper interrupted", flush=True)
+    sys.exit(0)

@@ -1,0 +1,58 @@
+"""Transforms: world <-> pixel (paper eq. 1), world <-> agent (eq. 2), round trips."""
+import math
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from glocdiff_ros.core import geometry as g
+
+coord = st.floats(-500, 500, allow_nan=False)
+angle = st.floats(-math.pi, math.pi, allow_nan=False)
+res = st.floats(0.01, 1.0)
+
+
+@settings(max_examples=200, deadline=None)
+@given(x=coord, y=coord, r=res, ox=coord, oy=coord, oyaw=angle)
+def test_world_pixel_round_trip(x, y, r, ox, oy, oyaw):
+    px = g.world_to_pixel([x, y], r, (ox, oy, oyaw))
+    back = g.pixel_to_world(px, r, (ox, oy, oyaw))
+    assert np.allclose(back, [x, y], atol=1e-6)
+
+
+@settings(max_examples=200, deadline=None)
+@given(x=coord, y=coord, px=coord, py=coord, yaw=angle)
+def test_world_agent_round_trip(x, y, px, py, yaw):
+    a = g.world_to_agent([px, py], (x, y, yaw))
+    assert np.allclose(g.agent_to_world(a, (x, y, yaw)), [px, py], atol=1e-6)
+    assert math.isclose(np.hypot(*a), math.hypot(px - x, py - y), abs_tol=1e-6)
+
+
+@settings(max_examples=100, deadline=None)
+@given(c=st.integers(0, 999), rr=st.integers(0, 999), r=res, ox=coord, oy=coord)
+def test_cell_centre_maps_back_to_its_cell(c, rr, r, ox, oy):
+    w = g.cell_to_world([c, rr], r, (ox, oy, 0.0))
+    assert list(g.world_to_cell(w, r, (ox, oy, 0.0))) == [c, rr]
+
+
+def test_eq1_is_resolution_times_pixel_plus_offset():
+    assert np.allclose(g.pixel_to_world([10, 20], 0.05, (1.0, -2.0, 0.0)), [1.5, -1.0])
+
+
+def test_agent_frame_is_forward_x_left_y():
+    pose = (2.0, 3.0, math.pi / 2)  # facing +y
+    assert np.allclose(g.world_to_agent([2.0, 4.0], pose), [1.0, 0.0])   # ahead
+    assert np.allclose(g.world_to_agent([1.0, 3.0], pose), [0.0, 1.0])   # to the left
+
+
+@settings(max_examples=100, deadline=None)
+@given(a=st.tuples(coord, coord, angle), b=st.tuples(coord, coord, angle))
+def test_compose_with_inverse_is_identity(a, b):
+    c = g.compose(g.compose(a, b), g.inverse(b))
+    assert np.allclose(c[:2], a[:2], atol=1e-6)
+    assert abs(g.wrap_angle(c[2] - a[2])) < 1e-6
+
+
+@given(yaw=angle)
+def test_quaternion_yaw_round_trip(yaw):
+    assert abs(g.wrap_angle(g.yaw_from_quaternion(*g.quaternion_from_yaw(yaw)) - yaw)) < 1e-9

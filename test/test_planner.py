@@ -1,0 +1,130 @@
+"""The floor-plan planner: optimal, robust to bad starts and goals, never hanging."""
+import math
+
+import numpy as np
+import pytest
+
+from glocdiff_ros.core.errors import PlanningError
+from glocdiff_ros.core.floorplan import FloorPlan
+from glocdiff_ros.core.planner import FloorPlanPlanner, PlannerConfig, exact_grid_cost
+from glocdiff_ros.sim.layout import LayoutConfig, generate_layout
+from worlds import three_rooms
+
+BARE = PlannerConfig(robot_radius=0.0, wall_cost=0.0, snap_distance=0.3)
+
+
+def open_plan(w=20, h=10, res=0.1):
+    occ = np.zeros((h, w), dtype=bool)
+    return FloorPlan(np.where(occ, 100, 0).astype(np.int8), res, (0.0, 0.0, 0.0))
+
+
+def test_straight_and_diagonal_paths_have_known_lengths():
+    p = FloorPlanPlanner(open_plan(), BARE)
+    r = p.plan((0.05, 0.05), (1.05, 0.05))
+    assert r.length == pytest.approx(1.0, abs=1e-9)
+    r = p.plan((0.05, 0.05), (0.85, 0.85))
+    assert r.length == pytest.approx(0.8 * math.sqrt(2), abs=1e-9)
+    # 3 right + 1 up: one diagonal and two straight cells
+    r = p.plan((0.05, 0.05), (0.35, 0.15))
+    assert r.cost == pytest.approx(0.1 * (2 + math.sqrt(2)), abs=1e-9)
+
+
+def test_path_goes_through_the_door():
+    plan = three_rooms()
+    p = FloorPlanPlanner(plan, PlannerConfig(robot_radius=0.1, wall_cost=0.0))
+    r = p.plan((0.0, 0.0), (4.5, 0.0))
+    cells = plan.world_to_cell(r.path)
+    on_wall = cells[:, 0] == 20
+    assert on_wall.any()
+    assert np.all((cells[on_wall, 1] >= 15) & (cells[on_wall, 1] < 25))
+    assert np.allclose(r.path[0], [0.0, 0.0]) and np.allclose(r.path[-1], [4.5, 0.0])
+    assert not plan.obstacle_mask()[cells[:, 1], cells[:, 0]].any()
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_cost_is_within_one_percent_of_exact_optimum(seed):
+    layout = generate_layout(seed, LayoutConfig(width=8.0, height=6.0, min_room=2.0, max_room=4.0))
+    plan = layout.rasterize(0.1)
+    cfg = PlannerConfig(robot_radius=0.1, wall_cost=0.5, wall_cost_distance=0.1)
+    p = FloorPlanPlanner(plan, cfg)
+    rng = np.random.default_rng(seed)
+    free = np.argwhere(p.traversable)
+    for _ in range(5):
+        (sr, sc), (gr, gc) = free[rng.choice(len(free), 2, replace=False)]
+        r = p.plan(plan.cell_to_world([sc, sr]), plan.cell_to_world([gc, gr]))
+        exact = exact_grid_cost(p.cost / 4.0, (sc, sr), (gc, gr), plan.resolution)
+        assert r.cost >= exact - 1e-9
+        assert r.cost <= exact * 1.01
+
+
+def test_wall_cost_keeps_the_path_off_walls():
+    plan = open_plan(40, 21)
+    plan.grid[10, :30] = 100       # a long wall with the goal and start beside it
+    near = FloorPlanPlanner(plan, PlannerConfig(robot_radius=0.1, wall_cost=0.0, wall_cost_distance=0.3))
+    far = FloorPlanPlanner(plan, PlannerConfig(robot_radius=0.1, wall_cost=2.0, wall_cost_distance=0.3))
+    s, g = (0.25, 1.25), (2.75, 1.25)
+    cl_near = near.clearance[tuple(plan.world_to_cell(near.plan(s, g).path[3:-3])[:, ::-1].T)]
+    cl_far = far.clearance[tuple(plan.world_to_cell(far.plan(s, g).path[3:-3])[:, ::-1].T)]
+    assert cl_far.mean() > cl_near.mean()
+
+
+def test_goal_in_wall_snaps_within_bound_and_reports_it():
+    plan = three_rooms()
+    p = FloorPlanPlanner(plan, PlannerConfig(robot_radius=0.1, snap_distance=0.5))
+    wall_x = plan.cell_to_world([20, 30])  # on the inner wall, above the door
+    r = p.plan((0.0, 0.0), wall_x)
+    assert 0.0 < r.goal_snap <= 0.5
+    assert p.traversable[tuple(plan.world_to_cell(r.goal)[::-1])]
+
+
+def test_goal_in_obstacle_beyond_snap_bound_is_goal_in_obstacle():
+    plan = open_plan(40, 40)
+    plan.grid[5:35, 5:35] = 100
+    p = FloorPlanPlanner(plan, PlannerConfig(robot_radius=0.0, snap_distance=0.3))
+    with pytest.raises(PlanningError) as e:
+        p.plan((0.2, 0.2), (2.0, 2.0))
+    assert e.value.code == PlanningError.GOAL_IN_OBSTACLE
+    assert "snap_distance 0.3" in str(e.value)
+
+
+def test_goal_outside_map_and_unreachable_goal_are_named_errors():
+    plan = three_rooms()
+    p = FloorPlanPlanner(plan, PlannerConfig(robot_radius=0.1))
+    with pytest.raises(PlanningError) as e:
+        p.plan((0.0, 0.0), (50.0, 0.0))
+    assert e.value.code == PlanningError.GOAL_OUTSIDE_MAP
+    closed = three_rooms()
+    closed.grid[:, 20] = 100  # close the door
+    p = FloorPlanPlanner(closed, PlannerConfig(robot_radius=0.1))
+    with pytest.raises(PlanningError) as e:
+        p.plan((0.0, 0.0), (2.0, 0.0))
+    assert e.value.code == PlanningError.NO_PATH
+
+
+@pytest.mark.parametrize("bad", [(math.nan, 0.0), (0.0, math.inf), "here", (1.0,)])
+def test_non_finite_or_malformed_points_are_invalid_input(bad):
+    p = FloorPlanPlanner(three_rooms())
+    with pytest.raises(PlanningError) as e:
+        p.plan(bad, (1.0, 0.0))
+    assert e.value.code == PlanningError.INVALID_INPUT
+
+
+def test_start_in_wall_snaps_and_start_outside_map_fails():
+    plan = three_rooms()
+    p = FloorPlanPlanner(plan, PlannerConfig(robot_radius=0.1, snap_distance=0.5))
+    r = p.plan(plan.cell_to_world([20, 30]), (4.5, 0.0))
+    assert r.start_snap > 0
+    with pytest.raises(PlanningError) as e:
+        p.plan((-30.0, 0.0), (4.5, 0.0))
+    assert e.value.code == PlanningError.START_OUTSIDE_MAP
+
+
+def test_goal_fields_are_cached_per_goal():
+    p = FloorPlanPlanner(three_rooms(), PlannerConfig(robot_radius=0.1, cache_goals=2))
+    p.plan((0.0, 0.0), (4.5, 0.0))
+    field = next(iter(p._fields.values()))
+    p.plan((0.3, 0.2), (4.5, 0.0))
+    assert len(p._fields) == 1 and next(iter(p._fields.values())) is field
+    p.plan((0.0, 0.0), (2.0, 0.0))
+    p.plan((0.0, 0.0), (2.5, 1.0))
+    assert len(p._fields) == 2
