@@ -139,8 +139,7 @@ class FloorPlanPlanner:
         if not self.floorplan.in_bounds(cell):
             raise PlanningError(PlanningError.START_OUTSIDE_MAP,
                                 f"start ({start_xy[0]:.2f}, {start_xy[1]:.2f}) is outside the map")
-        reachable = field != _UNREACHED
-        snapped = self._snap(cell, start_xy, reachable)
+        snapped = self._snap(cell, start_xy, field, reached=True)
         if snapped is not None:
             return snapped
         if self.traversable[cell[1], cell[0]] or self._snap(cell, start_xy, self.traversable) is not None:
@@ -151,16 +150,19 @@ class FloorPlanPlanner:
                             f"start ({start_xy[0]:.2f}, {start_xy[1]:.2f}) is in an obstacle and no free "
                             f"cell is within snap_distance {self.config.snap_distance} m")
 
-    def _snap(self, cell, xy, allowed: np.ndarray):
-        """Nearest allowed cell within snap_distance of xy -> ((col, row), metres moved), or None."""
+    def _snap(self, cell, xy, allowed: np.ndarray, reached: bool = False):
+        """Nearest allowed cell within snap_distance of xy -> ((col, row), metres moved), or None.
+
+        allowed: a boolean mask, or (reached=True) a distance field whose reached cells count."""
         c, r = int(cell[0]), int(cell[1])
-        if allowed[r, c]:
+        if (allowed[r, c] != _UNREACHED) if reached else allowed[r, c]:
             return (c, r), 0.0
         res = self.floorplan.resolution
         k = int(math.ceil(self.config.snap_distance / res)) + 1
         r0, r1 = max(0, r - k), min(allowed.shape[0], r + k + 1)
         c0, c1 = max(0, c - k), min(allowed.shape[1], c + k + 1)
-        rows, cols = np.nonzero(allowed[r0:r1, c0:c1])
+        window = allowed[r0:r1, c0:c1]
+        rows, cols = np.nonzero(window != _UNREACHED if reached else window)
         if len(rows) == 0:
             return None
         cand = np.stack([cols + c0, rows + r0], axis=1)
@@ -183,31 +185,39 @@ def _finite_point(xy, name):
 
 
 def exact_grid_cost(cost_cells: np.ndarray, start_cell, goal_cell, resolution: float) -> float:
-    """Reference optimum: textbook heapq Dijkstra with float weights (1, sqrt 2) x cell cost.
+    """Reference optimum: textbook heapq A* with float weights (1, sqrt 2) x cell cost and the
+    octile heuristic (admissible: every cell cost is >= 1), so the result is exact.
 
-    cost_cells: float (H, W), 0 = blocked. Cells are (col, row). Slow (pure Python): tests and
-    the benchmark use it to check FloorPlanPlanner, nothing else should.
+    cost_cells: float (H, W), 0 = blocked. Cells are (col, row). Pure Python and slow: the
+    tests and the benchmark use it to check FloorPlanPlanner, nothing else should.
     """
     import heapq
 
     h, w = cost_cells.shape
     sc, sr = start_cell
     gc, gr = goal_cell
-    dist = np.full((h, w), np.inf)
-    dist[sr, sc] = 0.0
-    heap = [(0.0, sr, sc)]
+    root2 = math.sqrt(2.0)
+
+    def octile(r, c):
+        dr, dc = abs(r - gr), abs(c - gc)
+        return (dr + dc) + (root2 - 2.0) * min(dr, dc)
+
+    dist = {(sr, sc): 0.0}
+    heap = [(octile(sr, sc), 0.0, sr, sc)]
     moves = [(dr, dc, math.hypot(dr, dc)) for dr in (-1, 0, 1) for dc in (-1, 0, 1) if dr or dc]
+    closed = set()
     while heap:
-        d, r, c = heapq.heappop(heap)
-        if d > dist[r, c]:
+        _, d, r, c = heapq.heappop(heap)
+        if (r, c) in closed:
             continue
+        closed.add((r, c))
         if r == gr and c == gc:
             return d * resolution
         for dr, dc, step in moves:
             nr, nc = r + dr, c + dc
             if 0 <= nr < h and 0 <= nc < w and cost_cells[nr, nc] > 0:
                 nd = d + step * cost_cells[nr, nc]
-                if nd < dist[nr, nc]:
-                    dist[nr, nc] = nd
-                    heapq.heappush(heap, (nd, nr, nc))
+                if nd < dist.get((nr, nc), math.inf):
+                    dist[(nr, nc)] = nd
+                    heapq.heappush(heap, (nd + octile(nr, nc), nd, nr, nc))
     return math.inf

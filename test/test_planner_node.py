@@ -1,0 +1,120 @@
+"""planner_node at the topic level: latched floor plan, goal validation, path and guidance."""
+import math
+
+import pytest
+from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
+from nav_msgs.msg import OccupancyGrid, Path
+from rclpy.qos import DurabilityPolicy, QoSProfile
+
+from glocdiff_msgs.msg import PathGuidance
+from glocdiff_msgs.srv import SetGoal
+from glocdiff_ros.core.floorplan import save_floorplan
+from glocdiff_ros.nodes.common import xyyaw_to_pose
+from worlds import three_rooms
+
+pytestmark = pytest.mark.ros
+LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+@pytest.fixture
+def planner(ros_graph, tmp_path):
+    yaml_path = save_floorplan(three_rooms(), tmp_path / "rooms.yaml")
+    ros_graph.start("planner_node", executable="planner_node",
+                    parameters={"yaml_filename": str(yaml_path), "robot_radius": 0.1, "publish_rate": 20.0})
+    return ros_graph
+
+
+def _call(g, req, timeout=10.0):
+    client = g.node.create_client(SetGoal, "/planner/set_goal")
+    assert client.wait_for_service(timeout_sec=timeout)
+    fut = client.call_async(req)
+    import threading
+    done = threading.Event()
+    fut.add_done_callback(lambda _: done.set())
+    assert done.wait(timeout)
+    return fut.result()
+
+
+def _goal(x, y):
+    req = SetGoal.Request()
+    req.goal.header.frame_id = "map"
+    req.goal.pose.position.x, req.goal.pose.position.y = x, y
+    return req
+
+
+def test_floorplan_is_latched_for_late_subscribers(planner):
+    grid = planner.wait_for_message(OccupancyGrid, "/floorplan", qos=LATCHED)
+    assert (grid.info.width, grid.info.height) == (60, 40)
+    assert grid.info.resolution == pytest.approx(0.1)
+    assert grid.info.origin.position.x == pytest.approx(-1.0)
+
+
+def test_goal_in_wall_beyond_snap_and_off_map_are_refused_with_codes(planner):
+    resp = _call(planner, _goal(50.0, 0.0))
+    assert not resp.accepted and resp.error_code == SetGoal.Response.GOAL_OUTSIDE_MAP
+    assert "outside the map" in resp.message
+    resp = _call(planner, _goal(4.0, 1.2))   # the middle of the solid block
+    assert not resp.accepted and resp.error_code == SetGoal.Response.GOAL_IN_OBSTACLE
+    assert "in an obstacle" in resp.message
+    resp = _call(planner, _goal(-0.95, -1.95))  # the outer wall's corner: 0.2 m from free space
+    assert resp.accepted and "moved" in resp.message
+
+
+def test_pose_and_goal_give_plan_and_guidance_ahead(planner):
+    pose_pub = planner.node.create_publisher(PoseWithCovarianceStamped, "/localization/pose", 10)
+    resp = _call(planner, _goal(4.5, 0.0))
+    assert resp.accepted, resp.message
+    guidance = []
+    planner.node.create_subscription(PathGuidance, "/glocdiff/path_guidance", guidance.append, 10)
+    plans = []
+    planner.node.create_subscription(Path, "/plan", plans.append, 10)
+    import time
+    deadline = time.monotonic() + 15
+    while not (guidance and plans) and time.monotonic() < deadline:
+        msg = PoseWithCovarianceStamped()
+        msg.header.frame_id = "map"
+        msg.header.stamp = planner.node.get_clock().now().to_msg()
+        msg.pose.pose = xyyaw_to_pose(0.0, 0.0, 0.0)
+        pose_pub.publish(msg)
+        time.sleep(0.05)
+    assert guidance and plans
+    g = guidance[-1]
+    assert len(g.points) == 32 and g.spacing == pytest.approx(0.045)
+    assert g.header.frame_id == "base_link"
+    assert g.points[0].x == pytest.approx(0.0, abs=1e-6)
+    assert g.points[-1].x > 1.0            # the door is ahead (+x), so guidance runs forward
+    assert g.path_length > 4.5
+    assert math.hypot(g.goal.x - 4.5, g.goal.y) < 1e-6
+    p = plans[-1]
+    assert p.header.frame_id == "map"
+    assert p.poses[-1].pose.position.x == pytest.approx(4.5)
+
+
+def test_goal_pose_topic_sets_the_goal_too(planner):
+    pub = planner.node.create_publisher(PoseStamped, "/goal_pose", 10)
+    pose_pub = planner.node.create_publisher(PoseWithCovarianceStamped, "/localization/pose", 10)
+    import time
+    got = []
+    planner.node.create_subscription(PathGuidance, "/glocdiff/path_guidance", got.append, 10)
+    deadline = time.monotonic() + 15
+    while not got and time.monotonic() < deadline:
+        goal = PoseStamped()
+        goal.header.frame_id = "map"
+        goal.pose = xyyaw_to_pose(2.0, 1.0, 0.0)
+        pub.publish(goal)
+        msg = PoseWithCovarianceStamped()
+        msg.header.stamp = planner.node.get_clock().now().to_msg()
+        msg.pose.pose = xyyaw_to_pose(0.0, 0.0, 0.0)
+        pose_pub.publish(msg)
+        time.sleep(0.1)
+    assert got and got[-1].path_length > 2.0
+
+
+def test_missing_or_bad_map_exits_with_a_clear_error(ros_graph, tmp_path):
+    proc = ros_graph.start("planner_node", executable="planner_node", wait=False,
+                           parameters={"yaml_filename": str(tmp_path / "absent.yaml")})
+    assert proc.wait(30) == 2
+    import time
+    time.sleep(0.2)
+    assert "map YAML not found" in ros_graph.output("planner_node")
+    assert "Traceback" not in ros_graph.output("planner_node")
