@@ -174,6 +174,35 @@ class FloorPlanPlanner:
         return (int(cand[i, 0]), int(cand[i, 1])), float(d[i])
 
 
+def segment_free(a, b, traversable: np.ndarray, floorplan: FloorPlan) -> bool:
+    """True when every cell under the segment a-b (sampled at half a cell) is traversable."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    n = max(2, int(np.ceil(np.linalg.norm(b - a) / (0.5 * floorplan.resolution))) + 1)
+    pts = a + np.linspace(0.0, 1.0, n)[:, None] * (b - a)
+    cells = floorplan.world_to_cell(pts)
+    inside = floorplan.in_bounds(cells)
+    if not inside.all():
+        return False
+    return bool(traversable[cells[:, 1], cells[:, 0]].all())
+
+
+def shortcut_path(path: np.ndarray, traversable: np.ndarray, floorplan: FloorPlan) -> np.ndarray:
+    """Greedy line-of-sight shortening: from each kept point, jump to the farthest later
+    point still visible. Turns an 8-connected path into a near any-angle one (used for the
+    true shortest length of an episode and for smooth expert paths)."""
+    path = np.asarray(path, dtype=float)
+    if len(path) < 3:
+        return path
+    out, i = [path[0]], 0
+    while i < len(path) - 1:
+        j = i + 1
+        while j + 1 < len(path) and segment_free(path[i], path[j + 1], traversable, floorplan):
+            j += 1
+        out.append(path[j])
+        i = j
+    return np.array(out)
+
+
 def _finite_point(xy, name):
     try:
         p = np.asarray(xy, dtype=float).reshape(-1)[:2]

@@ -21,10 +21,10 @@ class LayoutConfig:
     wall_thickness: float = 0.1  # m
     min_room: float = 2.5        # m, smallest room side
     max_room: float = 6.0        # m, rooms larger than this are always split
-    door_width: tuple = (0.9, 1.3)  # m, range; at least 0.8 m as the issue asks
-    corridor_width: float = 1.4  # m, width of corridors cut along long splits
-    corridor_prob: float = 0.3   # share of long splits that become corridors
-    extra_door_prob: float = 0.3 # chance of a second door in a wall (loops)
+    door_width: tuple = (0.9, 1.3)  # m, range; at least 0.8 m
+    corridor_width: float = 0.0  # m; > 0: a corridor along the long axis first (offices)
+    corridor_door_spacing: float = 4.0  # m between doors along a corridor wall
+    extra_door_prob: float = 0.3 # chance of a second door in a long wall (loops)
 
 
 @dataclasses.dataclass
@@ -69,10 +69,11 @@ def generate_layout(seed: int, config: LayoutConfig | None = None) -> Layout:
                 return True
         return False
 
-    def add_wall(axis, s, lo, hi):
+    def add_wall(axis, s, lo, hi, n_doors=None):
         """Wall at s from lo to hi with one or two doors; lo/hi are inner faces of the bounds."""
         length = hi - lo
-        n_doors = 2 if (length > 5.0 and rng.random() < cfg.extra_door_prob) else 1
+        if n_doors is None:
+            n_doors = 2 if (length > 5.0 and rng.random() < cfg.extra_door_prob) else 1
         spans = []
         for k in range(n_doors):
             dw = float(rng.uniform(*cfg.door_width))
@@ -118,7 +119,27 @@ def generate_layout(seed: int, config: LayoutConfig | None = None) -> Layout:
             split(x0, y0, x1, s - t / 2, depth + 1)
             split(x0, s + t / 2, x1, y1, depth + 1)
 
-    split(t, t, W - t, H - t)
+    if cfg.corridor_width > 0 and max(W, H) >= 8.0 and min(W, H) >= 2 * cfg.min_room + cfg.corridor_width + 3 * t:
+        # A corridor through the middle along the long axis; rooms on both sides open onto it.
+        horizontal = W >= H
+        long_lo, long_hi = t, (W if horizontal else H) - t
+        short = H if horizontal else W
+        mid = float(rng.uniform(0.4, 0.6)) * short
+        c_lo, c_hi = mid - cfg.corridor_width / 2, mid + cfg.corridor_width / 2
+        n = max(2, int((long_hi - long_lo) / cfg.corridor_door_spacing))
+        axis = "h" if horizontal else "v"
+        add_wall(axis, c_lo - t / 2, long_lo, long_hi, n_doors=n)
+        add_wall(axis, c_hi + t / 2, long_lo, long_hi, n_doors=n)
+        if horizontal:
+            rooms.append((t, c_lo, W - t, c_hi))
+            split(t, t, W - t, c_lo - t, 1)
+            split(t, c_hi + t, W - t, H - t, 1)
+        else:
+            rooms.append((c_lo, t, c_hi, H - t))
+            split(t, t, c_lo - t, H - t, 1)
+            split(c_hi + t, t, W - t, H - t, 1)
+    else:
+        split(t, t, W - t, H - t)
     door_rects = []
     for axis, s, lo, hi in doors:
         door_rects.append((s - t / 2, lo, s + t / 2, hi) if axis == "v" else (lo, s - t / 2, hi, s + t / 2))
