@@ -9,6 +9,7 @@ PACKAGE = "glocdiff_ros"
 EXECUTABLES = {
     "glocdiff": "glocdiff_ros.tools.cli:main",
     "planner_node": "glocdiff_ros.nodes.planner_node:main",
+    "sim_agv_node": "glocdiff_ros.nodes.sim_agv_node:main",
 }
 
 setup(

@@ -99,6 +99,49 @@ def msg_to_floorplan(msg: OccupancyGrid) -> FloorPlan:
     return FloorPlan(grid=grid, resolution=msg.info.resolution, origin=pose_to_xyyaw(msg.info.origin))
 
 
+_ENCODINGS = {"rgb8": (np.uint8, 3), "bgr8": (np.uint8, 3), "mono8": (np.uint8, 1), "32FC1": (np.float32, 1),
+              "16UC1": (np.uint16, 1)}
+
+
+def image_to_msg(array: np.ndarray, encoding: str, stamp: Time, frame_id: str):
+    """sensor_msgs/Image from an (H, W[, C]) array (cv_bridge is not on the registries)."""
+    from sensor_msgs.msg import Image
+
+    dtype, channels = _ENCODINGS[encoding]
+    a = np.ascontiguousarray(array, dtype=dtype)
+    msg = Image()
+    msg.header.stamp, msg.header.frame_id = stamp, frame_id
+    msg.height, msg.width = int(a.shape[0]), int(a.shape[1])
+    msg.encoding = encoding
+    msg.is_bigendian = 0
+    msg.step = int(a.shape[1] * channels * a.itemsize)
+    msg.data = a.tobytes()
+    return msg
+
+
+def msg_to_image(msg, expect_encoding=None) -> np.ndarray:
+    """(H, W[, C]) array of a sensor_msgs/Image; ValueError names what is wrong."""
+    if msg.encoding not in _ENCODINGS:
+        raise ValueError(f"unsupported image encoding '{msg.encoding}' (supported: {', '.join(_ENCODINGS)})")
+    if expect_encoding and msg.encoding not in (expect_encoding if isinstance(expect_encoding, (list, tuple))
+                                                else (expect_encoding,)):
+        raise ValueError(f"image encoding '{msg.encoding}', expected {expect_encoding}")
+    dtype, channels = _ENCODINGS[msg.encoding]
+    itemsize = np.dtype(dtype).itemsize
+    row = msg.width * channels * itemsize
+    if msg.step < row or len(msg.data) < msg.step * msg.height:
+        raise ValueError(f"image {msg.width}x{msg.height} {msg.encoding}: step {msg.step} and "
+                         f"{len(msg.data)} bytes do not hold it")
+    buf = np.frombuffer(bytes(msg.data), dtype=np.uint8).reshape(msg.height, msg.step)[:, :row]
+    a = buf.copy().view(dtype).reshape(msg.height, msg.width, channels) if channels > 1 else \
+        buf.copy().view(dtype).reshape(msg.height, msg.width)
+    if msg.is_bigendian and itemsize > 1:
+        a = a.byteswap()
+    if msg.encoding == "bgr8":
+        a = a[..., ::-1].copy()
+    return a
+
+
 # -- diagnostics --------------------------------------------------------------------------
 class Diagnostics:
     """A DiagnosticArray on /diagnostics once a second: level, message and key values."""

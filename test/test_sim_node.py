@@ -1,0 +1,112 @@
+"""sim_agv_node at the topic level: every topic at its rate in sim time, cmd_vel obeyed,
+stops when commands stop, collision events, episode reset."""
+import math
+import time
+
+import pytest
+from geometry_msgs.msg import Twist
+from nav_msgs.msg import Odometry
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import Image, LaserScan
+
+from glocdiff_msgs.msg import CollisionEvent
+from glocdiff_msgs.srv import LoadEpisode
+from glocdiff_ros.nodes.common import msg_to_image, pose_msg_xyyaw, stamp_to_sec
+from glocdiff_ros.sim.world import WorldConfig, generate_world
+
+pytestmark = pytest.mark.ros
+
+
+@pytest.fixture
+def sim(ros_graph, tmp_path):
+    world = generate_world(2, WorldConfig(size=(8.0, 10.0)))
+    folder = world.save(tmp_path / "world")
+    ros_graph.start("sim_agv_node", executable="sim_agv_node",
+                    parameters={"world_dir": str(folder), "real_time_factor": 2.0, "episode": 0})
+    ros_graph.world = world
+    return ros_graph
+
+
+def _span(msgs):
+    stamps = [stamp_to_sec(m.header.stamp) for m in msgs]
+    return stamps[-1] - stamps[0], len(stamps)
+
+
+def test_every_topic_is_published_at_its_rate_in_sim_time(sim):
+    topics = {"/camera/image_raw": (Image, 10.0), "/camera/depth/image_raw": (Image, 10.0),
+              "/scan": (LaserScan, 10.0), "/wheel/odom": (Odometry, 50.0), "/sim/ground_truth": (Odometry, 50.0)}
+    got = {t: sim.collect(typ, t) for t, (typ, _) in topics.items()}
+    clocks = sim.collect(Clock, "/clock")
+    deadline = time.monotonic() + 20
+    while time.monotonic() < deadline and min(len(v) for v in got.values()) < 25:
+        time.sleep(0.05)
+    for topic, (_, rate) in topics.items():
+        span, n = _span(got[topic])
+        assert n >= 25, topic
+        assert (n - 1) / span == pytest.approx(rate, rel=0.05), topic
+    assert len(clocks) > 10
+    rgb = msg_to_image(got["/camera/image_raw"][-1], "rgb8")
+    depth = msg_to_image(got["/camera/depth/image_raw"][-1], "32FC1")
+    assert rgb.shape == (96, 96, 3) and depth.shape == (96, 96)
+    scan = got["/scan"][-1]
+    assert len(scan.ranges) == 360 and scan.header.frame_id == "laser"
+
+
+def test_cmd_vel_is_obeyed_and_the_robot_stops_when_commands_stop(sim):
+    pub = sim.node.create_publisher(Twist, "/cmd_vel", 10)
+    truth = sim.collect(Odometry, "/sim/ground_truth")
+    while not truth:
+        time.sleep(0.05)
+    start = pose_msg_xyyaw(truth[-1])
+    cmd = Twist()
+    cmd.angular.z = 1.0    # turn in place: safe anywhere
+    t_end = time.monotonic() + 1.5
+    while time.monotonic() < t_end:
+        pub.publish(cmd)
+        time.sleep(0.02)
+    turning = truth[-1]
+    assert turning.twist.twist.angular.z == pytest.approx(1.0, abs=0.05)
+    yaw_change = math.remainder(pose_msg_xyyaw(turning)[2] - start[2], 2 * math.pi)
+    assert abs(yaw_change) > 0.5
+    assert math.dist(pose_msg_xyyaw(turning)[:2], start[:2]) < 1e-6
+    time.sleep(1.0)  # 2 s of sim time without commands: past cmd_timeout (0.5 s)
+    assert truth[-1].twist.twist.angular.z == 0.0
+    yaw_a = pose_msg_xyyaw(truth[-1])[2]
+    time.sleep(0.3)
+    assert pose_msg_xyyaw(truth[-1])[2] == pytest.approx(yaw_a)
+
+
+def test_load_episode_resets_pose_and_driving_into_a_wall_publishes_a_collision(sim):
+    client = sim.node.create_client(LoadEpisode, "/sim/load_episode")
+    assert client.wait_for_service(timeout_sec=10)
+    import threading
+    from glocdiff_ros.nodes.common import xyyaw_to_pose
+    # a start facing a wall of the outer frame, 0.6 m away (inner face at x = 0.1)
+    req = LoadEpisode.Request(episode=-1)
+    y = sim.world.episodes[0].start[1]
+    req.start = xyyaw_to_pose(0.7, y, math.pi)
+    fut = client.call_async(req)
+    done = threading.Event()
+    fut.add_done_callback(lambda _: done.set())
+    assert done.wait(10)
+    resp = fut.result()
+    assert resp.success, resp.message
+    assert resp.floorplan_yaml.endswith("floorplan.yaml")
+    events = sim.collect(CollisionEvent, "/sim/collision")
+    pub = sim.node.create_publisher(Twist, "/cmd_vel", 10)
+    cmd = Twist()
+    cmd.linear.x = 0.4
+    deadline = time.monotonic() + 10
+    while not events and time.monotonic() < deadline:
+        pub.publish(cmd)
+        time.sleep(0.02)
+    assert events and events[0].count == 1
+    assert pose_msg_xyyaw(events[0].pose)[0] >= 0.1 + 0.18 - 1e-6
+
+
+def test_bad_world_dir_exits_with_a_clear_error(ros_graph, tmp_path):
+    proc = ros_graph.start("sim_agv_node", executable="sim_agv_node", wait=False,
+                           parameters={"world_dir": str(tmp_path)})
+    assert proc.wait(30) == 2
+    time.sleep(0.2)
+    assert "not a world folder" in ros_graph.output("sim_agv_node")
