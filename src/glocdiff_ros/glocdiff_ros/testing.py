@@ -13,6 +13,7 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import QoSProfile
 
+from glocdiff_ros.nodes.common import BackgroundSpinner
 from glocdiff_ros.tools.bringup import DomainLease, NodeSpec, ProcessGraph, child_env, node_argv
 
 
@@ -27,17 +28,7 @@ class RosTestGraph:
         self.node = rclpy.create_node("glocdiff_test_probe", context=self.context)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
-        self._spin = threading.Thread(target=self._spin_forever, daemon=True)
-        self._spin.start()
-
-    def _spin_forever(self):
-        while self.context.ok():
-            try:
-                self.executor.spin_once(timeout_sec=0.05)
-            except Exception:  # noqa: BLE001 - shutdown races end the loop
-                if not self.context.ok():
-                    return
-                raise
+        self._spinner = BackgroundSpinner(self.executor)
 
     # -- processes -------------------------------------------------------------------------
     def start(self, name: str, executable: str | None = None, command: list | None = None,
@@ -99,13 +90,10 @@ class RosTestGraph:
     def close(self):
         self.graph.stop_all()
         left = self.graph.running()
-        try:
-            self.executor.shutdown(timeout_sec=1.0)
-        except Exception:  # noqa: BLE001
-            pass
+        self._spinner.stop()
+        self.executor.shutdown(timeout_sec=1.0)
         self.node.destroy_node()
         rclpy.try_shutdown(context=self.context)
-        self._spin.join(timeout=2.0)
         self.lease.release()
         if left:
             raise RuntimeError(f"processes still running after close: {left}")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import signal
 import sys
 import traceback
 
@@ -13,8 +14,9 @@ from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Point, Pose, PoseStamped, PoseWithCovarianceStamped, Quaternion
 from nav_msgs.msg import OccupancyGrid
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 
 from glocdiff_ros.core.errors import GlocDiffError
 from glocdiff_ros.core.floorplan import FloorPlan
@@ -44,8 +46,8 @@ def stamp_to_sec(stamp: Time) -> float:
 
 
 def sec_to_stamp(t: float) -> Time:
-    sec = math.floor(t)
-    return Time(sec=int(sec), nanosec=int(round((t - sec) * 1e9)) % 1_000_000_000)
+    sec, nanosec = divmod(int(round(t * 1e9)), 1_000_000_000)
+    return Time(sec=int(sec), nanosec=int(nanosec))
 
 
 def pose_to_xyyaw(pose: Pose) -> tuple[float, float, float]:
@@ -168,16 +170,51 @@ class Diagnostics:
         self._pub.publish(msg)
 
 
+class BackgroundSpinner:
+    """Spin an executor in a thread; stop() joins it before anything is shut down (a context
+    shut down under a spinning executor aborts the process)."""
+
+    def __init__(self, executor):
+        import threading
+
+        self.executor = executor
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+
+    def _run(self):
+        while not self._stop.is_set():
+            self.executor.spin_once(timeout_sec=0.05)
+
+    def stop(self):
+        self._stop.set()
+        self._thread.join(timeout=5.0)
+
+
 # -- process ------------------------------------------------------------------------------
-def run_node(node_factory, args=None, threads: int = 2) -> int:
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
+def run_node(node_factory, args=None, threads: int = 1) -> int:
     """Create the node and spin it. Returns 0 on Ctrl-C / SIGTERM; bad configuration
-    (GlocDiffError) is one logged line and exit 2, anything else a traceback and exit 1."""
-    rclpy.init(args=args if args is not None else sys.argv)
-    node = None
+    (GlocDiffError) is one logged line and exit 2, anything else a traceback and exit 1.
+
+    rclpy's own signal handler would invalidate the context while executor threads still
+    run callbacks (publish errors, sometimes an abort); we turn SIGINT and SIGTERM into
+    KeyboardInterrupt instead and shut down in order: executor, node, context.
+
+    threads=1 (the default) spins a SingleThreadedExecutor: rclpy 7.1's MultiThreadedExecutor
+    busy-waits on ready entities (100% of a core with /clock at 100 Hz, measured here), so
+    nodes keep slow work off the executor in threads of their own instead."""
+    signal.signal(signal.SIGTERM, _interrupt)
+    signal.signal(signal.SIGINT, _interrupt)
+    rclpy.init(args=args if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
+    node = executor = None
     code = 0
     try:
         node = node_factory()
-        executor = MultiThreadedExecutor(num_threads=threads)
+        executor = SingleThreadedExecutor() if threads <= 1 else MultiThreadedExecutor(num_threads=threads)
         executor.add_node(node)
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
@@ -189,11 +226,12 @@ def run_node(node_factory, args=None, threads: int = 2) -> int:
         traceback.print_exc()
         code = 1
     finally:
-        if node is not None:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)   # a second Ctrl-C must not cut the shutdown short
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        for step in (lambda: executor and executor.shutdown(timeout_sec=2.0),
+                     lambda: node and node.destroy_node(), rclpy.try_shutdown):
             try:
-                node.destroy_node()
-            except Exception:  # noqa: BLE001
+                step()
+            except Exception:  # noqa: BLE001 - shutting down; nothing left to save
                 pass
-        if rclpy.ok():
-            rclpy.try_shutdown()
     return code

@@ -57,7 +57,7 @@ class SimAgvNode(Node):
         self.cmd_timeout = float(p("cmd_timeout", 0.5).value)
         self.use_twist_stamped = bool(p("use_twist_stamped", False).value)
         rates = {k: float(p(f"{k}_rate", d).value) for k, d in
-                 (("camera", 10.0), ("scan", 10.0), ("odom", 50.0), ("clock", 100.0))}
+                 (("camera", 10.0), ("scan", 10.0), ("odom", 50.0), ("clock", 50.0))}
         self.publish_depth = bool(p("publish_depth", True).value)
         self.sim_config = declare_config(self, SimConfig)
 

@@ -30,10 +30,18 @@ def _parse_value(text: str):
 def _bench(args) -> int:
     if args.what == "planner":
         from glocdiff_ros.tools.bench_planner import main as bench_main
+    elif args.what == "sim":
+        from glocdiff_ros.tools.bench_sim import main as bench_main
     else:
         print(f"glocdiff bench: unknown benchmark {args.what!r}", file=sys.stderr)
         return 2
     return bench_main(args.rest)
+
+
+def _world(args) -> int:
+    from glocdiff_ros.tools.world_cli import main as world_main
+
+    return world_main(args.rest)
 
 
 def _demo(args) -> int:
@@ -52,8 +60,11 @@ def build_parser() -> argparse.ArgumentParser:
     d = sub.add_parser("demo", help="the main job: run the graph on a generated apartment and report")
     d.add_argument("rest", nargs=argparse.REMAINDER)
     d.set_defaults(func=_demo)
+    w = sub.add_parser("world", help="generate worlds (procedural or from a Nav2 map) and draw them")
+    w.add_argument("rest", nargs=argparse.REMAINDER)
+    w.set_defaults(func=_world)
     be = sub.add_parser("bench", help="benchmarks that print their figures (last line: JSON)")
-    be.add_argument("what", choices=["planner"])
+    be.add_argument("what", choices=["planner", "sim"])
     be.add_argument("rest", nargs=argparse.REMAINDER)
     be.set_defaults(func=_bench)
     return p
@@ -62,7 +73,14 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     from glocdiff_ros.core.errors import GlocDiffError
 
-    args = build_parser().parse_args(argv)
+    argv = list(sys.argv[1:] if argv is None else argv)
+    parser = build_parser()
+    if argv and argv[0] in ("demo", "world", "bench"):
+        # these hand their own arguments to their own parsers (options included)
+        args, rest = parser.parse_known_args(argv[:2] if argv[0] == "bench" else argv[:1])
+        args.rest = argv[2:] if argv[0] == "bench" else argv[1:]
+    else:
+        args = parser.parse_args(argv)
     try:
         return int(args.func(args) or 0)
     except GlocDiffError as e:

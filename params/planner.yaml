@@ -1,0 +1,20 @@
+# planner_node: A* on the floor plan -> /plan and /glocdiff/path_guidance.
+planner_node:
+  ros__parameters:
+    yaml_filename: ""        # the floor plan, Nav2 map_server format
+    frame_id: map
+    robot_frame: base_link
+    publish_rate: 10.0       # Hz
+    pose_timeout: 1.0        # s; an older /localization/pose is not planned from
+    # PlannerConfig
+    robot_radius: 0.18
+    wall_cost: 0.5
+    wall_cost_distance: 0.1
+    snap_distance: 0.5
+    lethal_threshold: 65
+    unknown_is_obstacle: true
+    cache_goals: 4
+    # GuidanceConfig
+    guidance.horizon: 32
+    guidance.spacing: 0.045
+    guidance.smooth_window: 5

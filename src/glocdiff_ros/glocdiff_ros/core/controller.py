@@ -1,0 +1,80 @@
+"""PD waypoint tracker: the last stage of the paper's pipeline, waypoints -> cmd_vel.
+
+Track a look-ahead point on the waypoint set (agent frame): the angular command is PD on its
+bearing, the linear command is P on its distance, slowed by the bearing so the robot turns
+before it drives, and both are limited in velocity and acceleration.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+
+@dataclasses.dataclass
+class ControllerConfig:
+    lookahead: float = 0.35          # m along the waypoints
+    kp_linear: float = 1.2           # 1/s on the look-ahead distance
+    kp_angular: float = 2.5          # 1/s on the bearing
+    kd_angular: float = 0.15         # s, damping on the bearing rate
+    max_linear: float = 0.5          # m/s
+    max_angular: float = 1.5         # rad/s
+    max_linear_accel: float = 1.0    # m/s^2
+    max_angular_accel: float = 4.0   # rad/s^2
+    rotate_in_place_angle: float = 1.0  # rad; beyond this bearing only turn
+    goal_tolerance: float = 0.1      # m; waypoints ending closer than this: stop
+
+
+class PDController:
+    def __init__(self, config: ControllerConfig | None = None):
+        self.config = config or ControllerConfig()
+        self.reset()
+
+    def reset(self):
+        self.v = self.w = 0.0
+        self._last_bearing = None
+
+    @staticmethod
+    def lookahead_point(waypoints: np.ndarray, distance: float) -> np.ndarray:
+        """The point `distance` metres along the polyline origin -> waypoints (or its end)."""
+        pts = np.vstack([[0.0, 0.0], np.asarray(waypoints, dtype=float).reshape(-1, 2)])
+        seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+        s = np.concatenate([[0.0], np.cumsum(seg)])
+        if s[-1] <= distance:
+            return pts[-1]
+        k = int(np.searchsorted(s, distance)) - 1
+        t = (distance - s[k]) / max(seg[k], 1e-12)
+        return pts[k] + t * (pts[k + 1] - pts[k])
+
+    def command(self, waypoints: np.ndarray, dt: float) -> tuple[float, float]:
+        """(v, w) towards waypoints given in the current base frame."""
+        cfg = self.config
+        wp = np.asarray(waypoints, dtype=float).reshape(-1, 2)
+        if len(wp) == 0 or not np.isfinite(wp).all():
+            return self._limit(0.0, 0.0, dt)
+        target = self.lookahead_point(wp, cfg.lookahead)
+        dist = float(np.hypot(*target))
+        if float(np.hypot(*wp[-1])) < cfg.goal_tolerance or dist < 1e-3:
+            self._last_bearing = None
+            return self._limit(0.0, 0.0, dt)
+        bearing = math.atan2(target[1], target[0])
+        rate = 0.0 if self._last_bearing is None or dt <= 0 else (bearing - self._last_bearing) / dt
+        self._last_bearing = bearing
+        w = cfg.kp_angular * bearing + cfg.kd_angular * rate
+        if abs(bearing) > cfg.rotate_in_place_angle:
+            v = 0.0
+        else:
+            v = cfg.kp_linear * dist * max(0.0, math.cos(bearing)) ** 2
+        return self._limit(v, w, dt)
+
+    def _limit(self, v: float, w: float, dt: float) -> tuple[float, float]:
+        cfg = self.config
+        v = float(np.clip(v, -cfg.max_linear, cfg.max_linear))
+        w = float(np.clip(w, -cfg.max_angular, cfg.max_angular))
+        if dt > 0:
+            dv, dw = cfg.max_linear_accel * dt, cfg.max_angular_accel * dt
+            v = self.v + float(np.clip(v - self.v, -dv, dv))
+            w = self.w + float(np.clip(w - self.w, -dw, dw))
+        self.v, self.w = v, w
+        return v, w

@@ -1,0 +1,51 @@
+"""`glocdiff world generate|from-map|show`: make worlds and look at them."""
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+
+def main(argv=None) -> int:
+    from glocdiff_ros.sim.topdown import draw_world
+    from glocdiff_ros.sim.world import World, WorldConfig, generate_world, world_from_map
+
+    ap = argparse.ArgumentParser(prog="glocdiff world", description=__doc__)
+    sub = ap.add_subparsers(dest="verb", required=True)
+    g = sub.add_parser("generate", help="a procedural world (floor plan, furniture, episodes) into a folder")
+    g.add_argument("out", help="output folder")
+    g.add_argument("--seed", type=int, default=1)
+    g.add_argument("--style", choices=["apartment", "office"], default="apartment")
+    g.add_argument("--size", type=float, nargs=2, default=(8.0, 25.0), metavar=("MIN", "MAX"),
+                   help="range of the outer sides, m")
+    g.add_argument("--episodes", type=int, default=10)
+    m = sub.add_parser("from-map", help="a world from any Nav2 map YAML, with seeded furniture")
+    m.add_argument("map_yaml")
+    m.add_argument("out")
+    m.add_argument("--furniture-seed", type=int, default=None, help="omit for no furniture")
+    m.add_argument("--episodes", type=int, default=10)
+    s = sub.add_parser("show", help="top-down PNG of a world folder and one episode")
+    s.add_argument("world", help="world folder")
+    s.add_argument("--episode", type=int, default=0)
+    s.add_argument("-o", "--output", default=None, help="PNG path (default: <world>/world.png)")
+    s.add_argument("--scale", type=int, default=4, help="pixels per floor-plan cell")
+    args = ap.parse_args(argv)
+
+    if args.verb == "generate":
+        world = generate_world(args.seed, WorldConfig(style=args.style, size=tuple(args.size), episodes=args.episodes))
+        folder = world.save(args.out)
+    elif args.verb == "from-map":
+        world = world_from_map(args.map_yaml, args.furniture_seed, WorldConfig(episodes=args.episodes))
+        folder = world.save(args.out)
+    else:
+        world = World.load(args.world)
+        if world.episodes and not 0 <= args.episode < len(world.episodes):
+            ap.error(f"--episode {args.episode}: the world has {len(world.episodes)} episodes")
+        out = Path(args.output or Path(args.world) / "world.png")
+        draw_world(world, args.episode if world.episodes else None, args.scale).save(out)
+        print(f"wrote {out}")
+        return 0
+    blocked = sum(e.blocked for e in world.episodes)
+    print(f"wrote {folder}: {world.floorplan.size_m[0]:.1f} x {world.floorplan.size_m[1]:.1f} m, "
+          f"{len(world.walls)} walls, {len(world.furniture)} furniture, {len(world.episodes)} episodes "
+          f"({blocked} with the floor-plan path blocked)")
+    return 0
