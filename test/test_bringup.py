@@ -109,11 +109,12 @@ def test_params_and_inline_parameters_become_ros_args(tmp_path):
     (tmp_path / "p.yaml").write_text("planner_node:\n  ros__parameters:\n    publish_rate: 5.0\n")
     g = tmp_path / "graph.yaml"
     g.write_text(yaml.safe_dump({"use_sim_time": True, "nodes": [
-        {"name": "planner", "executable": "planner_node", "params": ["p.yaml"],
+        {"name": "planner_node", "executable": "planner_node", "params": ["p.yaml"],
          "parameters": {"yaml_filename": "/x/map.yaml", "robot_radius": 0.2}}]}))
-    (spec,) = load_graph(g, overrides={"planner": {"publish_rate": 2.0}})
+    (spec,) = load_graph(g, overrides={"planner_node": {"publish_rate": 2.0}})
     assert spec.argv[0].endswith("lib/glocdiff_ros/planner_node")
     args = spec.argv[spec.argv.index("--ros-args") + 1:]
     assert ["--params-file", str(tmp_path / "p.yaml")] == args[:2]
     assert "yaml_filename:=/x/map.yaml" in args and "robot_radius:=0.2" in args
     assert "publish_rate:=2.0" in args and "use_sim_time:=true" in args
+    assert "__node:=planner_node" in args

@@ -24,7 +24,7 @@
   <exec_depend>python3-opencv</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <!-- Not in rosdep: installed with pip from requirements.txt (torch, mujoco, kiss-icp, mcap, tcod). -->
-  <exec_depend condition="$ROS_PYTHON_VERSION == 3">python3-tqdm</exec_depend>
+  <exec_depend>python3-tqdm</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -8,7 +8,7 @@ SIGTERM, then SIGKILL). Tests start their graphs through the same ProcessGraph.
 Graph file:
     use_sim_time: true            # optional, passed to every node
     nodes:
-      - name: planner             # log prefix; also the ROS node name
+      - name: planner_node        # log prefix and the ROS node name (params files key on it)
         executable: planner_node  # found as <prefix>/lib/glocdiff_ros/<exe>, like ros2 run
         params: [planner.yaml]    # relative to the graph file
         parameters: {publish_rate: 5.0}   # inline overrides
@@ -76,13 +76,13 @@ def node_argv(entry: dict, base: Path, use_sim_time=None, where: str = "") -> li
         raise GraphError(f"{where}: needs 'executable' or 'command'")
     argv += [str(a) for a in entry.get("args", [])]
     ros_args = []
-    if "executable" in entry:
-        ros_args += ["-r", f"__node:={entry['name']}"] if entry.get("rename", False) else []
     for p in entry.get("params", []) or []:
         path = Path(p) if os.path.isabs(p) else base / p
         if not path.is_file():
             raise GraphError(f"{where}: params file not found: {path}")
         ros_args += ["--params-file", str(path)]
+    if "executable" in entry:  # the entry's name is the node's name, as launch_ros does it
+        ros_args += ["-r", f"__node:={entry['name']}"]
     params = dict(entry.get("parameters", {}) or {})
     if use_sim_time is not None and "use_sim_time" not in params:
         params["use_sim_time"] = bool(use_sim_time)
@@ -95,8 +95,10 @@ def node_argv(entry: dict, base: Path, use_sim_time=None, where: str = "") -> li
     return argv
 
 
-def load_graph(path, overrides: dict | None = None) -> list[NodeSpec]:
-    """Parse a graph file into NodeSpecs. overrides: {node_name: {param: value}}."""
+def graph_nodes(path, overrides: dict | None = None) -> tuple[list[dict], dict]:
+    """The graph file's node entries, checked, with params paths made absolute, overrides
+    ({node_name: {param: value}}) merged and use_sim_time applied. Shared by the supervisor
+    and the ROS 2 launch file. Returns (entries, graph-level document)."""
     path = Path(path)
     if not path.is_file():
         raise GraphError(f"{path}: graph file not found")
@@ -107,20 +109,40 @@ def load_graph(path, overrides: dict | None = None) -> list[NodeSpec]:
     entries = doc.get("nodes")
     if not isinstance(entries, list) or not entries:
         raise GraphError(f"{path}: needs a non-empty 'nodes' list")
-    specs, names = [], set()
+    out, names = [], set()
     for i, entry in enumerate(entries):
         where = f"{path}: nodes[{i}]"
         if not isinstance(entry, dict) or "name" not in entry:
             raise GraphError(f"{where}: each node needs a 'name'")
         if entry["name"] in names:
             raise GraphError(f"{where}: duplicate node name '{entry['name']}'")
+        if "executable" not in entry and "command" not in entry:
+            raise GraphError(f"{where}: needs 'executable' or 'command'")
         names.add(entry["name"])
         entry = dict(entry)
+        params = []
+        for p in entry.get("params", []) or []:
+            full = Path(p) if os.path.isabs(p) else path.parent / p
+            if not full.is_file():
+                raise GraphError(f"{where}: params file not found: {full}")
+            params.append(str(full))
+        entry["params"] = params
+        inline = dict(entry.get("parameters", {}) or {})
         if overrides and entry["name"] in overrides:
-            entry["parameters"] = {**(entry.get("parameters") or {}), **overrides[entry["name"]]}
-        specs.append(NodeSpec(entry["name"], node_argv(entry, path.parent, doc.get("use_sim_time"), where),
-                              bool(entry.get("exit_on_done", False))))
-    return specs
+            inline.update(overrides[entry["name"]])
+        if doc.get("use_sim_time") is not None and "use_sim_time" not in inline:
+            inline["use_sim_time"] = bool(doc["use_sim_time"])
+        entry["parameters"] = inline
+        entry["where"] = where
+        out.append(entry)
+    return out, doc
+
+
+def load_graph(path, overrides: dict | None = None) -> list[NodeSpec]:
+    """Parse a graph file into NodeSpecs (command lines)."""
+    entries, _ = graph_nodes(path, overrides)
+    return [NodeSpec(e["name"], node_argv(e, Path(path).parent, None, e["where"]), bool(e.get("exit_on_done", False)))
+            for e in entries]
 
 
 def child_env(domain_id: int | None = None, extra: dict | None = None) -> dict:
