@@ -1,8 +1,10 @@
 # Source this file (bash): `source env.sh`. It activates .venv, sources the colcon
 # workspace and keeps DDS on loopback. Run `make setup` first (make demo / make test do).
 _gd_root="$(cd "$(dirname "${BASH_SOURCE[0]:-$0}")" && pwd)"
+case $- in *u*) _gd_nounset=1; set +u ;; *) _gd_nounset= ;; esac  # colcon's setup.bash reads unset variables
 if [ ! -f "$_gd_root/.venv/bin/activate" ] || [ ! -f "$_gd_root/install/setup.bash" ]; then
   echo "env.sh: no environment yet; run 'make setup' in $_gd_root first" >&2
+  [ -n "$_gd_nounset" ] && set -u
   return 1 2>/dev/null || exit 1
 fi
 # shellcheck disable=SC1091
@@ -25,4 +27,5 @@ export MUJOCO_GL="${MUJOCO_GL:-egl}"
 export GLOCDIFF_ROOT="$_gd_root"
 glocdiff() { python -m glocdiff_ros "$@"; }
 export -f glocdiff 2>/dev/null || true
-unset _gd_site _gd_libs _d
+[ -n "$_gd_nounset" ] && set -u
+unset _gd_site _gd_libs _d _gd_nounset
