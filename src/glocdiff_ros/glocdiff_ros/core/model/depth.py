@@ -1,0 +1,70 @@
+"""Depth module: a small encoder-decoder pre-trained on simulator RGB -> depth.
+
+It stands in for Marigold (whose weights cannot be fetched here). The encoder's latent is
+the per-frame depth feature d_t of the paper; the decoder exists to make that latent carry
+depth (it is trained to reconstruct the depth image from the latent alone) and to give the
+policy a depth estimate for choosing among samples by clearance. Frozen during policy
+training. in_channels=1 makes the same network a depth autoencoder: the RGB-D mode.
+
+Stronger depth models plug in through the same interface (see MODEL_CARD.md):
+    feature_dim: int
+    encode(rgb (B, 3, H, W) float in [0, 1]) -> (B, feature_dim)
+    predict_depth(rgb) -> (B, 1, H, W) metres
+"""
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+MIN_DEPTH, MAX_DEPTH = 0.1, 10.0
+
+
+def _block(cin, cout):
+    return nn.Sequential(nn.Conv2d(cin, cout, 3, stride=2, padding=1), nn.GroupNorm(8, cout), nn.SiLU(),
+                         nn.Conv2d(cout, cout, 3, padding=1), nn.GroupNorm(8, cout), nn.SiLU())
+
+
+def _up(cin, cout):
+    return nn.Sequential(nn.Upsample(scale_factor=2, mode="bilinear", align_corners=False),
+                         nn.Conv2d(cin, cout, 3, padding=1), nn.GroupNorm(8, cout), nn.SiLU())
+
+
+class DepthNet(nn.Module):
+    """(B, C, 96, 96) -> latent (B, feature_dim) -> depth (B, 1, 96, 96) metres."""
+
+    def __init__(self, in_channels: int = 3, feature_dim: int = 256, width: int = 32, image_size: int = 96):
+        super().__init__()
+        self.in_channels, self.feature_dim, self.image_size = in_channels, feature_dim, image_size
+        w = width
+        self.encoder = nn.Sequential(_block(in_channels, w), _block(w, 2 * w), _block(2 * w, 3 * w),
+                                     _block(3 * w, 4 * w))           # 96 -> 48 -> 24 -> 12 -> 6
+        self.grid = image_size // 16
+        self.to_latent = nn.Linear(4 * w * self.grid * self.grid, feature_dim)
+        self.from_latent = nn.Linear(feature_dim, 4 * w * self.grid * self.grid)
+        self.decoder = nn.Sequential(_up(4 * w, 3 * w), _up(3 * w, 2 * w), _up(2 * w, w), _up(w, w),
+                                     nn.Conv2d(w, 1, 3, padding=1))  # 6 -> 96
+        self.width = w
+
+    def _prep(self, x):
+        if self.in_channels == 1:  # depth input (metres) -> normalised log depth
+            x = torch.log(x.clamp(MIN_DEPTH, MAX_DEPTH))
+            return (x - 0.5) / 1.0
+        return x * 2.0 - 1.0
+
+    def encode(self, x: torch.Tensor) -> torch.Tensor:
+        """x: (B, C, H, W); RGB in [0, 1] or depth in metres. -> (B, feature_dim)."""
+        h = self.encoder(self._prep(x))
+        return torch.tanh(self.to_latent(h.flatten(1)))
+
+    def decode_log_depth(self, z: torch.Tensor) -> torch.Tensor:
+        """(B, feature_dim) -> (B, 1, H, W) log depth."""
+        h = self.from_latent(z).view(-1, 4 * self.width, self.grid, self.grid)
+        return self.decoder(h)
+
+    def predict_depth(self, x: torch.Tensor) -> torch.Tensor:
+        return torch.exp(self.decode_log_depth(self.encode(x))).clamp(MIN_DEPTH, MAX_DEPTH)
+
+    def loss(self, x: torch.Tensor, depth: torch.Tensor) -> torch.Tensor:
+        """L1 on log depth over valid pixels. depth: (B, 1, H, W) metres (inf = too far)."""
+        target = torch.log(torch.nan_to_num(depth, posinf=MAX_DEPTH).clamp(MIN_DEPTH, MAX_DEPTH))
+        return (self.decode_log_depth(self.encode(x)) - target).abs().mean()

@@ -1,0 +1,112 @@
+"""Conditional 1-D U-Net noise predictor eps(A_k, k, C_l, C_g) of the paper (Fig. 3).
+
+Global condition C_l and the timestep embedding modulate every residual block (FiLM). The
+path guidance C_g (B, T, 2) and the timestep go through two residual blocks, giving f2
+(added after the first residual block of the first down module) and f1 (added after the
+first residual block of the final up module, pooled to its length). diffusion_policy's
+ConditionalUnet1D never adds its second local feature (`idx == len(up_modules)` cannot
+hold); here both injections fire, as the paper describes.
+"""
+from __future__ import annotations
+
+import math
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+
+class SinusoidalPosEmb(nn.Module):
+    def __init__(self, dim: int):
+        super().__init__()
+        self.dim = dim
+
+    def forward(self, k: torch.Tensor) -> torch.Tensor:
+        """(B,) -> (B, dim)"""
+        half = self.dim // 2
+        freq = torch.exp(torch.arange(half, device=k.device) * -(math.log(10000.0) / (half - 1)))
+        arg = k.float()[:, None] * freq[None]
+        return torch.cat([arg.sin(), arg.cos()], dim=-1)
+
+
+class Conv1dBlock(nn.Module):
+    def __init__(self, cin, cout, kernel=5, groups=8):
+        super().__init__()
+        self.block = nn.Sequential(nn.Conv1d(cin, cout, kernel, padding=kernel // 2), nn.GroupNorm(groups, cout),
+                                   nn.Mish())
+
+    def forward(self, x):
+        return self.block(x)
+
+
+class ConditionalResidualBlock1D(nn.Module):
+    """(B, cin, T), cond (B, cond_dim) -> (B, cout, T); FiLM: scale and bias from cond."""
+
+    def __init__(self, cin, cout, cond_dim, kernel=5, groups=8):
+        super().__init__()
+        self.blocks = nn.ModuleList([Conv1dBlock(cin, cout, kernel, groups), Conv1dBlock(cout, cout, kernel, groups)])
+        self.cond = nn.Sequential(nn.Mish(), nn.Linear(cond_dim, 2 * cout))
+        self.residual = nn.Conv1d(cin, cout, 1) if cin != cout else nn.Identity()
+        self.cout = cout
+
+    def forward(self, x, cond):
+        out = self.blocks[0](x)
+        scale, bias = self.cond(cond).unsqueeze(-1).chunk(2, dim=1)
+        out = self.blocks[1](scale * out + bias)
+        return out + self.residual(x)
+
+
+class ConditionalUnet1D(nn.Module):
+    def __init__(self, input_dim: int = 2, global_cond_dim: int = 256, local_cond_dim: int = 2,
+                 down_dims=(64, 128, 256), step_embed_dim: int = 128, kernel: int = 5, groups: int = 8):
+        super().__init__()
+        self.step_emb = nn.Sequential(SinusoidalPosEmb(step_embed_dim), nn.Linear(step_embed_dim, 4 * step_embed_dim),
+                                      nn.Mish(), nn.Linear(4 * step_embed_dim, step_embed_dim))
+        cond_dim = step_embed_dim + global_cond_dim
+        d = list(down_dims)
+        self.local_encoder = nn.ModuleList([ConditionalResidualBlock1D(local_cond_dim, d[0], cond_dim, kernel, groups),
+                                            ConditionalResidualBlock1D(local_cond_dim, d[0], cond_dim, kernel, groups)])
+        dims = [input_dim] + d
+        self.down = nn.ModuleList()
+        for i, (cin, cout) in enumerate(zip(dims[:-1], dims[1:])):
+            last = i == len(d) - 1
+            self.down.append(nn.ModuleList([
+                ConditionalResidualBlock1D(cin, cout, cond_dim, kernel, groups),
+                ConditionalResidualBlock1D(cout, cout, cond_dim, kernel, groups),
+                nn.Conv1d(cout, cout, 3, stride=2, padding=1) if not last else nn.Identity()]))
+        self.mid = nn.ModuleList([ConditionalResidualBlock1D(d[-1], d[-1], cond_dim, kernel, groups),
+                                  ConditionalResidualBlock1D(d[-1], d[-1], cond_dim, kernel, groups)])
+        self.up = nn.ModuleList()
+        for cin, cout in reversed(list(zip(d[:-1], d[1:]))):   # (d1, d2), (d0, d1)
+            self.up.append(nn.ModuleList([
+                ConditionalResidualBlock1D(2 * cout, cin, cond_dim, kernel, groups),
+                ConditionalResidualBlock1D(cin, cin, cond_dim, kernel, groups),
+                nn.ConvTranspose1d(cin, cin, 4, stride=2, padding=1)]))
+        self.final = nn.Sequential(Conv1dBlock(d[0], d[0], kernel, groups), nn.Conv1d(d[0], input_dim, 1))
+
+    def forward(self, sample, timestep, global_cond, local_cond):
+        """sample (B, T, input_dim), timestep (B,) int, global_cond (B, G), local_cond (B, T, L)
+        -> predicted noise (B, T, input_dim)."""
+        x = sample.transpose(1, 2)                                  # (B, C, T)
+        cond = torch.cat([self.step_emb(timestep), global_cond], dim=-1)
+        loc = local_cond.transpose(1, 2)
+        f2 = self.local_encoder[0](loc, cond)                       # (B, d0, T)
+        f1 = self.local_encoder[1](loc, cond)
+        skips = []
+        for i, (res1, res2, downsample) in enumerate(self.down):
+            x = res1(x, cond)
+            if i == 0:
+                x = x + f2
+            x = res2(x, cond)
+            skips.append(x)
+            x = downsample(x)
+        for res in self.mid:
+            x = res(x, cond)
+        for i, (res1, res2, upsample) in enumerate(self.up):
+            x = torch.cat([x, skips.pop()], dim=1)
+            x = res1(x, cond)
+            if i == len(self.up) - 1:
+                x = x + F.adaptive_avg_pool1d(f1, x.shape[-1])      # f1 at the final up module's length
+            x = res2(x, cond)
+            x = upsample(x)
+        return self.final(x).transpose(1, 2)
