@@ -60,8 +60,9 @@ class FloorPlanPlanner:
         res = floorplan.resolution
         obstacles = floorplan.obstacle_mask(self.config.lethal_threshold, self.config.unknown_is_obstacle)
         free = (~obstacles).astype(np.uint8)
-        # Distance (m) from each cell centre to the nearest obstacle cell.
-        self.clearance = cv2.distanceTransform(free, cv2.DIST_L2, cv2.DIST_MASK_PRECISE) * res
+        # Distance (m) from each cell centre to the nearest obstacle cell's edge (the centre
+        # distance less half a cell: an obstacle fills its whole cell, not just its centre).
+        self.clearance = cv2.distanceTransform(free, cv2.DIST_L2, cv2.DIST_MASK_PRECISE) * res - 0.5 * res
         self.traversable = self.clearance > self.config.robot_radius
         cost = np.zeros(free.shape, dtype=np.int32)
         cost[self.traversable] = _COST_SCALE
