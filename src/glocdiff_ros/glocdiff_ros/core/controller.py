@@ -53,6 +53,9 @@ class PDController:
         wp = np.asarray(waypoints, dtype=float).reshape(-1, 2)
         if len(wp) == 0 or not np.isfinite(wp).all():
             return self._limit(0.0, 0.0, dt)
+        # track what is ahead: drop the waypoints before the one nearest to the robot
+        nearest = int(np.argmin(np.einsum("ij,ij->i", wp, wp)))
+        wp = wp[nearest:]
         target = self.lookahead_point(wp, cfg.lookahead)
         dist = float(np.hypot(*target))
         if float(np.hypot(*wp[-1])) < cfg.goal_tolerance or dist < 1e-3:

@@ -63,6 +63,9 @@ def build_parser() -> argparse.ArgumentParser:
     w = sub.add_parser("world", help="generate worlds (procedural or from a Nav2 map) and draw them")
     w.add_argument("rest", nargs=argparse.REMAINDER)
     w.set_defaults(func=_world)
+    sub.add_parser("dataset", help="expert episodes in procedural worlds -> training chunks", add_help=False)
+    sub.add_parser("train", help="the shipped model: data, depth module, features, policy", add_help=False)
+    sub.add_parser("eval", help="closed-loop evaluation (the paper's protocol) in the fast evaluator", add_help=False)
     be = sub.add_parser("bench", help="benchmarks that print their figures (last line: JSON)")
     be.add_argument("what", choices=["planner", "sim"])
     be.add_argument("rest", nargs=argparse.REMAINDER)
@@ -75,6 +78,11 @@ def main(argv=None) -> int:
 
     argv = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
+    if argv and argv[0] in ("train", "dataset", "eval"):
+        import importlib
+
+        module = {"train": "train", "dataset": "dataset", "eval": "evaluate"}[argv[0]]
+        return int(importlib.import_module(f"glocdiff_ros.tools.{module}").main(argv[1:]) or 0)
     if argv and argv[0] in ("demo", "world", "bench"):
         # these hand their own arguments to their own parsers (options included)
         args, rest = parser.parse_known_args(argv[:2] if argv[0] == "bench" else argv[:1])

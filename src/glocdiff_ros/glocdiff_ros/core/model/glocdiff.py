@@ -74,6 +74,10 @@ class GlocDiffNet(nn.Module):
         eps = self.unet(self.scheduler.add_noise(x0, noise, k), k, c_l, self.local_condition(guidance_xy))
         return torch.mean((eps - noise) ** 2)
 
+    def forward(self, depth_features, floorplan_image, pose_goal, guidance_xy, waypoints):
+        """The training loss (so DistributedDataParallel wraps it)."""
+        return self.loss(depth_features, floorplan_image, pose_goal, guidance_xy, waypoints)
+
     # -- inference --------------------------------------------------------------------------
     @torch.no_grad()
     def sample(self, c_l, guidance_xy, num_samples: int, generator=None, ddim: bool = False):

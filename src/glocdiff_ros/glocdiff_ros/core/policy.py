@@ -1,0 +1,201 @@
+"""The deployed GlocDiff policy (paper Fig. 2), shared by policy_node and the evaluator.
+
+    push_frame(rgb)                      depth cue: per-frame depth feature into the context
+    step(pose, goal, guidance)           C_l from context + floor plan + pose/goal, C_g = guidance,
+                                         K denoised waypoint sets, the one chosen by clearance
+
+The floor-plan encoding is cached per map; the context queue holds the last `context`
+frames at the model card's frame spacing (the caller pushes at that spacing).
+"""
+from __future__ import annotations
+
+import collections
+import dataclasses
+import json
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from glocdiff_ros.core.errors import GlocDiffError
+from glocdiff_ros.core.features import FloorPlanImage, pose_goal_vector
+from glocdiff_ros.core.model.depth import DepthNet
+from glocdiff_ros.core.model.glocdiff import GlocDiffNet, ModelConfig
+from glocdiff_ros.core.weights import load_module, read_metadata
+
+
+@dataclasses.dataclass
+class PolicyConfig:
+    model_path: str = "models/glocdiff.safetensors"
+    depth_path: str = "models/depth_rgb.safetensors"
+    num_samples: int = 8              # K
+    selection: str = "clearance"      # "clearance" | "first"
+    diffusion_steps: int = 0          # 0: the model's; fewer = DDIM with a strided schedule
+    ddim: bool = False
+    image_size: int = 96
+    frame_spacing: float = 0.2        # s between context frames (the model card's)
+    camera_fov_deg: float = 90.0      # for clearance from depth
+    camera_height_m: float = 0.45
+    camera_forward_m: float = 0.108
+    robot_radius: float = 0.18
+    threads: int = 2
+    jit: bool = True
+    seed: int = 0
+
+
+@dataclasses.dataclass
+class PolicyOutput:
+    samples: np.ndarray       # (K, T, 2) metres, agent frame
+    chosen: np.ndarray        # (T, 2)
+    index: int
+    clearance: np.ndarray     # (K,) metres (inf where nothing was seen)
+    latency: float            # s
+
+
+class Policy:
+    def __init__(self, net: GlocDiffNet, depth: DepthNet, config: PolicyConfig | None = None):
+        self.config = cfg = config or PolicyConfig()
+        torch.set_num_threads(cfg.threads)
+        self.net = net.eval()
+        self.depth = depth.eval()
+        self.model_config: ModelConfig = net.config
+        self.context = collections.deque(maxlen=self.model_config.context)
+        self.last_depth = None
+        self._fp_cache: dict = {}
+        self._fp_key = None
+        self.generator = torch.Generator().manual_seed(cfg.seed)
+        self._unet = self.net.unet
+        if cfg.jit:
+            self._trace()
+
+    @classmethod
+    def load(cls, config: PolicyConfig | None = None) -> "Policy":
+        cfg = config or PolicyConfig()
+        meta = read_metadata(cfg.model_path)
+        mc = meta.get("config") or {}
+        mc = {k: tuple(v) if isinstance(v, list) else v for k, v in mc.items()}
+        net = load_module(GlocDiffNet(ModelConfig(**mc)), cfg.model_path)
+        dmeta = read_metadata(cfg.depth_path)
+        depth = load_module(DepthNet(in_channels=int(dmeta.get("in_channels", 3)),
+                                     feature_dim=int(dmeta.get("feature_dim", 256))), cfg.depth_path)
+        return cls(net, depth, cfg)
+
+    def _trace(self):
+        k, t = self.config.num_samples, self.model_config.horizon
+        args = (torch.zeros(k, t, 2), torch.zeros(k, dtype=torch.long), torch.zeros(k, self.model_config.cond_dim),
+                torch.zeros(k, t, 2))
+        with torch.no_grad():
+            self._unet = torch.jit.freeze(torch.jit.trace(self.net.unet.eval(), args, check_trace=False))
+
+    # -- inputs ----------------------------------------------------------------------------
+    def set_floorplan(self, floorplan, key=None):
+        """Encode the floor plan once per map (key: anything identifying it)."""
+        key = key if key is not None else id(floorplan)
+        if key not in self._fp_cache:
+            fpi = FloorPlanImage(floorplan, self.model_config.floorplan_size)
+            with torch.no_grad():
+                feat = self.net.floorplan(torch.from_numpy(fpi.image)[None, None].float())
+            self._fp_cache[key] = (fpi, feat)
+        self._fp_key = key
+
+    def reset(self):
+        self.context.clear()
+        self.last_depth = None
+
+    def push_frame(self, rgb: np.ndarray, depth: np.ndarray | None = None):
+        """Add a camera frame (H, W, 3) uint8 RGB at the model's size. Its depth feature goes
+        into the context queue; its depth (predicted, or given in RGB-D mode) is kept for
+        choosing by clearance."""
+        size = self.config.image_size
+        if rgb.shape != (size, size, 3) or rgb.dtype != np.uint8:
+            raise GlocDiffError(f"policy: image must be ({size}, {size}, 3) uint8, got {rgb.shape} {rgb.dtype}")
+        x = torch.from_numpy(np.ascontiguousarray(rgb)).permute(2, 0, 1)[None].float().div(255)
+        with torch.no_grad():
+            z = self.depth.encode(x)
+            if depth is None and self.config.selection == "clearance":
+                depth = self.depth.predict_depth(x)[0, 0].numpy()
+        if not self.context:
+            for _ in range(self.model_config.context - 1):
+                self.context.append(z)
+        self.context.append(z)
+        self.last_depth = depth
+
+    # -- the policy step -------------------------------------------------------------------
+    @torch.no_grad()
+    def step(self, pose, goal, guidance: np.ndarray) -> PolicyOutput:
+        """pose (x, y, yaw) map frame, goal (x, y) map frame, guidance (m, 2) agent frame."""
+        t0 = time.perf_counter()
+        if self._fp_key is None:
+            raise GlocDiffError("policy: set_floorplan() first")
+        if not self.context:
+            raise GlocDiffError("policy: no camera frame yet")
+        if not (np.all(np.isfinite(pose)) and np.all(np.isfinite(goal)) and np.all(np.isfinite(guidance))):
+            raise GlocDiffError("policy: pose, goal and guidance must be finite")
+        fpi, fp_feat = self._fp_cache[self._fp_key]
+        # depth cue: attention over the context's depth features, floor plan, pose and goal -> C_l
+        depth_features = torch.cat(list(self.context), dim=0)[None]               # (1, N, D)
+        pose_goal = torch.from_numpy(pose_goal_vector(fpi, pose, goal))[None]
+        c_l = self.net.geometry_guidance(depth_features, fp_feat, pose_goal)
+        # directional cue: the floor-plan path guidance C_g
+        c_g = self.net.local_condition(torch.from_numpy(np.asarray(guidance, np.float32))[None])
+        # denoise K waypoint sets
+        samples = self._denoise(c_l, c_g).numpy()
+        # choose: farthest from what the camera sees, or the first
+        clearance = self.clearance(samples)
+        index = int(np.argmax(clearance)) if self.config.selection == "clearance" else 0
+        return PolicyOutput(samples, samples[index], index, clearance, time.perf_counter() - t0)
+
+    def _denoise(self, c_l, c_g):
+        k = self.config.num_samples
+        sched = self.net.scheduler
+        c, loc = c_l.expand(k, -1), c_g.expand(k, -1, -1)
+        x = torch.randn((k, self.model_config.horizon, 2), generator=self.generator)
+        steps = list(reversed(range(sched.num_steps)))
+        n = self.config.diffusion_steps
+        if 0 < n < sched.num_steps:  # strided DDIM schedule
+            steps = sorted({int(round(v)) for v in np.linspace(0, sched.num_steps - 1, n)}, reverse=True)
+        for i, s in enumerate(steps):
+            eps = self._unet(x, torch.full((k,), s, dtype=torch.long), c, loc)
+            if self.config.ddim or n:
+                nxt = steps[i + 1] if i + 1 < len(steps) else -1
+                x = _ddim_to(sched, eps, s, nxt, x)
+            else:
+                x = sched.step(eps, s, x, self.generator)
+        return self.net.actions_to_waypoints(x)
+
+    def obstacle_points(self) -> np.ndarray:
+        """Obstacles seen in the last depth image, (N, 2) metres in the agent frame."""
+        d = self.last_depth
+        if d is None:
+            return np.zeros((0, 2))
+        cfg = self.config
+        h, w = d.shape
+        f = (w / 2) / math.tan(math.radians(cfg.camera_fov_deg) / 2)
+        v, u = np.mgrid[0:h, 0:w]
+        z = np.asarray(d, dtype=np.float32)
+        height = cfg.camera_height_m - (v - (h - 1) / 2) * z / f
+        keep = np.isfinite(z) & (z < 4.0) & (height > 0.06) & (height < 1.6)
+        x = z[keep] + cfg.camera_forward_m
+        y = -(u[keep] - (w - 1) / 2) * z[keep] / f
+        return np.stack([x, y], axis=1)[::3]
+
+    def clearance(self, samples: np.ndarray) -> np.ndarray:
+        """Per sample, the smallest distance of its waypoints to a seen obstacle (inf if none)."""
+        obs = self.obstacle_points()
+        if len(obs) == 0:
+            return np.full(len(samples), np.inf)
+        d = np.linalg.norm(samples[:, :, None, :] - obs[None, None], axis=-1)   # (K, T, N)
+        return d.min(axis=(1, 2))
+
+
+def _ddim_to(sched, eps, k, k_next, xk):
+    """Deterministic DDIM from step k to k_next (-1 = clean)."""
+    ab = sched.alphas_cumprod[k]
+    ab_next = sched.alphas_cumprod[k_next] if k_next >= 0 else torch.tensor(1.0)
+    x0 = (xk - (1 - ab).sqrt() * eps) / ab.sqrt()
+    if sched.clip_sample:
+        x0 = x0.clamp(-sched.clip_sample, sched.clip_sample)
+    eps = (xk - ab.sqrt() * x0) / (1 - ab).sqrt()
+    return ab_next.sqrt() * x0 + (1 - ab_next).sqrt() * eps

@@ -1,0 +1,163 @@
+"""The fast evaluator: episodes driven by the same core/ and sim/ code the nodes run, without
+DDS, as fast as the CPU goes. The paper's protocol (DESIGN section 6): success within tau_d
+of the goal and the time limit; on a collision the robot turns 45 degrees and re-predicts."""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from glocdiff_ros.core.controller import ControllerConfig, PDController
+from glocdiff_ros.core.errors import PlanningError
+from glocdiff_ros.core.geometry import agent_to_world, world_to_agent
+from glocdiff_ros.core.guidance import GuidanceConfig, path_guidance
+from glocdiff_ros.core.planner import FloorPlanPlanner
+from glocdiff_ros.sim.agv import AgvSim
+
+
+@dataclasses.dataclass
+class EvalConfig:
+    goal_tolerance: float = 0.25      # tau_d, m
+    max_time: float = 120.0           # s of sim time per episode
+    control_period: float = 0.1       # s (10 Hz controller)
+    frame_period: float = 0.2         # s between policy context frames
+    replan_period: float = 0.4        # s between policy predictions
+    recovery_turn: float = math.pi / 4
+    max_collisions: int = 60          # episodes past this stop early (they fail at every tau_c anyway)
+
+
+@dataclasses.dataclass
+class EpisodeResult:
+    success: bool
+    path_length: float
+    collisions: int
+    time: float
+    geodesic: float
+    final_distance: float
+    blocked: bool
+    latency_ms: float = 0.0
+    trace: np.ndarray = None
+
+    def success_at(self, tau_c) -> bool:
+        return self.success and self.collisions < tau_c
+
+    def spl_at(self, tau_c) -> float:
+        if not self.success_at(tau_c):
+            return 0.0
+        return self.geodesic / max(self.path_length, self.geodesic)
+
+
+class LocAStar:
+    """Follow the floor-plan path with the PD controller (ground-truth pose)."""
+
+    name = "Loc-A*"
+
+    def __init__(self, world, guidance: GuidanceConfig | None = None):
+        self.planner = FloorPlanPlanner(world.floorplan)
+        self.guidance = guidance or GuidanceConfig()
+
+    def reset(self, sim, goal):
+        self.goal = goal
+
+    def waypoints(self, sim, pose, t):
+        return path_guidance(self.planner.plan(pose[:2], self.goal).path, pose, self.guidance)
+
+    def on_collision(self):
+        pass
+
+
+class GlocDiffMethod:
+    """The policy: frames at the context spacing, predictions every replan_period, the
+    controller tracking the newest waypoints re-expressed with the pose since they were made."""
+
+    name = "GlocDiff"
+
+    def __init__(self, world, policy, cfg: EvalConfig, guidance: GuidanceConfig | None = None, use_path=True):
+        self.policy = policy
+        self.cfg = cfg
+        self.planner = FloorPlanPlanner(world.floorplan)
+        self.guidance = guidance or GuidanceConfig()
+        self.use_path = use_path
+        policy.set_floorplan(world.floorplan, key=world.name)
+        self.latencies = []
+
+    def reset(self, sim, goal):
+        self.goal = goal
+        self.policy.reset()
+        self.plan_pose, self.plan = None, None
+        self.last_frame = self.last_plan = -1e9
+
+    def waypoints(self, sim, pose, t):
+        if t - self.last_frame >= self.cfg.frame_period - 1e-9:
+            rgb, _ = sim.render()
+            self.policy.push_frame(rgb)
+            self.last_frame = t
+        if self.plan is None or t - self.last_plan >= self.cfg.replan_period - 1e-9:
+            path = self.planner.plan(pose[:2], self.goal).path
+            guidance = path_guidance(path, pose, self.guidance)
+            if not self.use_path:
+                guidance = np.zeros_like(guidance)
+            out = self.policy.step(pose, self.goal, guidance)
+            self.latencies.append(out.latency)
+            self.plan, self.plan_pose, self.last_plan = out.chosen, pose, t
+        return world_to_agent(agent_to_world(self.plan, self.plan_pose), pose)
+
+    def on_collision(self):
+        self.plan = None  # re-predict after the recovery turn
+
+
+def run_episode(world, episode, method, sim: AgvSim, cfg: EvalConfig | None = None,
+                controller: ControllerConfig | None = None, rng=None) -> EpisodeResult:
+    cfg = cfg or EvalConfig()
+    rng = rng or np.random.default_rng(0)
+    sim.reset(episode.start)
+    goal = np.asarray(episode.goal, dtype=float)
+    method.reset(sim, goal)
+    pd = PDController(controller or ControllerConfig())
+    steps = max(1, round(cfg.control_period / sim.config.dt))
+    trace = [sim.pose[:2]]
+    t = 0.0
+    success = False
+    while t < cfg.max_time and sim.collisions <= cfg.max_collisions:
+        pose = sim.pose
+        if math.dist(pose[:2], goal) <= cfg.goal_tolerance:
+            success = True
+            break
+        try:
+            wp = method.waypoints(sim, pose, t)
+        except PlanningError:
+            break
+        v, w = pd.command(wp, cfg.control_period)
+        collided = False
+        for _ in range(steps):
+            if sim.step(v, w).new_collision:
+                collided = True
+                break
+        t += cfg.control_period
+        if collided:  # the paper's recovery: turn 45 degrees, then re-predict
+            direction = 1.0 if rng.random() < 0.5 else -1.0
+            turn_time = cfg.recovery_turn / 1.0
+            t += turn_time
+            sim.run(0.0, direction * 1.0, turn_time)
+            pd.reset()
+            method.on_collision()
+        trace.append(sim.pose[:2])
+    if not success and math.dist(sim.pose[:2], goal) <= cfg.goal_tolerance:
+        success = True
+    lat = getattr(method, "latencies", [])
+    return EpisodeResult(success, sim.distance, sim.collisions, t, episode.geodesic,
+                         math.dist(sim.pose[:2], goal), episode.blocked,
+                         float(np.mean(lat) * 1e3) if lat else 0.0, np.array(trace))
+
+
+def summarise(results, taus=(10, 30, 50, math.inf)) -> dict:
+    out = {"episodes": len(results), "blocked_share": float(np.mean([r.blocked for r in results]))}
+    for tau in taus:
+        name = "inf" if math.isinf(tau) else str(int(tau))
+        out[f"SR@{name}"] = 100.0 * float(np.mean([r.success_at(tau) for r in results]))
+        out[f"SPL@{name}"] = 100.0 * float(np.mean([r.spl_at(tau) for r in results]))
+    out["collisions"] = float(np.mean([r.collisions for r in results]))
+    out["path_length"] = float(np.mean([r.path_length for r in results]))
+    out["latency_ms"] = float(np.mean([r.latency_ms for r in results]))
+    return out

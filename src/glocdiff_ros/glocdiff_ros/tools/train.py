@@ -1,0 +1,326 @@
+"""`glocdiff train`: the shipped model from nothing but the simulator.
+
+Stages (each skipped when its output exists; --force redoes it):
+  data      expert episodes in procedural worlds -> data/train/chunk_*.npz  (glocdiff dataset)
+  depth     DepthNet pre-trained on RGB -> depth                  -> models/depth_rgb.safetensors
+  features  frozen depth features of every frame                  -> data/train/feat_*.npy
+  policy    GlocDiffNet on the samples (AdamW, cosine LR, the paper's perturbations, EMA)
+                                                                  -> models/glocdiff.safetensors
+Seeded; uses CUDA when present; under torchrun each rank trains on its own batches (DDP).
+Checkpoints every --ckpt-every iterations (safetensors + JSON), resumed automatically.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+
+
+def _device():
+    import torch
+
+    if torch.cuda.is_available():
+        return torch.device("cuda", int(os.environ.get("LOCAL_RANK", 0)))
+    return torch.device("cpu")
+
+
+def _chunks(data_dir):
+    files = sorted(Path(data_dir).glob("chunk_*.npz"))
+    if not files:
+        raise SystemExit(f"train: no chunks in {data_dir}; run the data stage (glocdiff dataset)")
+    return files
+
+
+# -- depth --------------------------------------------------------------------------------
+def train_depth(data_dir, out, iters, batch, seed, log_every=50):
+    import torch
+    from tqdm import tqdm
+
+    from glocdiff_ros.core.model.depth import DepthNet
+    from glocdiff_ros.core.weights import save_module
+
+    torch.manual_seed(seed)
+    rng = np.random.default_rng(seed)
+    files = _chunks(data_dir)
+    dev = _device()
+    net = DepthNet().to(dev)
+    opt = torch.optim.AdamW(net.parameters(), lr=1e-3, weight_decay=1e-4)
+    sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=1e-3, total_steps=iters, pct_start=0.05)
+    pool_rgb, pool_depth = None, None
+    bar = tqdm(range(iters), desc="depth", unit="it")
+    losses = []
+    for it in bar:
+        if it % 200 == 0:  # stream: a fresh pool of frames from a few chunks
+            pick = rng.choice(len(files), min(4, len(files)), replace=False)
+            rgbs, depths = [], []
+            for i in pick:
+                with np.load(files[i]) as d:
+                    sel = rng.choice(len(d["rgb"]), min(1500, len(d["rgb"])), replace=False)
+                    rgbs.append(d["rgb"][sel])
+                    depths.append(d["depth"][sel].astype(np.float32))
+            pool_rgb, pool_depth = np.concatenate(rgbs), np.concatenate(depths)
+        j = rng.integers(0, len(pool_rgb), batch)
+        x = torch.from_numpy(pool_rgb[j]).permute(0, 3, 1, 2).float().div(255).to(dev)
+        if rng.random() < 0.5:  # horizontal flip: depth flips with it
+            x, dep = x.flip(-1), torch.from_numpy(pool_depth[j][:, None, :, ::-1].copy()).to(dev)
+        else:
+            dep = torch.from_numpy(pool_depth[j][:, None]).to(dev)
+        loss = net.loss(x, dep)
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        opt.step()
+        sched.step()
+        losses.append(float(loss))
+        if it % log_every == 0:
+            bar.set_postfix(loss=f"{np.mean(losses[-log_every:]):.4f}")
+    save_module(net.cpu(), out, None, {"kind": "DepthNet", "in_channels": 3, "feature_dim": net.feature_dim,
+                                       "final_loss": float(np.mean(losses[-200:])), "iters": iters})
+    return float(np.mean(losses[-200:]))
+
+
+def compute_features(data_dir, depth_weights, batch=256):
+    import torch
+    from tqdm import tqdm
+
+    from glocdiff_ros.core.model.depth import DepthNet
+    from glocdiff_ros.core.weights import load_module
+
+    dev = _device()
+    net = load_module(DepthNet(), depth_weights).to(dev).eval()
+    for f in tqdm(_chunks(data_dir), desc="features", unit="chunk"):
+        out = f.with_name(f.name.replace("chunk_", "feat_").replace(".npz", ".npy"))
+        if out.exists():
+            continue
+        with np.load(f) as d:
+            rgb = d["rgb"]
+        feats = []
+        with torch.no_grad():
+            for i in range(0, len(rgb), batch):
+                x = torch.from_numpy(rgb[i:i + batch]).permute(0, 3, 1, 2).float().div(255).to(dev)
+                feats.append(net.encode(x).cpu().numpy().astype(np.float16))
+        np.save(out, np.concatenate(feats))
+
+
+# -- policy -------------------------------------------------------------------------------
+class SampleBank:
+    """Every sample of every chunk in memory (features, not pixels), batched with numpy."""
+
+    def __init__(self, data_dir):
+        feats, ctx, pose, goal, guid, wps, cid, fps, meta = [], [], [], [], [], [], [], [], []
+        offset = 0
+        for c, f in enumerate(_chunks(data_dir)):
+            ff = f.with_name(f.name.replace("chunk_", "feat_").replace(".npz", ".npy"))
+            with np.load(f) as d:
+                n = len(d["pose"])
+                feats.append(np.load(ff))
+                ctx.append(d["ctx"] + offset)
+                pose.append(d["pose"])
+                goal.append(d["goal"])
+                guid.append(d["guidance_w"])
+                wps.append(d["waypoints_w"])
+                cid.append(np.full(n, c, np.int32))
+                fps.append(d["floorplan"])
+                meta.append([d["fp_origin"][0], d["fp_origin"][1], float(d["fp_resolution"]), float(d["fp_scale"])])
+            offset += n
+        self.feats = np.concatenate(feats)
+        self.ctx, self.pose, self.goal = np.concatenate(ctx), np.concatenate(pose), np.concatenate(goal)
+        self.guid, self.wps, self.cid = np.concatenate(guid), np.concatenate(wps), np.concatenate(cid)
+        self.floorplans = np.stack(fps)
+        self.meta = np.asarray(meta)
+        self.n = len(self.pose)
+
+    def batch(self, rng, size, path_bound, pose_noise=True, sigma_xy=0.1, sigma_yaw=math.pi / 36):
+        i = rng.integers(0, self.n, size)
+        pose = self.pose[i].astype(np.float64)
+        noisy = pose.copy()
+        if pose_noise:
+            noisy[:, :2] += rng.normal(0, sigma_xy, (size, 2))
+            noisy[:, 2] += rng.normal(0, sigma_yaw, size)
+        guid_w = self.guid[i] + (rng.uniform(0, path_bound, self.guid[i].shape) if path_bound > 0 else 0.0)
+        guid = _to_agent(guid_w, noisy)
+        target = _to_agent(self.wps[i], pose)
+        meta = self.meta[self.cid[i]]
+        return {"feats": self.feats[self.ctx[i]].astype(np.float32), "floorplan": self.floorplans[self.cid[i]],
+                "pose_goal": _pose_goal(noisy, self.goal[i], meta), "guidance": guid.astype(np.float32),
+                "waypoints": target.astype(np.float32)}
+
+
+def _to_agent(pts, pose):
+    """pts (B, T, 2) world, pose (B, 3) -> agent frame."""
+    c, s = np.cos(pose[:, 2])[:, None], np.sin(pose[:, 2])[:, None]
+    dx, dy = pts[..., 0] - pose[:, None, 0], pts[..., 1] - pose[:, None, 1]
+    return np.stack([dx * c + dy * s, -dx * s + dy * c], axis=-1)
+
+
+def _pose_goal(pose, goal, meta, size=128, goal_scale=10.0):
+    """Batched core.features.pose_goal_vector (same formula; a test pins them together)."""
+    def norm(xy):
+        return (xy - meta[:, :2]) / meta[:, 2:3] * meta[:, 3:4] / size
+    ga = _to_agent(goal[:, None, :].astype(np.float64), pose)[:, 0]
+    dist = np.linalg.norm(ga, axis=1, keepdims=True)
+    return np.concatenate([norm(pose[:, :2]), np.cos(pose[:, 2:3]), np.sin(pose[:, 2:3]), ga / goal_scale,
+                           dist / goal_scale, norm(goal.astype(np.float64))], axis=1).astype(np.float32)
+
+
+def train_policy(data_dir, out, iters, batch, seed, lr=3e-4, epochs=20, alpha=0.1, ckpt_every=500,
+                 ckpt_dir="runs/policy", no_perturbation=False, log_every=50):
+    import torch
+    from tqdm import tqdm
+
+    from glocdiff_ros.core.model.glocdiff import GlocDiffNet, ModelConfig
+    from glocdiff_ros.core.guidance import perturbation_bound
+    from glocdiff_ros.core.weights import load_module, read_metadata, save_module
+
+    rank = int(os.environ.get("RANK", 0))
+    world = int(os.environ.get("WORLD_SIZE", 1))
+    if world > 1:
+        torch.distributed.init_process_group("nccl" if torch.cuda.is_available() else "gloo")
+    torch.manual_seed(seed + rank)
+    rng = np.random.default_rng(seed + 7919 * rank)
+    dev = _device()
+    bank = SampleBank(data_dir)
+    cfg = ModelConfig()
+    net = GlocDiffNet(cfg).to(dev)
+    ema = GlocDiffNet(cfg).to(dev)
+    ema.load_state_dict(net.state_dict())
+    ema.requires_grad_(False)
+    model = torch.nn.parallel.DistributedDataParallel(net) if world > 1 else net
+    opt = torch.optim.AdamW(net.parameters(), lr=lr, weight_decay=1e-6)
+    warmup = min(200, iters // 10)
+    sched = torch.optim.lr_scheduler.LambdaLR(
+        opt, lambda s: min(1.0, (s + 1) / warmup) * 0.5 * (1 + math.cos(math.pi * min(s, iters) / iters)))
+    ckpt = Path(ckpt_dir)
+    start = 0
+    if (ckpt / "state.json").exists():
+        state = json.loads((ckpt / "state.json").read_text())
+        load_module(net, ckpt / "model.safetensors")
+        load_module(ema, ckpt / "ema.safetensors")
+        _load_opt(opt, ckpt / "optim.safetensors", state["optim"])
+        start = state["step"]
+        rng = np.random.default_rng([seed + 7919 * rank, start])
+        for _ in range(start):
+            sched.step()
+        if rank == 0:
+            print(f"train: resumed at step {start} from {ckpt}")
+    iters_per_epoch = max(1, iters // epochs)
+    bar = tqdm(range(start, iters), desc="policy", unit="it", initial=start, total=iters, disable=rank != 0)
+    losses = []
+    t0 = time.time()
+    for step in bar:
+        epoch = step // iters_per_epoch
+        bound = 0.0 if no_perturbation else perturbation_bound(epoch, epochs, alpha)
+        b = bank.batch(rng, batch, bound, pose_noise=not no_perturbation)
+        t = {k: torch.from_numpy(v).to(dev) for k, v in b.items()}
+        fp = t["floorplan"].float().div(255).unsqueeze(1)
+        loss = model(t["feats"], fp, t["pose_goal"], t["guidance"], t["waypoints"])  # forward = loss (DDP)
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(net.parameters(), 1.0)
+        opt.step()
+        sched.step()
+        with torch.no_grad():
+            decay = min(0.999, (1 + step) / (10 + step))
+            for pe, p in zip(ema.parameters(), net.parameters()):
+                pe.mul_(decay).add_(p.detach(), alpha=1 - decay)
+        losses.append(float(loss))
+        if step % log_every == 0:
+            bar.set_postfix(loss=f"{np.mean(losses[-log_every:]):.4f}", bound=f"{bound:.3f}")
+        if rank == 0 and ((step + 1) % ckpt_every == 0 or step + 1 == iters):
+            ckpt.mkdir(parents=True, exist_ok=True)
+            save_module(net, ckpt / "model.safetensors", cfg)
+            save_module(ema, ckpt / "ema.safetensors", cfg)
+            meta = _save_opt(opt, ckpt / "optim.safetensors")
+            (ckpt / "state.json").write_text(json.dumps({"step": step + 1, "optim": meta}))
+    elapsed = time.time() - t0
+    final = float(np.mean(losses[-200:])) if losses else float("nan")
+    if rank == 0:
+        save_module(ema.cpu(), out, cfg, {"kind": "GlocDiffNet", "iters": iters, "batch": batch * world,
+                                          "samples": bank.n, "final_loss": final, "seed": seed,
+                                          "perturbation": not no_perturbation, "train_seconds": elapsed})
+    if world > 1:
+        torch.distributed.destroy_process_group()
+    return final
+
+
+def _save_opt(opt, path):
+    from safetensors.torch import save_file
+
+    sd = opt.state_dict()
+    tensors, meta = {}, {"param_groups": sd["param_groups"], "scalars": {}}
+    for pid, st in sd["state"].items():
+        for k, v in st.items():
+            if hasattr(v, "shape"):
+                tensors[f"{pid}.{k}"] = v.detach().cpu().contiguous()
+            else:
+                meta["scalars"][f"{pid}.{k}"] = v
+    save_file(tensors, str(path))
+    return meta
+
+
+def _load_opt(opt, path, meta):
+    from safetensors.torch import load_file
+
+    tensors = load_file(str(path))
+    state = {}
+    for key, v in tensors.items():
+        pid, k = key.split(".", 1)
+        state.setdefault(int(pid), {})[k] = v
+    for key, v in meta["scalars"].items():
+        pid, k = key.split(".", 1)
+        state.setdefault(int(pid), {})[k] = v
+    opt.load_state_dict({"state": state, "param_groups": meta["param_groups"]})
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="glocdiff train", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--data", default="data/train")
+    ap.add_argument("--models", default="models")
+    ap.add_argument("--worlds", type=int, default=120)
+    ap.add_argument("--depth-iters", type=int, default=1500)
+    ap.add_argument("--depth-batch", type=int, default=48)
+    ap.add_argument("--iters", type=int, default=6000)
+    ap.add_argument("--batch", type=int, default=192)
+    ap.add_argument("--lr", type=float, default=3e-4)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--ckpt-dir", default="runs/policy")
+    ap.add_argument("--ckpt-every", type=int, default=500)
+    ap.add_argument("--no-perturbation", action="store_true", help="ablation: no path/pose noise")
+    ap.add_argument("--out-name", default="glocdiff.safetensors")
+    ap.add_argument("--stages", default="data,depth,features,policy")
+    ap.add_argument("--force", action="store_true")
+    args = ap.parse_args(argv)
+    import torch
+
+    torch.set_num_threads(int(os.environ.get("GLOCDIFF_THREADS", os.cpu_count() or 2)))
+    stages = args.stages.split(",")
+    models = Path(args.models)
+    depth_w = models / "depth_rgb.safetensors"
+    t_all = time.time()
+    if "data" in stages:
+        from glocdiff_ros.tools.dataset import main as dataset_main
+
+        dataset_main(["--out", args.data, "--worlds", str(args.worlds), "--workers", str(os.cpu_count() or 2)])
+    if "depth" in stages and (args.force or not depth_w.exists()):
+        t = time.time()
+        loss = train_depth(args.data, depth_w, args.depth_iters, args.depth_batch, args.seed)
+        print(f"train: depth module L1(log depth) {loss:.4f} in {time.time() - t:.0f} s -> {depth_w}")
+    if "features" in stages:
+        compute_features(args.data, depth_w)
+    out = models / args.out_name
+    if "policy" in stages and (args.force or not out.exists()):
+        t = time.time()
+        loss = train_policy(args.data, out, args.iters, args.batch, args.seed, args.lr, ckpt_dir=args.ckpt_dir,
+                            ckpt_every=args.ckpt_every, no_perturbation=args.no_perturbation)
+        print(f"train: policy loss {loss:.4f} in {time.time() - t:.0f} s -> {out}")
+    print(f"train: done in {time.time() - t_all:.0f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
