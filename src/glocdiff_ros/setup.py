@@ -10,6 +10,12 @@ EXECUTABLES = {
     "glocdiff": "glocdiff_ros.tools.cli:main",
     "planner_node": "glocdiff_ros.nodes.planner_node:main",
     "sim_agv_node": "glocdiff_ros.nodes.sim_agv_node:main",
+    "camera_node": "glocdiff_ros.nodes.camera_node:main",
+    "odometry_node": "glocdiff_ros.nodes.odometry_node:main",
+    "localization_node": "glocdiff_ros.nodes.localization_node:main",
+    "policy_node": "glocdiff_ros.nodes.policy_node:main",
+    "controller_node": "glocdiff_ros.nodes.controller_node:main",
+    "navigator_node": "glocdiff_ros.nodes.navigator_node:main",
 }
 
 setup(

@@ -1,6 +1,6 @@
 """ROS 2 launch file for machines with a full ROS 2 Jazzy install (ros2 launch, launch_ros).
 
-    ros2 launch glocdiff_ros glocdiff.launch.py graph:=/path/to/params/demo_graph.yaml
+    ros2 launch glocdiff_ros glocdiff.launch.py graph:=/path/to/params/sim_bringup.yaml
 
 Reads the same graph file as `glocdiff bringup` (glocdiff_ros.tools.bringup.graph_nodes), so
 both start the same nodes with the same params files. Extra per-node parameters:
@@ -38,7 +38,7 @@ def _nodes(context):
 
 
 def generate_launch_description():
-    default = os.path.join(os.environ.get("GLOCDIFF_ROOT", os.getcwd()), "params", "demo_graph.yaml")
+    default = os.path.join(os.environ.get("GLOCDIFF_ROOT", os.getcwd()), "params", "sim_bringup.yaml")
     return LaunchDescription([
         DeclareLaunchArgument("graph", default_value=default, description="graph file (params/<graph>.yaml)"),
         DeclareLaunchArgument("set", default_value="", description="node.param=value;node.param=value"),

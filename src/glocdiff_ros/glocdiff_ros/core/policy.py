@@ -73,6 +73,8 @@ class Policy:
     @classmethod
     def load(cls, config: PolicyConfig | None = None) -> "Policy":
         cfg = config or PolicyConfig()
+        cfg = dataclasses.replace(cfg, model_path=resolve_model_path(cfg.model_path),
+                                  depth_path=resolve_model_path(cfg.depth_path))
         meta = read_metadata(cfg.model_path)
         mc = meta.get("config") or {}
         mc = {k: tuple(v) if isinstance(v, list) else v for k, v in mc.items()}
@@ -188,6 +190,19 @@ class Policy:
             return np.full(len(samples), np.inf)
         d = np.linalg.norm(samples[:, :, None, :] - obs[None, None], axis=-1)   # (K, T, N)
         return d.min(axis=(1, 2))
+
+
+def resolve_model_path(path: str) -> str:
+    """A relative weights path is tried against the working directory, then $GLOCDIFF_ROOT."""
+    import os
+
+    p = Path(path)
+    if p.is_absolute() or p.exists():
+        return str(p)
+    root = os.environ.get("GLOCDIFF_ROOT")
+    if root and (Path(root) / p).exists():
+        return str(Path(root) / p)
+    return str(p)
 
 
 def _ddim_to(sched, eps, k, k_next, xk):

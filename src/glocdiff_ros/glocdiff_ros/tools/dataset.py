@@ -15,7 +15,7 @@ TRAIN_FIRST_SEED = 1000     # procedural-train worlds: 1000, 1001, ...
 TEST_FIRST_SEED = 900000    # procedural-test worlds (held out): 900000, ...
 
 
-def build_chunk(seed: int, out_dir: str, episodes: int, style_mix: bool = True) -> tuple[int, int, int]:
+def build_chunk(seed: int, out_dir: str, episodes: int, style_mix: bool = True, size=None) -> tuple[int, int, int]:
     import os
 
     os.environ.setdefault("MUJOCO_GL", "egl")
@@ -32,7 +32,8 @@ def build_chunk(seed: int, out_dir: str, episodes: int, style_mix: bool = True) 
         return seed, -1, 0
     rng = np.random.default_rng(seed)
     style = "office" if (style_mix and seed % 3 == 0) else "apartment"
-    world = generate_world(seed, WorldConfig(style=style, episodes=episodes))
+    wc = WorldConfig(style=style, episodes=episodes)
+    world = generate_world(seed, wc if size is None else WorldConfig(style=style, episodes=episodes, size=size))
     cfg = ExpertConfig()
     sim = AgvSim(world)
     fp_planner = FloorPlanPlanner(world.floorplan)

@@ -133,9 +133,18 @@ class SampleBank:
         self.floorplans = np.stack(fps)
         self.meta = np.asarray(meta)
         self.n = len(self.pose)
+        sizes = np.bincount(self.cid, minlength=len(fps))
+        self.chunk_start, self.chunk_size = np.concatenate([[0], np.cumsum(sizes)[:-1]]), sizes
 
-    def batch(self, rng, size, path_bound, pose_noise=True, sigma_xy=0.1, sigma_yaw=math.pi / 36):
-        i = rng.integers(0, self.n, size)
+    def batch(self, rng, size, path_bound, pose_noise=True, sigma_xy=0.1, sigma_yaw=math.pi / 36, maps=16):
+        """A batch from `maps` worlds (the floor-plan encoder then runs on 16 images, not 192):
+        each world's samples are drawn uniformly, worlds in proportion to their samples."""
+        m = min(maps, len(self.chunk_size))
+        chosen = rng.choice(len(self.chunk_size), m, replace=False, p=self.chunk_size / self.n)
+        per = np.full(m, size // m)
+        per[: size - per.sum()] += 1
+        i = np.concatenate([self.chunk_start[c] + rng.integers(0, self.chunk_size[c], k) for c, k in zip(chosen, per)])
+        fp_index = np.repeat(np.arange(m), per)
         pose = self.pose[i].astype(np.float64)
         noisy = pose.copy()
         if pose_noise:
@@ -145,7 +154,8 @@ class SampleBank:
         guid = _to_agent(guid_w, noisy)
         target = _to_agent(self.wps[i], pose)
         meta = self.meta[self.cid[i]]
-        return {"feats": self.feats[self.ctx[i]].astype(np.float32), "floorplan": self.floorplans[self.cid[i]],
+        return {"feats": self.feats[self.ctx[i]].astype(np.float32), "floorplan": self.floorplans[chosen],
+                "fp_index": fp_index,
                 "pose_goal": _pose_goal(noisy, self.goal[i], meta), "guidance": guid.astype(np.float32),
                 "waypoints": target.astype(np.float32)}
 
@@ -217,7 +227,7 @@ def train_policy(data_dir, out, iters, batch, seed, lr=3e-4, epochs=20, alpha=0.
         b = bank.batch(rng, batch, bound, pose_noise=not no_perturbation)
         t = {k: torch.from_numpy(v).to(dev) for k, v in b.items()}
         fp = t["floorplan"].float().div(255).unsqueeze(1)
-        loss = model(t["feats"], fp, t["pose_goal"], t["guidance"], t["waypoints"])  # forward = loss (DDP)
+        loss = model(t["feats"], fp, t["pose_goal"], t["guidance"], t["waypoints"], t["fp_index"])  # forward = loss
         opt.zero_grad(set_to_none=True)
         loss.backward()
         torch.nn.utils.clip_grad_norm_(net.parameters(), 1.0)
@@ -282,7 +292,7 @@ def main(argv=None) -> int:
     ap.add_argument("--data", default="data/train")
     ap.add_argument("--models", default="models")
     ap.add_argument("--worlds", type=int, default=120)
-    ap.add_argument("--depth-iters", type=int, default=1500)
+    ap.add_argument("--depth-iters", type=int, default=1200)
     ap.add_argument("--depth-batch", type=int, default=48)
     ap.add_argument("--iters", type=int, default=6000)
     ap.add_argument("--batch", type=int, default=192)

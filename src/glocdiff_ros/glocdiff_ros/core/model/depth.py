@@ -41,8 +41,9 @@ class DepthNet(nn.Module):
         self.grid = image_size // 16
         self.to_latent = nn.Linear(4 * w * self.grid * self.grid, feature_dim)
         self.from_latent = nn.Linear(feature_dim, 4 * w * self.grid * self.grid)
-        self.decoder = nn.Sequential(_up(4 * w, 3 * w), _up(3 * w, 2 * w), _up(2 * w, w), _up(w, w),
-                                     nn.Conv2d(w, 1, 3, padding=1))  # 6 -> 96
+        self.decoder = nn.Sequential(_up(4 * w, 3 * w), _up(3 * w, 2 * w), _up(2 * w, w),
+                                     nn.Conv2d(w, 1, 3, padding=1),
+                                     nn.Upsample(scale_factor=2, mode="bilinear", align_corners=False))  # 6 -> 96
         self.width = w
 
     def _prep(self, x):

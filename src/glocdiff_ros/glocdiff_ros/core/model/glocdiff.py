@@ -28,7 +28,7 @@ class ModelConfig:
     floorplan_dim: int = 128
     floorplan_size: int = 128
     cond_dim: int = 256
-    down_dims: tuple = (48, 96, 192)
+    down_dims: tuple = (32, 64, 128)
     diffusion_steps: int = 10
     guidance_scale: float = 1.5   # m; guidance and goal are divided by this before the network
     pose_dim: int = 9
@@ -65,18 +65,23 @@ class GlocDiffNet(nn.Module):
         return guidance_xy / self.config.guidance_scale
 
     # -- training ---------------------------------------------------------------------------
-    def loss(self, depth_features, floorplan_image, pose_goal, guidance_xy, waypoints, generator=None):
-        """MSE(eps, eps') for a batch; waypoints are the expert's, agent frame (B, T, 2)."""
-        c_l = self.guidance(depth_features, self.floorplan(floorplan_image), pose_goal)
+    def loss(self, depth_features, floorplan_image, pose_goal, guidance_xy, waypoints, fp_index=None,
+             generator=None):
+        """MSE(eps, eps') for a batch; waypoints are the expert's, agent frame (B, T, 2).
+        floorplan_image: (B, 1, S, S), or (M, 1, S, S) distinct maps with fp_index (B,) into them."""
+        fp_feat = self.floorplan(floorplan_image)
+        if fp_index is not None:
+            fp_feat = fp_feat[fp_index]
+        c_l = self.guidance(depth_features, fp_feat, pose_goal)
         x0 = self.waypoints_to_actions(waypoints)
         noise = torch.randn(x0.shape, generator=generator)
         k = torch.randint(0, self.scheduler.num_steps, (x0.shape[0],), generator=generator)
         eps = self.unet(self.scheduler.add_noise(x0, noise, k), k, c_l, self.local_condition(guidance_xy))
         return torch.mean((eps - noise) ** 2)
 
-    def forward(self, depth_features, floorplan_image, pose_goal, guidance_xy, waypoints):
+    def forward(self, depth_features, floorplan_image, pose_goal, guidance_xy, waypoints, fp_index=None):
         """The training loss (so DistributedDataParallel wraps it)."""
-        return self.loss(depth_features, floorplan_image, pose_goal, guidance_xy, waypoints)
+        return self.loss(depth_features, floorplan_image, pose_goal, guidance_xy, waypoints, fp_index)
 
     # -- inference --------------------------------------------------------------------------
     @torch.no_grad()

@@ -1,0 +1,11 @@
+# camera_node: frames -> /glocdiff/image at the model's size.
+camera_node:
+  ros__parameters:
+    device: ""                  # V4L2 device ("0" or "/dev/video0"); empty: see video_path / input_topic
+    video_path: ""              # a video file instead of a device
+    input_topic: /camera/image_raw   # used when neither device nor video_path is set
+    fps: 10.0
+    width: 96
+    height: 96
+    loop: false                 # loop a video file
+    frame_id: camera_link

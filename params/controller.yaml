@@ -1,0 +1,20 @@
+# controller_node: PD waypoint tracking -> /cmd_vel.
+controller_node:
+  ros__parameters:
+    controller_frequency: 20.0
+    waypoint_timeout: 0.5       # s; older waypoints: publish zero and warn
+    odom_timeout: 0.5
+    use_twist_stamped: false
+    require_navigating: true
+    recovery_angular_speed: 1.0 # rad/s while the navigator recovers from a collision
+    odom_topic: /odom
+    lookahead: 0.35
+    kp_linear: 1.2
+    kp_angular: 2.5
+    kd_angular: 0.15
+    max_linear: 0.5
+    max_angular: 1.5
+    max_linear_accel: 1.0
+    max_angular_accel: 4.0
+    rotate_in_place_angle: 1.0
+    goal_tolerance: 0.1

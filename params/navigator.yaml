@@ -1,0 +1,11 @@
+# navigator_node: the NavigateToGoal action server.
+navigator_node:
+  ros__parameters:
+    goal_tolerance: 0.25        # tau_d, m
+    timeout: 180.0              # s
+    recovery_angle: 0.785398    # 45 degrees
+    recovery_timeout: 3.0
+    pose_timeout: 2.0
+    feedback_rate: 2.0
+    frame_id: map
+    collision_topic: /sim/collision

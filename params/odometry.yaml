@@ -1,0 +1,16 @@
+# odometry_node: KISS-ICP on /scan -> /odom; source "wheel" passes /wheel/odom through.
+odometry_node:
+  ros__parameters:
+    source: scan
+    odom_frame: odom
+    base_frame: base_link
+    # KISS-ICP (its own names)
+    max_range: 12.0
+    min_range: 0.1
+    deskew: false
+    voxel_size: 0.05
+    max_points_per_voxel: 20
+    initial_threshold: 0.5
+    min_motion_th: 0.02
+    max_num_iterations: 100
+    max_jump: 0.5               # m per scan beyond which ICP is reported unhealthy

@@ -1,0 +1,27 @@
+# The graph on a real AGV: a V4L2 camera, a 2-D LiDAR on /scan, the base on /cmd_vel.
+# Set camera_node.device, planner_node.yaml_filename and localization_node.initial_pose.
+nodes:
+  - name: camera_node
+    executable: camera_node
+    params: [camera.yaml]
+    parameters: {device: "0"}
+  - name: odometry_node
+    executable: odometry_node
+    params: [odometry.yaml]
+  - name: localization_node
+    executable: localization_node
+    params: [localization.yaml]
+  - name: planner_node
+    executable: planner_node
+    params: [planner.yaml]
+  - name: policy_node
+    executable: policy_node
+    params: [policy.yaml]
+  - name: controller_node
+    executable: controller_node
+    params: [controller.yaml]
+    parameters: {use_twist_stamped: true}
+  - name: navigator_node
+    executable: navigator_node
+    params: [navigator.yaml]
+    parameters: {collision_topic: /bumper/collision}

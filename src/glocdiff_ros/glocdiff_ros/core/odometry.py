@@ -1,0 +1,66 @@
+"""LiDAR odometry: KISS-ICP on 2-D scans (points with z = 0), with a health check."""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+
+@dataclasses.dataclass
+class ScanOdometryConfig:
+    """KISS-ICP's own parameter names (data.*, mapping.*, adaptive_threshold.*)."""
+
+    max_range: float = 12.0
+    min_range: float = 0.1
+    deskew: bool = False
+    voxel_size: float = 0.05
+    max_points_per_voxel: int = 20
+    initial_threshold: float = 0.5
+    min_motion_th: float = 0.02
+    max_num_iterations: int = 100
+    max_jump: float = 0.5            # m per scan beyond which a registration is called unhealthy
+
+
+def scan_to_points(ranges, angle_min: float, angle_increment: float, range_min: float, range_max: float):
+    """LaserScan ranges -> (N, 3) float64 points in the scan frame, z = 0."""
+    r = np.asarray(ranges, dtype=np.float64)
+    a = angle_min + angle_increment * np.arange(len(r))
+    ok = np.isfinite(r) & (r >= range_min) & (r <= range_max)
+    return np.stack([r[ok] * np.cos(a[ok]), r[ok] * np.sin(a[ok]), np.zeros(int(ok.sum()))], axis=1)
+
+
+class ScanOdometry:
+    def __init__(self, config: ScanOdometryConfig | None = None):
+        from kiss_icp.config import KISSConfig
+        from kiss_icp.kiss_icp import KissICP
+
+        self.config = cfg = config or ScanOdometryConfig()
+        kc = KISSConfig()
+        kc.data.max_range, kc.data.min_range, kc.data.deskew = cfg.max_range, cfg.min_range, cfg.deskew
+        kc.mapping.voxel_size, kc.mapping.max_points_per_voxel = cfg.voxel_size, cfg.max_points_per_voxel
+        kc.adaptive_threshold.initial_threshold = cfg.initial_threshold
+        kc.adaptive_threshold.min_motion_th = cfg.min_motion_th
+        kc.registration.max_num_iterations = cfg.max_num_iterations
+        self.icp = KissICP(kc)
+        self.scans = 0
+        self.healthy = True
+        self.message = "no scan yet"
+
+    def register(self, points: np.ndarray) -> tuple:
+        """Register one scan; returns the (x, y, yaw) pose of the sensor in the odom frame."""
+        if len(points) < 10:
+            self.healthy, self.message = False, f"only {len(points)} valid points"
+            return self.pose
+        before = self.icp.last_pose.copy()
+        self.icp.register_frame(points, np.zeros(len(points)))
+        jump = float(np.linalg.norm(self.icp.last_pose[:2, 3] - before[:2, 3]))
+        self.scans += 1
+        self.healthy = jump <= self.config.max_jump
+        self.message = "ok" if self.healthy else f"jump of {jump:.2f} m in one scan"
+        return self.pose
+
+    @property
+    def pose(self) -> tuple:
+        T = self.icp.last_pose
+        return float(T[0, 3]), float(T[1, 3]), math.atan2(T[1, 0], T[0, 0])

@@ -1,0 +1,107 @@
+"""camera_node: camera frames -> /glocdiff/image at the model's size, stamps kept.
+
+Sources: a V4L2 device or a video file through OpenCV (`device`, `video_path`), or an
+existing image topic (`input_topic`, e.g. /camera/image_raw from the simulator or a
+driver). Publishes at `fps`, always the newest frame: frames it cannot keep up with are
+dropped, never queued."""
+from __future__ import annotations
+
+import threading
+
+import cv2
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import Image
+
+from glocdiff_ros.core.errors import GlocDiffError
+from glocdiff_ros.core.image import prepare_image
+from glocdiff_ros.nodes.common import Diagnostics, image_to_msg, msg_to_image, run_node
+
+LATEST = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
+
+
+class CameraNode(Node):
+    def __init__(self):
+        super().__init__("camera_node")
+        p = self.declare_parameter
+        self.device = str(p("device", "").value)
+        self.video_path = str(p("video_path", "").value)
+        self.input_topic = str(p("input_topic", "/camera/image_raw").value)
+        self.fps = float(p("fps", 10.0).value)
+        self.width = int(p("width", 96).value)
+        self.height = int(p("height", 96).value)
+        self.loop = bool(p("loop", False).value)
+        self.frame_id = str(p("frame_id", "camera_link").value)
+        if self.fps <= 0:
+            raise GlocDiffError(f"camera_node: fps must be > 0, got {self.fps}")
+        self.pub = self.create_publisher(Image, "/glocdiff/image", 5)
+        self.diag = Diagnostics(self)
+        self._lock = threading.Lock()
+        self._latest = None          # (rgb, stamp) not yet published
+        self.published = self.dropped = 0
+        self.capture = None
+        if self.device or self.video_path:
+            source = self.video_path or (int(self.device) if self.device.isdigit() else self.device)
+            self.capture = cv2.VideoCapture(source)
+            if not self.capture.isOpened():
+                what = f"video file {self.video_path}" if self.video_path else f"camera device {self.device}"
+                raise GlocDiffError(f"camera_node: cannot open {what}")
+            self.get_logger().info(f"reading {self.video_path or 'device ' + self.device} at {self.fps} Hz")
+        else:
+            self.create_subscription(Image, self.input_topic, self._on_image, LATEST)
+            self.get_logger().info(f"resizing {self.input_topic} to {self.width}x{self.height} at {self.fps} Hz")
+        self.create_timer(1.0 / self.fps, self._tick)
+
+    def _on_image(self, msg: Image):
+        try:
+            rgb = msg_to_image(msg, ("rgb8", "bgr8"))
+        except ValueError as e:
+            self.get_logger().error(f"{self.input_topic}: {e}", throttle_duration_sec=5.0)
+            return
+        with self._lock:
+            if self._latest is not None:
+                self.dropped += 1
+            self._latest = (rgb, msg.header.stamp)
+
+    def _read_capture(self):
+        ok, bgr = self.capture.read()
+        if not ok and self.loop and self.video_path:
+            self.capture.set(cv2.CAP_PROP_POS_FRAMES, 0)
+            ok, bgr = self.capture.read()
+        if not ok:
+            return None
+        return bgr[..., ::-1], self.get_clock().now().to_msg()
+
+    def _tick(self):
+        if self.capture is not None:
+            item = self._read_capture()
+            if item is None:
+                self.diag.set(Diagnostics.WARN, "end of video" if self.video_path else "no frame from the device")
+                return
+        else:
+            with self._lock:
+                item, self._latest = self._latest, None
+            if item is None:
+                return
+        rgb, stamp = item
+        try:
+            small = prepare_image(rgb, self.width, self.height)
+        except GlocDiffError as e:
+            self.get_logger().error(str(e), throttle_duration_sec=5.0)
+            return
+        self.pub.publish(image_to_msg(small, "rgb8", stamp, self.frame_id))
+        self.published += 1
+        self.diag.set(Diagnostics.OK, "publishing", published=self.published, dropped=self.dropped)
+
+    def destroy_node(self):
+        if self.capture is not None:
+            self.capture.release()
+        return super().destroy_node()
+
+
+def main(args=None):
+    return run_node(CameraNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,120 @@
+"""controller_node (PD): tracks the newest waypoint set, re-expressed in the current base
+frame with the odometry since its stamp, and publishes /cmd_vel (Twist, or TwistStamped by
+parameter, as Nav2 Jazzy). Publishes zero and warns when the waypoints are older than
+`waypoint_timeout` or odometry is lost; stops when the navigator is not navigating; turns
+in place while the navigator recovers from a collision."""
+from __future__ import annotations
+
+import math
+import threading
+
+from geometry_msgs.msg import Twist, TwistStamped
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+
+from glocdiff_msgs.msg import NavStatus, WaypointPlan
+from glocdiff_ros.core.controller import ControllerConfig, PDController
+from glocdiff_ros.core.geometry import agent_to_world, world_to_agent
+from glocdiff_ros.core.timeline import PoseHistory
+from glocdiff_ros.nodes.common import Diagnostics, declare_config, msg_to_points, pose_msg_xyyaw, run_node, stamp_to_sec
+
+
+class ControllerNode(Node):
+    def __init__(self):
+        super().__init__("controller_node")
+        p = self.declare_parameter
+        self.rate = float(p("controller_frequency", 20.0).value)
+        self.waypoint_timeout = float(p("waypoint_timeout", 0.5).value)
+        self.odom_timeout = float(p("odom_timeout", 0.5).value)
+        self.use_twist_stamped = bool(p("use_twist_stamped", False).value)
+        self.require_navigating = bool(p("require_navigating", True).value)
+        self.recovery_speed = float(p("recovery_angular_speed", 1.0).value)
+        odom_topic = str(p("odom_topic", "/odom").value)
+        self.config = declare_config(self, ControllerConfig)
+        self.pd = PDController(self.config)
+        self._lock = threading.Lock()
+        self.history = PoseHistory(horizon=5.0)
+        self.plan = None                 # (stamp seconds, (T, 2) waypoints)
+        self.state = NavStatus.IDLE if self.require_navigating else NavStatus.NAVIGATING
+        self.last_time = None
+        self.cmd_pub = self.create_publisher(TwistStamped if self.use_twist_stamped else Twist, "/cmd_vel", 10)
+        self.diag = Diagnostics(self)
+        self.create_subscription(WaypointPlan, "/glocdiff/waypoints", self._on_plan, 5)
+        self.create_subscription(Odometry, odom_topic, self._on_odom, 50)
+        self.create_subscription(NavStatus, "/glocdiff/status", self._on_status, 10)
+        self.create_timer(1.0 / self.rate, self._tick)
+
+    def _on_plan(self, msg: WaypointPlan):
+        with self._lock:
+            self.plan = (stamp_to_sec(msg.header.stamp), msg_to_points(msg.waypoints))
+
+    def _on_odom(self, msg: Odometry):
+        with self._lock:
+            self.history.add(stamp_to_sec(msg.header.stamp), pose_msg_xyyaw(msg))
+
+    def _on_status(self, msg: NavStatus):
+        with self._lock:
+            if msg.state != self.state:
+                self.pd.reset()
+                if msg.state == NavStatus.NAVIGATING:
+                    self.plan = None     # only plans made after a recovery or a new goal
+            self.state = msg.state
+
+    def _publish(self, v, w):
+        twist = Twist()
+        twist.linear.x, twist.angular.z = float(v), float(w)
+        if self.use_twist_stamped:
+            msg = TwistStamped()
+            msg.header.stamp, msg.header.frame_id = self.get_clock().now().to_msg(), "base_link"
+            msg.twist = twist
+            self.cmd_pub.publish(msg)
+        else:
+            self.cmd_pub.publish(twist)
+
+    def _tick(self):
+        now = stamp_to_sec(self.get_clock().now().to_msg())
+        dt = 1.0 / self.rate if self.last_time is None else max(0.0, now - self.last_time)
+        self.last_time = now
+        with self._lock:
+            plan, state = self.plan, self.state
+            t_odom, pose_now = self.history.latest
+            pose_then = self.history.at(plan[0]) if plan else None
+        if state == NavStatus.RECOVERING:
+            self._publish(*self.pd._limit(0.0, self.recovery_speed, dt))
+            return
+        if state != NavStatus.NAVIGATING:
+            self._stop(dt, None)
+            return
+        if t_odom is None or now - t_odom > self.odom_timeout:
+            self._stop(dt, "odometry lost" if t_odom is not None else "no odometry yet")
+            return
+        if plan is None:
+            self._stop(dt, None)
+            return
+        age = now - plan[0]
+        if age > self.waypoint_timeout:
+            self._stop(dt, f"waypoints are {age:.2f} s old (timeout {self.waypoint_timeout} s)")
+            return
+        if pose_then is None:  # the plan is older than the odometry history: best effort
+            pose_then = pose_now
+        wp = world_to_agent(agent_to_world(plan[1], pose_then), pose_now)
+        v, w = self.pd.command(wp, dt)
+        self._publish(v, w)
+        self.diag.set(Diagnostics.OK, "tracking", v=f"{v:.2f}", w=f"{w:.2f}", plan_age=f"{age:.2f}")
+
+    def _stop(self, dt, warning):
+        self.pd.reset()
+        self._publish(0.0, 0.0)
+        if warning:
+            self.get_logger().warn(f"stopping: {warning}", throttle_duration_sec=2.0)
+            self.diag.set(Diagnostics.WARN, f"stopped: {warning}")
+        else:
+            self.diag.set(Diagnostics.OK, "idle")
+
+
+def main(args=None):
+    return run_node(ControllerNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,215 @@
+"""navigator_node: the NavigateToGoal action server (and /goal_pose for RViz).
+
+Validates a goal with the planner (off the map or in a wall -> the matching error code and
+a message), starts and stops the pipeline through /glocdiff/goal and /glocdiff/status,
+counts collisions and recoveries (turn 45 degrees and re-predict, as the paper does),
+sends feedback at 2 Hz, and ends with a result on arrival within goal_tolerance, timeout,
+too many collisions or cancel. The execute callback is a coroutine, so one thread serves it
+and every subscription."""
+from __future__ import annotations
+
+import math
+
+from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
+from rclpy.action import ActionClient, ActionServer, CancelResponse, GoalResponse
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.task import Future
+
+from glocdiff_msgs.action import NavigateToGoal
+from glocdiff_msgs.msg import CollisionEvent, NavStatus
+from glocdiff_msgs.srv import SetGoal
+from glocdiff_ros.core.geometry import wrap_angle
+from glocdiff_ros.nodes.common import Diagnostics, pose_msg_xyyaw, run_node, stamp_to_sec
+
+LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
+R = NavigateToGoal.Result
+_PLANNER_CODES = {SetGoal.Response.GOAL_OUTSIDE_MAP: R.GOAL_OUTSIDE_MAP,
+                  SetGoal.Response.GOAL_IN_OBSTACLE: R.GOAL_IN_OBSTACLE, SetGoal.Response.NO_PATH: R.NO_PATH,
+                  SetGoal.Response.NO_LOCALIZATION: R.NO_LOCALIZATION}
+
+
+class NavigatorNode(Node):
+    def __init__(self):
+        super().__init__("navigator_node")
+        p = self.declare_parameter
+        self.goal_tolerance = float(p("goal_tolerance", 0.25).value)
+        self.default_timeout = float(p("timeout", 180.0).value)
+        self.recovery_angle = float(p("recovery_angle", math.pi / 4).value)
+        self.recovery_timeout = float(p("recovery_timeout", 3.0).value)
+        self.pose_timeout = float(p("pose_timeout", 2.0).value)
+        self.feedback_period = 1.0 / float(p("feedback_rate", 2.0).value)
+        self.frame_id = str(p("frame_id", "map").value)
+        collision_topic = str(p("collision_topic", "/sim/collision").value)
+        self.pose = None
+        self.pose_time = None
+        self.collision_count = 0     # events seen since start
+        self.active = False
+        self.status_pub = self.create_publisher(NavStatus, "/glocdiff/status", 10)
+        self.goal_pub = self.create_publisher(PoseStamped, "/glocdiff/goal", LATCHED)
+        self.planner = self.create_client(SetGoal, "/planner/set_goal")
+        self.create_subscription(PoseWithCovarianceStamped, "/localization/pose", self._on_pose, 10)
+        self.create_subscription(CollisionEvent, collision_topic, self._on_collision, 10)
+        self.create_subscription(PoseStamped, "/goal_pose", self._on_goal_pose, 10)
+        self.diag = Diagnostics(self)
+        self.server = ActionServer(self, NavigateToGoal, "navigate_to_goal", execute_callback=self._execute,
+                                   goal_callback=self._on_goal_request, cancel_callback=lambda _: CancelResponse.ACCEPT)
+        self._self_client = ActionClient(self, NavigateToGoal, "navigate_to_goal")
+        self.status = NavStatus(state=NavStatus.IDLE)
+        self.create_timer(0.2, lambda: self.status_pub.publish(self._stamped(self.status)))
+
+    # -- inputs ----------------------------------------------------------------------------
+    def _now(self):
+        return stamp_to_sec(self.get_clock().now().to_msg())
+
+    def _on_pose(self, msg):
+        self.pose, self.pose_time = pose_msg_xyyaw(msg), self._now()
+
+    def _on_collision(self, msg):
+        self.collision_count += 1
+
+    def _on_goal_request(self, goal_request):
+        if self.active:
+            self.get_logger().warn("a goal is already running; rejecting the new one (cancel it first)")
+            return GoalResponse.REJECT
+        return GoalResponse.ACCEPT
+
+    def _on_goal_pose(self, msg: PoseStamped):
+        """RViz's 2D Goal Pose: the same path as an action goal."""
+        if not self._self_client.server_is_ready():
+            return
+        goal = NavigateToGoal.Goal()
+        goal.pose = msg
+        self._self_client.send_goal_async(goal)
+
+    # -- helpers ---------------------------------------------------------------------------
+    def _stamped(self, status):
+        status.header.stamp = self.get_clock().now().to_msg()
+        status.header.frame_id = self.frame_id
+        return status
+
+    def _set_state(self, state, message=""):
+        self.status.state, self.status.message = state, message
+        self.status_pub.publish(self._stamped(self.status))
+
+    async def _sleep(self, seconds):
+        """Await `seconds` of node time without blocking the executor."""
+        fut = Future()
+        timer = None
+
+        def done():
+            timer.cancel()
+            if not fut.done():
+                fut.set_result(True)
+
+        timer = self.create_timer(seconds, done)
+        await fut
+        self.destroy_timer(timer)
+
+    def _finish(self, handle, code, message, stats):
+        result = NavigateToGoal.Result(error_code=code, error_msg=message)
+        result.path_length, result.collisions, result.recoveries = stats["driven"], stats["collisions"], stats["recoveries"]
+        result.elapsed = float(self._now() - stats["t0"])
+        if self.pose is not None:
+            g = handle.request.pose.pose.position
+            result.final_distance = float(math.hypot(self.pose[0] - g.x, self.pose[1] - g.y))
+        clear = PoseStamped()
+        self.goal_pub.publish(clear)                  # empty frame_id: no goal
+        state = {R.NONE: NavStatus.SUCCEEDED, R.CANCELED: NavStatus.CANCELED}.get(code, NavStatus.FAILED)
+        self._set_state(state, message)
+        if code == R.NONE:
+            handle.succeed()
+        elif code == R.CANCELED:
+            handle.canceled()
+        else:
+            handle.abort()
+        self.active = False
+        level = Diagnostics.OK if code in (R.NONE, R.CANCELED) else Diagnostics.WARN
+        self.diag.set(level, message or "goal reached")
+        if code != R.NONE:
+            self.get_logger().warn(f"goal ended: {message}")
+        else:
+            self.get_logger().info(f"goal reached: {stats['driven']:.2f} m, {stats['collisions']} collisions")
+        return result
+
+    # -- the action ------------------------------------------------------------------------
+    async def _execute(self, handle):
+        self.active = True
+        req = handle.request
+        stats = {"t0": self._now(), "driven": 0.0, "collisions": 0, "recoveries": 0}
+        tolerance = req.goal_tolerance if req.goal_tolerance > 0 else self.goal_tolerance
+        timeout = req.timeout if req.timeout > 0 else self.default_timeout
+        goal = req.pose
+        if goal.header.frame_id == "":
+            goal.header.frame_id = self.frame_id
+        if not all(math.isfinite(v) for v in (goal.pose.position.x, goal.pose.position.y)):
+            return self._finish(handle, R.GOAL_OUTSIDE_MAP, "goal position is not finite", stats)
+        if not self.planner.wait_for_service(timeout_sec=0.0):
+            for _ in range(20):
+                await self._sleep(0.25)
+                if self.planner.service_is_ready():
+                    break
+            else:
+                return self._finish(handle, R.PIPELINE_NOT_READY, "planner_node's /planner/set_goal is not up", stats)
+        resp = await self.planner.call_async(SetGoal.Request(goal=goal))
+        if not resp.accepted:
+            return self._finish(handle, _PLANNER_CODES.get(resp.error_code, R.UNKNOWN), resp.message, stats)
+        target = (resp.goal_used.x, resp.goal_used.y)
+        goal.pose.position.x, goal.pose.position.y = target
+        self.goal_pub.publish(goal)
+        self.status = NavStatus(state=NavStatus.NAVIGATING, goal=goal)
+        self._set_state(NavStatus.NAVIGATING)
+        seen_collisions = self.collision_count
+        last_pose, last_feedback = self.pose, -1e9
+        recovering_since, recovery_yaw = None, 0.0
+        while True:
+            await self._sleep(0.05)
+            now = self._now()
+            if handle.is_cancel_requested:
+                return self._finish(handle, R.CANCELED, "canceled", stats)
+            if self.pose is None or now - (self.pose_time or -1e9) > self.pose_timeout:
+                if now - stats["t0"] > self.pose_timeout:
+                    return self._finish(handle, R.NO_LOCALIZATION, "no /localization/pose", stats)
+                continue
+            if last_pose is not None:
+                stats["driven"] += math.hypot(self.pose[0] - last_pose[0], self.pose[1] - last_pose[1])
+            last_pose = self.pose
+            dist = math.hypot(self.pose[0] - target[0], self.pose[1] - target[1])
+            self.status.distance_remaining = float(dist)
+            self.status.collisions, self.status.recoveries = stats["collisions"], stats["recoveries"]
+            self.status.distance_driven = float(stats["driven"])
+            if dist <= tolerance:
+                return self._finish(handle, R.NONE, "", stats)
+            if now - stats["t0"] > timeout:
+                return self._finish(handle, R.TIMEOUT, f"not there after {timeout:.0f} s ({dist:.2f} m to go)", stats)
+            if self.collision_count > seen_collisions:
+                stats["collisions"] += self.collision_count - seen_collisions
+                seen_collisions = self.collision_count
+                if req.max_collisions and stats["collisions"] >= req.max_collisions:
+                    return self._finish(handle, R.TOO_MANY_COLLISIONS,
+                                        f"{stats['collisions']} collisions (limit {req.max_collisions})", stats)
+                if recovering_since is None:
+                    stats["recoveries"] += 1
+                    recovering_since, recovery_yaw = now, self.pose[2]
+                    self._set_state(NavStatus.RECOVERING, "collision: turning 45 degrees")
+            if recovering_since is not None:
+                turned = abs(float(wrap_angle(self.pose[2] - recovery_yaw)))
+                if turned >= self.recovery_angle or now - recovering_since > self.recovery_timeout:
+                    recovering_since = None
+                    self._set_state(NavStatus.NAVIGATING)
+            if now - last_feedback >= self.feedback_period:
+                last_feedback = now
+                fb = NavigateToGoal.Feedback(distance_remaining=float(dist), collisions=stats["collisions"],
+                                             recoveries=stats["recoveries"], elapsed=float(now - stats["t0"]))
+                fb.current_pose.header.stamp = self.get_clock().now().to_msg()
+                fb.current_pose.header.frame_id = self.frame_id
+                fb.current_pose.pose.position.x, fb.current_pose.pose.position.y = self.pose[0], self.pose[1]
+                handle.publish_feedback(fb)
+
+
+def main(args=None):
+    return run_node(NavigatorNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,71 @@
+"""odometry_node: KISS-ICP on /scan -> /odom (odom -> base_link, REP-105), or wheel odometry
+passed through when `source` is "wheel". ICP health on /diagnostics."""
+from __future__ import annotations
+
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from sensor_msgs.msg import LaserScan
+
+from glocdiff_ros.core.odometry import ScanOdometry, ScanOdometryConfig, scan_to_points
+from glocdiff_ros.nodes.common import Diagnostics, declare_config, pose_msg_xyyaw, run_node, xyyaw_to_pose
+
+try:  # TF is an optional extra where tf2_ros exists (a full ROS install)
+    from geometry_msgs.msg import TransformStamped
+    from tf2_ros import TransformBroadcaster
+except ImportError:  # pragma: no cover - the wheels have no tf2_ros
+    TransformBroadcaster = None
+
+
+class OdometryNode(Node):
+    def __init__(self):
+        super().__init__("odometry_node")
+        self.source = str(self.declare_parameter("source", "scan").value)   # "scan" | "wheel"
+        self.odom_frame = str(self.declare_parameter("odom_frame", "odom").value)
+        self.base_frame = str(self.declare_parameter("base_frame", "base_link").value)
+        self.config = declare_config(self, ScanOdometryConfig)
+        if self.source not in ("scan", "wheel"):
+            from glocdiff_ros.core.errors import GlocDiffError
+
+            raise GlocDiffError(f"odometry_node: source must be 'scan' or 'wheel', got {self.source!r}")
+        self.pub = self.create_publisher(Odometry, "/odom", 10)
+        self.diag = Diagnostics(self)
+        self.tf = TransformBroadcaster(self) if TransformBroadcaster else None
+        if self.source == "scan":
+            self.icp = ScanOdometry(self.config)
+            self.create_subscription(LaserScan, "/scan", self._on_scan, 10)
+        else:
+            self.create_subscription(Odometry, "/wheel/odom", self._on_wheel, 10)
+
+    def _on_scan(self, scan: LaserScan):
+        pts = scan_to_points(scan.ranges, scan.angle_min, scan.angle_increment, scan.range_min, scan.range_max)
+        pose = self.icp.register(pts)
+        self._publish(scan.header.stamp, pose)
+        level = Diagnostics.OK if self.icp.healthy else Diagnostics.WARN
+        self.diag.set(level, f"KISS-ICP: {self.icp.message}", scans=self.icp.scans, points=len(pts))
+
+    def _on_wheel(self, msg: Odometry):
+        self._publish(msg.header.stamp, pose_msg_xyyaw(msg), msg.twist)
+        self.diag.set(Diagnostics.OK, "wheel odometry")
+
+    def _publish(self, stamp, pose, twist=None):
+        od = Odometry()
+        od.header.stamp, od.header.frame_id, od.child_frame_id = stamp, self.odom_frame, self.base_frame
+        od.pose.pose = xyyaw_to_pose(*pose)
+        if twist is not None:
+            od.twist = twist
+        self.pub.publish(od)
+        if self.tf is not None:
+            t = TransformStamped()
+            t.header = od.header
+            t.child_frame_id = self.base_frame
+            t.transform.translation.x, t.transform.translation.y = od.pose.pose.position.x, od.pose.pose.position.y
+            t.transform.rotation = od.pose.pose.orientation
+            self.tf.sendTransform(t)
+
+
+def main(args=None):
+    return run_node(OdometryNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

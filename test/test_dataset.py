@@ -1,0 +1,40 @@
+"""Training chunks: what a sample holds, and that it is what the deployed policy will see."""
+import numpy as np
+
+from glocdiff_ros.core.geometry import world_to_agent
+from glocdiff_ros.tools.dataset import build_chunk
+from glocdiff_ros.tools.train import SampleBank
+
+
+def test_chunk_holds_consistent_samples(tmp_path):
+    seed, n, reached = build_chunk(4242, str(tmp_path), episodes=2, size=(8.0, 9.0))
+    assert n > 20 and reached >= 1
+    d = np.load(tmp_path / "chunk_0004242.npz")
+    assert d["rgb"].shape == (n, 96, 96, 3) and d["rgb"].dtype == np.uint8 and d["rgb"].std() > 5
+    assert d["waypoints_w"].shape == (n, 32, 2) and d["guidance_w"].shape == (n, 32, 2)
+    # context: 5 frames, the current last, never reaching into another episode or the future
+    ctx, ep = d["ctx"], d["episode"]
+    assert ctx.shape == (n, 5) and np.all(ctx[:, -1] == np.arange(n))
+    assert np.all(np.diff(ctx, axis=1) >= 0) and np.all(ep[ctx] == ep[:, None])
+    # labels: in front of the robot at the waypoint spacing; guidance starts at the robot
+    i = n // 2
+    wp = world_to_agent(d["waypoints_w"][i], d["pose"][i])
+    steps = np.linalg.norm(np.diff(wp, axis=0), axis=1)
+    assert np.median(steps) == np.float32(np.median(steps)) and abs(np.median(steps) - 0.045) < 0.005
+    assert np.linalg.norm(wp[0]) < 0.1
+    assert np.allclose(d["guidance_w"][:, 0], d["pose"][:, :2], atol=1e-3)
+    assert (tmp_path / "chunk_0004242.npz").read_bytes()[:2] == b"PK"   # a zip of .npy arrays
+    assert not any(name.endswith(".pkl") for name in np.load(tmp_path / "chunk_0004242.npz").files)
+
+
+def test_sample_bank_batches_perturb_guidance_but_not_labels(tmp_path):
+    build_chunk(4243, str(tmp_path), episodes=1, size=(8.0, 9.0))
+    n = len(np.load(tmp_path / "chunk_0004243.npz")["pose"])
+    np.save(tmp_path / "feat_0004243.npy", np.random.default_rng(0).normal(size=(n, 256)).astype(np.float16))
+    bank = SampleBank(str(tmp_path))
+    clean = bank.batch(np.random.default_rng(1), 16, 0.0, pose_noise=False)
+    noisy = bank.batch(np.random.default_rng(1), 16, 0.1, pose_noise=True)
+    assert clean["feats"].shape == (16, 5, 256) and clean["floorplan"].shape[1:] == (128, 128)
+    assert np.allclose(clean["waypoints"], noisy["waypoints"])        # labels: the true body frame
+    assert not np.allclose(clean["guidance"], noisy["guidance"])      # inputs: perturbed
+    assert np.abs(clean["guidance"][:, 0]).max() < 1e-3              # clean guidance starts at the robot

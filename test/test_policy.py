@@ -1,0 +1,85 @@
+"""The shipped policy: it loads, it answers in the agent frame, and it uses both cues."""
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from glocdiff_ros.core.errors import GlocDiffError
+from glocdiff_ros.core.features import FloorPlanImage, pose_goal_vector
+from glocdiff_ros.sim.agv import AgvSim
+from glocdiff_ros.sim.world import Furniture, World
+from glocdiff_ros.tools.train import _pose_goal
+
+ROOT = Path(__file__).resolve().parents[1]
+MODELS = ROOT / "models"
+
+
+def test_batched_pose_goal_matches_the_deployed_one():
+    from worlds import three_rooms
+
+    fp = three_rooms()
+    fpi = FloorPlanImage(fp)
+    pose, goal = (1.0, -0.5, 0.7), (4.5, 0.3)
+    meta = np.array([[fp.origin[0], fp.origin[1], fp.resolution, fpi.scale]])
+    batched = _pose_goal(np.array([pose]), np.array([goal]), meta)[0]
+    assert np.allclose(batched, pose_goal_vector(fpi, pose, goal), atol=1e-6)
+
+
+@pytest.fixture(scope="module")
+def policy():
+    from glocdiff_ros.core.policy import Policy, PolicyConfig
+
+    cfg = PolicyConfig(model_path=str(MODELS / "glocdiff.safetensors"), depth_path=str(MODELS / "depth_rgb.safetensors"),
+                       seed=0, jit=False)
+    return Policy.load(cfg)
+
+
+def corridor(box=False):
+    w, h, t = 8.0, 3.0, 0.1
+    walls = [(0, 0, w, t), (0, h - t, w, h), (0, 0, t, h), (w - t, 0, w, h)]
+    furn = [Furniture("cabinet", "box", 2.6, 1.5, 0.0, (0.3, 0.5), 1.0, (0.8, 0.2, 0.2, 1.0))] if box else []
+    return World.from_walls(walls, w, h, furniture=furn, name=f"corridor-{box}")
+
+
+def _predict(policy, world, guidance, seed=0):
+    import torch
+
+    sim = AgvSim(world)
+    sim.reset((1.0, 1.5, 0.0))
+    policy.reset()
+    policy.set_floorplan(world.floorplan, key=world.name)
+    rgb, _ = sim.render()
+    for _ in range(5):
+        policy.push_frame(rgb)
+    policy.generator = torch.Generator().manual_seed(seed)
+    out = policy.step(sim.pose, (7.0, 1.5), guidance)
+    sim.close()
+    return out
+
+
+def test_policy_follows_the_path_guidance(policy):
+    straight = np.stack([np.arange(32) * 0.045, np.zeros(32)], axis=1)
+    left = np.stack([np.arange(32) * 0.045 * np.cos(0.6), np.arange(32) * 0.045 * np.sin(0.6)], axis=1)
+    a = _predict(policy, corridor(), straight)
+    b = _predict(policy, corridor(), left)
+    assert a.samples.shape == (8, 32, 2) and a.chosen.shape == (32, 2)
+    assert a.chosen[-1, 0] > 0.5                                  # it drives forward
+    assert b.chosen[-1, 1] - a.chosen[-1, 1] > 0.1                # and bends where C_g bends
+
+
+def test_policy_sees_an_obstacle_in_front_of_the_camera(policy):
+    straight = np.stack([np.arange(32) * 0.045, np.zeros(32)], axis=1)
+    clear = _predict(policy, corridor(False), straight)
+    blocked = _predict(policy, corridor(True), straight)
+    assert np.linalg.norm(clear.samples.mean(0) - blocked.samples.mean(0), axis=1).mean() > 0.05
+    assert np.isfinite(blocked.clearance).all() and blocked.clearance.max() < 2.0   # it saw the box
+
+
+def test_policy_rejects_bad_input(policy):
+    with pytest.raises(GlocDiffError, match=r"image must be \(96, 96, 3\) uint8"):
+        policy.push_frame(np.zeros((64, 64, 3), np.uint8))
+    policy.set_floorplan(corridor().floorplan, key="c")
+    policy.push_frame(np.zeros((96, 96, 3), np.uint8))
+    with pytest.raises(GlocDiffError, match="finite"):
+        policy.step((math.nan, 0.0, 0.0), (1.0, 1.0), np.zeros((32, 2)))
