@@ -1,0 +1,123 @@
+"""Nodes of the graph at the topic level: separate processes, sim time."""
+import math
+import threading
+import time
+
+import cv2
+import numpy as np
+import pytest
+from geometry_msgs.msg import Point, Twist
+from nav_msgs.msg import Odometry
+from rclpy.action import ActionClient
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import Image
+
+from glocdiff_msgs.action import NavigateToGoal
+from glocdiff_msgs.msg import WaypointPlan
+from glocdiff_ros.nodes.common import msg_to_image, pose_msg_xyyaw, stamp_to_sec
+from glocdiff_ros.sim.world import WorldConfig, generate_world
+
+pytestmark = pytest.mark.ros
+
+
+def _wait(future, timeout=20.0):
+    done = threading.Event()
+    future.add_done_callback(lambda _: done.set())
+    assert done.wait(timeout), "future did not complete"
+    return future.result()
+
+
+def test_camera_node_reads_a_generated_video_file(ros_graph, tmp_path):
+    path = str(tmp_path / "clip.avi")
+    writer = cv2.VideoWriter(path, cv2.VideoWriter_fourcc(*"MJPG"), 10, (160, 120))
+    for k in range(20):
+        frame = np.zeros((120, 160, 3), np.uint8)
+        frame[:, :80] = (0, 0, 255)        # BGR red on the left half
+        frame[:, 80:] = (255, 0, 0)        # blue on the right
+        writer.write(frame)
+    writer.release()
+    ros_graph.start("camera_node", executable="camera_node", parameters={"video_path": path, "fps": 20.0})
+    msg = ros_graph.wait_for_message(Image, "/glocdiff/image", timeout=15)
+    img = msg_to_image(msg, "rgb8")
+    assert img.shape == (96, 96, 3)
+    assert img[48, 10, 0] > 200 and img[48, 10, 2] < 50     # left: red (RGB order)
+    assert img[48, 85, 2] > 200 and img[48, 85, 0] < 50     # right: blue; the 4:3 frame was centre-cropped
+
+
+def test_missing_camera_device_is_a_clear_error(ros_graph, tmp_path):
+    proc = ros_graph.start("camera_node", executable="camera_node", wait=False,
+                           parameters={"video_path": str(tmp_path / "none.avi")})
+    assert proc.wait(30) == 2
+    time.sleep(0.2)
+    assert "cannot open video file" in ros_graph.output("camera_node")
+
+
+@pytest.fixture
+def world_dir(tmp_path):
+    world = generate_world(21, WorldConfig(size=(8.0, 9.0)))
+    return world, world.save(tmp_path / "world")
+
+
+def test_pd_controller_tracks_synthetic_waypoints(ros_graph, world_dir):
+    world, folder = world_dir
+    ros_graph.start("sim_agv_node", executable="sim_agv_node",
+                    parameters={"world_dir": str(folder), "real_time_factor": 2.0, "use_sim_time": False})
+    ros_graph.start("controller_node", executable="controller_node", use_sim_time=True,
+                    parameters={"odom_topic": "/sim/ground_truth", "require_navigating": False})
+    clock = ros_graph.collect(Clock, "/clock")
+    truth = ros_graph.collect(Odometry, "/sim/ground_truth")
+    cmds = ros_graph.collect(Twist, "/cmd_vel")
+    pub = ros_graph.node.create_publisher(WaypointPlan, "/glocdiff/waypoints", 5)
+    while not (clock and truth):
+        time.sleep(0.05)
+    start = pose_msg_xyyaw(truth[-1])
+    # a gentle arc to the left, 0.6 m long (short enough to stay in the start room)
+    s = np.arange(1, 15) * 0.045
+    wp = np.stack([np.sin(s / 1.0), 1.0 - np.cos(s / 1.0)], axis=1)
+    plan = WaypointPlan(horizon=len(wp), num_samples=1)
+    plan.header.stamp, plan.header.frame_id = clock[-1].clock, "base_link"
+    plan.waypoints = [Point(x=float(x), y=float(y)) for x, y in wp]
+    while pub.get_subscription_count() == 0:
+        time.sleep(0.05)
+    pub.publish(plan)                                             # one plan, stamped now (sim time)
+    deadline = time.monotonic() + 5.0
+    while time.monotonic() < deadline and not any(c.linear.x > 0.05 for c in cmds):
+        time.sleep(0.05)
+    assert any(c.linear.x > 0.05 for c in cmds)
+    assert any(c.angular.z > 0.05 for c in cmds)                 # it turns left, towards the arc
+    time.sleep(1.0)                                              # the single plan goes stale (0.5 s sim)
+    assert cmds[-1].linear.x == 0.0 and cmds[-1].angular.z == 0.0
+    end = pose_msg_xyyaw(truth[-1])
+    moved = math.hypot(end[0] - start[0], end[1] - start[1])
+    assert moved > 0.02
+
+
+def test_goal_in_wall_and_off_map_are_rejected_with_error_codes(ros_graph, world_dir):
+    world, folder = world_dir
+    ros_graph.start("sim_agv_node", executable="sim_agv_node",
+                    parameters={"world_dir": str(folder), "real_time_factor": 2.0, "use_sim_time": False})
+    ros_graph.start("planner_node", executable="planner_node", use_sim_time=True,
+                    parameters={"yaml_filename": str(folder / "floorplan.yaml"), "snap_distance": 0.05})
+    ros_graph.start("localization_node", executable="localization_node", use_sim_time=True,
+                    parameters={"mode": "ground_truth"})
+    ros_graph.start("navigator_node", executable="navigator_node", use_sim_time=True)
+    client = ActionClient(ros_graph.node, NavigateToGoal, "navigate_to_goal")
+    assert client.wait_for_server(timeout_sec=20)
+    statuses = ros_graph.collect(__import__("glocdiff_msgs.msg", fromlist=["NavStatus"]).NavStatus, "/glocdiff/status")
+
+    def send(x, y):
+        goal = NavigateToGoal.Goal()
+        goal.pose.header.frame_id = "map"
+        goal.pose.pose.position.x, goal.pose.pose.position.y = x, y
+        handle = _wait(client.send_goal_async(goal))
+        assert handle.accepted
+        return _wait(handle.get_result_async(), 30).result
+
+    r = send(100.0, 100.0)
+    assert r.error_code == NavigateToGoal.Result.GOAL_OUTSIDE_MAP and "outside the map" in r.error_msg
+    x0, y0, x1, y1 = max(world.walls[4:], key=lambda w: max(w[2] - w[0], w[3] - w[1]))  # a long inner wall
+    r = send((x0 + x1) / 2, (y0 + y1) / 2)
+    assert r.error_code == NavigateToGoal.Result.GOAL_IN_OBSTACLE and "in an obstacle" in r.error_msg
+    time.sleep(0.5)
+    assert statuses and statuses[-1].state == statuses[-1].FAILED and not any(
+        s.state == s.NAVIGATING for s in statuses)
