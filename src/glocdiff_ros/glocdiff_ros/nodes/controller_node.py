@@ -47,6 +47,7 @@ class ControllerNode(Node):
     def _on_plan(self, msg: WaypointPlan):
         with self._lock:
             self.plan = (stamp_to_sec(msg.header.stamp), msg_to_points(msg.waypoints))
+        self._tick()  # act on new waypoints now, not at the next timer tick
 
     def _on_odom(self, msg: Odometry):
         with self._lock:

@@ -34,6 +34,8 @@ def _bench(args) -> int:
         from glocdiff_ros.tools.bench_sim import main as bench_main
     elif args.what == "policy":
         from glocdiff_ros.tools.bench_policy import main as bench_main
+    elif args.what == "graph":
+        from glocdiff_ros.tools.bench_graph import main as bench_main
     else:
         print(f"glocdiff bench: unknown benchmark {args.what!r}", file=sys.stderr)
         return 2
@@ -69,7 +71,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub.add_parser("train", help="the shipped model: data, depth module, features, policy", add_help=False)
     sub.add_parser("eval", help="closed-loop evaluation (the paper's protocol) in the fast evaluator", add_help=False)
     be = sub.add_parser("bench", help="benchmarks that print their figures (last line: JSON)")
-    be.add_argument("what", choices=["planner", "sim", "policy"])
+    be.add_argument("what", choices=["planner", "sim", "policy", "graph"])
     be.add_argument("rest", nargs=argparse.REMAINDER)
     be.set_defaults(func=_bench)
     return p

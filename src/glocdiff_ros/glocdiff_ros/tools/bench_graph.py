@@ -1,0 +1,115 @@
+"""`glocdiff bench graph`: latency from a camera frame to the cmd_vel it causes, through the
+real graph of separate processes (params/sim_bringup.yaml, 10 Hz camera, ground-truth
+localization, real time), and the CPU each node uses. The frame's arrival is timed where
+camera_node reads it (/camera/image_raw), the cmd_vel is the first after the waypoint set
+made from that frame (stamped with it). Last line: JSON."""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+
+
+def _cpu_seconds(pid):
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            fields = f.read().rsplit(")", 1)[1].split()
+        return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    except (OSError, IndexError, ValueError):
+        return float("nan")
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="glocdiff bench graph", description=__doc__)
+    ap.add_argument("--seconds", type=float, default=60.0, help="wall seconds measured")
+    ap.add_argument("--seed", type=int, default=7)
+    ap.add_argument("--models", default="models")
+    args = ap.parse_args(argv)
+    import rclpy
+    from geometry_msgs.msg import Twist
+    from rclpy.executors import SingleThreadedExecutor
+    from sensor_msgs.msg import Image
+
+    from glocdiff_msgs.msg import WaypointPlan
+    from glocdiff_ros.navigator_client import GlocDiffNavigator
+    from glocdiff_ros.nodes.common import BackgroundSpinner, stamp_to_sec
+    from glocdiff_ros.sim.world import WorldConfig, generate_world
+    from glocdiff_ros.tools.bringup import DomainLease, ProcessGraph, child_env, load_graph
+    from glocdiff_ros.tools.demo import _root
+
+    root = _root()
+    world = generate_world(args.seed, WorldConfig(style="apartment", size=(8.0, 14.0)))
+    folder = world.save(root / "out" / "bench_graph" / "world")
+    ep = max(world.episodes, key=lambda e: e.geodesic)
+    models = Path(args.models).resolve()
+    specs = load_graph(root / "params" / "sim_bringup.yaml", overrides={
+        "sim_agv_node": {"world_dir": str(folder), "episode": world.episodes.index(ep), "real_time_factor": 1.0},
+        "planner_node": {"yaml_filename": str(folder / "floorplan.yaml")},
+        "localization_node": {"mode": "ground_truth"},
+        "navigator_node": {"timeout": 1000.0},
+        "policy_node": {"model_path": str(models / "glocdiff.safetensors"),
+                        "depth_path": str(models / "depth_rgb.safetensors")}})
+    lease = DomainLease()
+    graph = ProcessGraph(env=child_env(lease.domain_id), out=open(os.devnull, "w"))
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=lease.domain_id)
+    node = rclpy.create_node("glocdiff_bench_graph", context=ctx)
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(node)
+    spinner = BackgroundSpinner(ex)
+    frames, plans, lat, pending = {}, {}, [], []
+
+    def on_image(msg):
+        frames[stamp_to_sec(msg.header.stamp)] = time.perf_counter()
+
+    def on_plan(msg):
+        t = stamp_to_sec(msg.header.stamp)
+        if t in frames:
+            pending.append(frames[t])
+
+    def on_cmd(msg):
+        now = time.perf_counter()
+        while pending:
+            lat.append(now - pending.pop())
+
+    node.create_subscription(Image, "/camera/image_raw", on_image, 10)
+    node.create_subscription(WaypointPlan, "/glocdiff/waypoints", on_plan, 10)
+    node.create_subscription(Twist, "/cmd_vel", on_cmd, 10)
+    nav = GlocDiffNavigator(node=node)
+    try:
+        for s in specs:
+            graph.start(s)
+        while not {s.name for s in specs} <= set(node.get_node_names()):
+            time.sleep(0.2)
+        nav.wait_for_server(60)
+        nav.go_to_pose(*ep.goal)
+        time.sleep(5.0)                       # warm-up: JIT, first plans
+        lat.clear()
+        cpu0 = {n: _cpu_seconds(p.pid) for n, p in graph.procs.items()}
+        t0 = time.perf_counter()
+        time.sleep(args.seconds)
+        wall = time.perf_counter() - t0
+        cpu = {n: round(100 * (_cpu_seconds(p.pid) - cpu0[n]) / wall, 1) for n, p in graph.procs.items()}
+    finally:
+        graph.stop_all()
+        spinner.stop()
+        nav.destroy()
+        ex.shutdown(timeout_sec=1.0)
+        node.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+        lease.release()
+    ms = np.array(lat) * 1e3
+    if len(ms) == 0:
+        print("bench graph: no frame reached cmd_vel")
+        return 1
+    print(f"frame -> cmd_vel: p50 {np.percentile(ms, 50):.1f} ms, p95 {np.percentile(ms, 95):.1f} ms over {len(ms)} "
+          f"frames in {wall:.0f} s")
+    print("CPU per node (% of one core): " + ", ".join(f"{n} {c}" for n, c in cpu.items()))
+    print(json.dumps({"latency_p50_ms": round(float(np.percentile(ms, 50)), 1),
+                      "latency_p95_ms": round(float(np.percentile(ms, 95)), 1), "frames": int(len(ms)),
+                      "cpu_percent": cpu}))
+    return 0

@@ -1,0 +1,36 @@
+"""The fast evaluator: deterministic, and Loc-A* behaves as the baseline should."""
+import numpy as np
+
+from glocdiff_ros.sim.agv import AgvSim
+from glocdiff_ros.sim.evaluate import EvalConfig, LocAStar, run_episode
+from glocdiff_ros.sim.world import World, WorldConfig, generate_world, make_episodes
+
+
+def test_loc_astar_reaches_goals_without_furniture_and_is_deterministic():
+    world = generate_world(77, WorldConfig(size=(8.0, 9.0), episodes=3))
+    world.furniture = []
+    world.episodes = make_episodes(world, 2, 5.0, np.random.default_rng(0))
+    sim = AgvSim(world)
+    cfg = EvalConfig(max_time=60.0)
+    a = [run_episode(world, ep, LocAStar(world), sim, cfg, rng=np.random.default_rng(i)) for i, ep in
+         enumerate(world.episodes)]
+    b = [run_episode(world, ep, LocAStar(world), sim, cfg, rng=np.random.default_rng(i)) for i, ep in
+         enumerate(world.episodes)]
+    assert all(r.success and r.collisions == 0 for r in a)
+    assert [(r.path_length, r.time) for r in a] == [(r.path_length, r.time) for r in b]
+    assert all(r.spl_at(10) > 0.8 for r in a)
+
+
+def test_collision_triggers_the_45_degree_recovery_turn():
+    from glocdiff_ros.sim.world import Furniture
+
+    w, h, t = 8.0, 3.0, 0.1
+    walls = [(0, 0, w, t), (0, h - t, w, h), (0, 0, t, h), (w - t, 0, w, h)]
+    block = Furniture("cabinet", "box", 4.0, 1.5, 0.0, (0.3, 1.45), 1.0, (0.5, 0.5, 0.5, 1.0))  # wall to wall
+    world = World.from_walls(walls, w, h, furniture=[block])
+    from glocdiff_ros.sim.world import Episode
+
+    ep = Episode(start=(1.0, 1.5, 0.0), goal=(7.0, 1.5), geodesic=6.0, euclidean=6.0, floorplan_length=6.0,
+                 blocked=True)
+    r = run_episode(world, ep, LocAStar(world), AgvSim(world), EvalConfig(max_time=40.0, max_collisions=5))
+    assert not r.success and r.collisions >= 3     # the plan goes through the block: it keeps hitting it

@@ -1,0 +1,92 @@
+"""The whole graph with the shipped model, separate processes, sim time."""
+import math
+import time
+from pathlib import Path
+
+import pytest
+from geometry_msgs.msg import Twist
+from rosgraph_msgs.msg import Clock
+
+from glocdiff_msgs.msg import NavStatus, WaypointPlan
+from glocdiff_ros.navigator_client import GlocDiffNavigator
+from glocdiff_ros.nodes.common import stamp_to_sec
+from glocdiff_ros.sim.world import WorldConfig, generate_world
+from glocdiff_ros.tools.bringup import load_graph
+
+pytestmark = pytest.mark.ros
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _start_graph(g, folder, episode, skip=(), localization="ground_truth", extra=None):
+    ep_start = __import__("glocdiff_ros.sim.world", fromlist=["World"]).World.load(folder).episodes[episode].start
+    overrides = {"sim_agv_node": {"world_dir": str(folder), "episode": episode, "real_time_factor": 1.5},
+                 "planner_node": {"yaml_filename": str(folder / "floorplan.yaml")},
+                 "localization_node": {"mode": localization, "initial_pose": [float(v) for v in ep_start]},
+                 "policy_node": {"model_path": str(ROOT / "models" / "glocdiff.safetensors"),
+                                 "depth_path": str(ROOT / "models" / "depth_rgb.safetensors")}}
+    for k, v in (extra or {}).items():
+        overrides.setdefault(k, {}).update(v)
+    specs = [s for s in load_graph(ROOT / "params" / "sim_bringup.yaml", overrides) if s.name not in skip]
+    for spec in specs:
+        g.graph.start(spec)
+    for spec in specs:
+        g.wait_for_node(spec.name, timeout=60, process=spec.name)
+
+
+def test_whole_graph_reaches_a_goal_in_a_small_apartment(ros_graph, tmp_path):
+    world = generate_world(31, WorldConfig(size=(8.0, 9.0), min_distance=5.0))
+    folder = world.save(tmp_path / "world")
+    episode = min(range(len(world.episodes)), key=lambda i: world.episodes[i].geodesic)   # the shortest
+    _start_graph(ros_graph, folder, episode)
+    nav = GlocDiffNavigator(node=ros_graph.node)
+    assert nav.wait_for_server(30)
+    assert nav.go_to_pose(*world.episodes[episode].goal, timeout=90.0)
+    deadline = time.monotonic() + 150
+    while not nav.is_task_complete(0.5) and time.monotonic() < deadline:
+        pass
+    result = nav.get_result()
+    assert result is not None, "no result"
+    assert result.error_code == 0, f"{nav.code_name(result.error_code)}: {result.error_msg}"
+    assert result.final_distance <= 0.25
+    assert result.path_length >= world.episodes[episode].euclidean - 0.3
+
+
+def test_killing_the_policy_makes_the_controller_publish_zero_within_half_a_second(ros_graph, tmp_path):
+    world = generate_world(32, WorldConfig(size=(8.0, 9.0)))
+    folder = world.save(tmp_path / "world")
+    _start_graph(ros_graph, folder, 0, skip=("navigator_node",),
+                 extra={"policy_node": {"require_navigating": False},
+                        "controller_node": {"require_navigating": False, "odom_topic": "/sim/ground_truth"}})
+    from geometry_msgs.msg import PoseStamped
+    from rclpy.qos import DurabilityPolicy, QoSProfile
+
+    from glocdiff_msgs.srv import SetGoal
+
+    goal = PoseStamped()
+    goal.header.frame_id = "map"
+    goal.pose.position.x, goal.pose.position.y = world.episodes[0].goal
+    latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    ros_graph.node.create_publisher(PoseStamped, "/glocdiff/goal", latched).publish(goal)
+    client = ros_graph.node.create_client(SetGoal, "/planner/set_goal")
+    assert client.wait_for_service(timeout_sec=20)
+    client.call_async(SetGoal.Request(goal=goal))
+    clock = ros_graph.collect(Clock, "/clock")
+    cmds = []
+    ros_graph.node.create_subscription(Twist, "/cmd_vel", lambda m: cmds.append((stamp_to_sec(clock[-1].clock), m)), 10)
+    ros_graph.wait_for_message(WaypointPlan, "/glocdiff/waypoints", timeout=60)
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline and not any(abs(m.linear.x) + abs(m.angular.z) > 0.01 for _, m in cmds):
+        time.sleep(0.05)
+    assert any(abs(m.linear.x) + abs(m.angular.z) > 0.01 for _, m in cmds), "the robot never moved"
+    t_kill = stamp_to_sec(clock[-1].clock)
+    ros_graph.graph.procs["policy_node"].kill()                  # SIGKILL: no goodbye message
+    deadline = time.monotonic() + 10
+    zero_at = None
+    while time.monotonic() < deadline and zero_at is None:
+        for t, m in list(cmds):
+            if t >= t_kill and m.linear.x == 0.0 and m.angular.z == 0.0:
+                zero_at = t
+                break
+        time.sleep(0.02)
+    assert zero_at is not None, "the controller never stopped"
+    assert zero_at - t_kill <= 0.5 + 0.05   # waypoint_timeout 0.5 s of sim time, one control tick
