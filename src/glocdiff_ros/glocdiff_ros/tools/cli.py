@@ -70,6 +70,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub.add_parser("dataset", help="expert episodes in procedural worlds -> training chunks", add_help=False)
     sub.add_parser("train", help="the shipped model: data, depth module, features, policy", add_help=False)
     sub.add_parser("eval", help="closed-loop evaluation (the paper's protocol) in the fast evaluator", add_help=False)
+    sub.add_parser("bag", help="record, play and inspect rosbag2-layout MCAP bags", add_help=False)
     be = sub.add_parser("bench", help="benchmarks that print their figures (last line: JSON)")
     be.add_argument("what", choices=["planner", "sim", "policy", "graph"])
     be.add_argument("rest", nargs=argparse.REMAINDER)
@@ -82,10 +83,10 @@ def main(argv=None) -> int:
 
     argv = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
-    if argv and argv[0] in ("train", "dataset", "eval"):
+    if argv and argv[0] in ("train", "dataset", "eval", "bag"):
         import importlib
 
-        module = {"train": "train", "dataset": "dataset", "eval": "evaluate"}[argv[0]]
+        module = {"train": "train", "dataset": "dataset", "eval": "evaluate", "bag": "bag_cli"}[argv[0]]
         return int(importlib.import_module(f"glocdiff_ros.tools.{module}").main(argv[1:]) or 0)
     if argv and argv[0] in ("demo", "world", "bench"):
         # these hand their own arguments to their own parsers (options included)
