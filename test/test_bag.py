@@ -101,3 +101,61 @@ def test_bag_info_on_no_matching_topics_is_a_message_not_a_traceback(tmp_path):
     out = subprocess.run([sys.executable, "-m", "glocdiff_ros", "bag", "play", str(folder), "--topics", "/nope"],
                          capture_output=True, text=True, timeout=60)
     assert out.returncode == 2 and "no matching topics" in out.stderr and "Traceback" not in out.stderr
+
+
+@pytest.mark.ros
+def test_record_then_play_a_simulated_robot(ros_graph, tmp_path, helper):
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import LaserScan
+
+    from glocdiff_ros.sim.world import WorldConfig, generate_world
+
+    folder = generate_world(3, WorldConfig(size=(8.0, 9.0))).save(tmp_path / "world")
+    ros_graph.start("sim_agv_node", executable="sim_agv_node",
+                    parameters={"world_dir": str(folder), "real_time_factor": 1.0})
+    bag = tmp_path / "bag"
+    rec = ros_graph.start("bag_record", command=[sys.executable, "-m", "glocdiff_ros", "bag", "record", str(bag),
+                                                 "/scan", "/camera/image_raw", "--duration", "3"], wait=False)
+    assert rec.wait(60) == 0, ros_graph.output("bag_record")
+    ros_graph.stop("sim_agv_node")
+    scans = [m for m in BagReader(bag).messages(["/scan"])]
+    images = [m for m in BagReader(bag).messages(["/camera/image_raw"])]
+    assert 20 <= len(scans) <= 40 and 20 <= len(images) <= 40         # 10 Hz for ~3 s
+    got = ros_graph.collect(LaserScan, "/scan_replay")
+    clock = ros_graph.collect(Clock, "/clock")
+    play = ros_graph.start("bag_play", command=[sys.executable, "-m", "glocdiff_ros", "bag", "play", str(bag),
+                                                "--remap", "/scan:=/scan_replay", "--clock", "--rate", "2",
+                                                "--wait-subscribers", "10"], wait=False)
+    assert play.wait(60) == 0, ros_graph.output("bag_play")
+    time.sleep(0.5)
+    assert len(got) == len(scans)
+    assert list(got[5].ranges) == list(deserialize_message(scans[5].data, LaserScan).ranges)
+    assert clock and clock[-1].clock.sec * 1e9 + clock[-1].clock.nanosec <= images[-1].log_time_ns + 1e9
+
+
+def test_recorder_stopped_by_sigterm_leaves_a_readable_bag(tmp_path):
+    from glocdiff_ros.tools.bringup import DomainLease, child_env
+
+    lease = DomainLease()
+    env = child_env(lease.domain_id)
+    pub = subprocess.Popen([sys.executable, "-c", (
+        "import rclpy, time\nfrom std_msgs.msg import String\nrclpy.init(); n = rclpy.create_node('p')\n"
+        "pub = n.create_publisher(String, '/chatter', 10)\n"
+        "while True:\n    pub.publish(String(data='hello')); time.sleep(0.02)\n")], env=env)
+    rec = subprocess.Popen([sys.executable, "-m", "glocdiff_ros", "bag", "record", str(tmp_path / "b"), "/chatter"],
+                           env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline and not (tmp_path / "b" / "b_0.mcap").exists():
+            time.sleep(0.1)
+        time.sleep(2.0)
+        rec.terminate()
+        out, _ = rec.communicate(timeout=30)
+    finally:
+        pub.kill()
+        lease.release()
+    assert rec.returncode == 0 and "Traceback" not in out
+    from rosbags.rosbag2 import Reader
+
+    with Reader(tmp_path / "b") as reader:
+        assert reader.message_count > 20

@@ -33,11 +33,14 @@ def _start_graph(g, folder, episode, skip=(), localization="ground_truth", extra
         g.wait_for_node(spec.name, timeout=60, process=spec.name)
 
 
-def test_whole_graph_reaches_a_goal_in_a_small_apartment(ros_graph, tmp_path):
+def test_whole_graph_reaches_a_goal_in_a_small_apartment_and_its_bag_opens_in_rosbags(ros_graph, tmp_path):
+    from glocdiff_ros.tools.demo import recorder_spec
+
     world = generate_world(31, WorldConfig(size=(8.0, 9.0), min_distance=5.0))
     folder = world.save(tmp_path / "world")
     episode = min(range(len(world.episodes)), key=lambda i: world.episodes[i].geodesic)   # the shortest
     _start_graph(ros_graph, folder, episode)
+    ros_graph.graph.start(recorder_spec(tmp_path / "bag"))      # what the demo records
     nav = GlocDiffNavigator(node=ros_graph.node)
     assert nav.wait_for_server(30)
     assert nav.go_to_pose(*world.episodes[episode].goal, timeout=90.0)
@@ -49,6 +52,22 @@ def test_whole_graph_reaches_a_goal_in_a_small_apartment(ros_graph, tmp_path):
     assert result.error_code == 0, f"{nav.code_name(result.error_code)}: {result.error_msg}"
     assert result.final_distance <= 0.25
     assert result.path_length >= world.episodes[episode].euclidean - 0.3
+    ros_graph.stop("bag_record")                                 # SIGINT: the recorder closes the bag
+    from rosbags.rosbag2 import Reader
+    from rosbags.typesys import Stores, get_typestore
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    from rosbags.typesys import get_types_from_msg
+    from glocdiff_ros.bag import message_definition
+
+    store.register(get_types_from_msg(message_definition("glocdiff_msgs/msg/WaypointPlan").split("=" * 80)[0],
+                                      "glocdiff_msgs/msg/WaypointPlan"))
+    with Reader(tmp_path / "bag") as reader:
+        topics = {c.topic: c for c in reader.connections}
+        assert {"/camera/image_raw", "/cmd_vel", "/glocdiff/waypoints", "/sim/ground_truth"} <= set(topics)
+        plans = [store.deserialize_cdr(raw, "glocdiff_msgs/msg/WaypointPlan")
+                 for _, _, raw in reader.messages(connections=[topics["/glocdiff/waypoints"]])]
+        assert len(plans) > 5 and plans[0].num_samples == 8 and len(plans[0].waypoints) == 32
 
 
 def test_killing_the_policy_makes_the_controller_publish_zero_within_half_a_second(ros_graph, tmp_path):

@@ -36,6 +36,8 @@ def _bench(args) -> int:
         from glocdiff_ros.tools.bench_policy import main as bench_main
     elif args.what == "graph":
         from glocdiff_ros.tools.bench_graph import main as bench_main
+    elif args.what == "bag":
+        from glocdiff_ros.tools.bench_bag import main as bench_main
     else:
         print(f"glocdiff bench: unknown benchmark {args.what!r}", file=sys.stderr)
         return 2
@@ -72,7 +74,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub.add_parser("eval", help="closed-loop evaluation (the paper's protocol) in the fast evaluator", add_help=False)
     sub.add_parser("bag", help="record, play and inspect rosbag2-layout MCAP bags", add_help=False)
     be = sub.add_parser("bench", help="benchmarks that print their figures (last line: JSON)")
-    be.add_argument("what", choices=["planner", "sim", "policy", "graph"])
+    be.add_argument("what", choices=["planner", "sim", "policy", "graph", "bag"])
     be.add_argument("rest", nargs=argparse.REMAINDER)
     be.set_defaults(func=_bench)
     return p

@@ -29,6 +29,25 @@ def _root() -> Path:
     return Path.cwd()
 
 
+RECORDED_TOPICS = ("/camera/image_raw", "/glocdiff/image", "/scan", "/odom", "/sim/ground_truth",
+                   "/localization/pose", "/glocdiff/path_guidance", "/glocdiff/waypoints", "/cmd_vel",
+                   "/glocdiff/status", "/glocdiff/goal", "/floorplan", "/plan", "/sim/collision", "/clock")
+
+
+def recorder_spec(bag_dir, topics=RECORDED_TOPICS):
+    """The bag recorder as one more process of the graph (`glocdiff bag record`)."""
+    import shutil
+    import sys
+
+    from glocdiff_ros.tools.bringup import NodeSpec
+
+    bag_dir = Path(bag_dir)
+    if bag_dir.exists():
+        shutil.rmtree(bag_dir)
+    return NodeSpec("bag_record", [sys.executable, "-m", "glocdiff_ros", "bag", "record", str(bag_dir), *topics,
+                                   "--discovery-timeout", "60"])
+
+
 def main(argv=None) -> int:
     root = _root()
     ap = argparse.ArgumentParser(prog="glocdiff demo", description=__doc__,
@@ -43,6 +62,7 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default=str(root / "out" / "demo"), help="folder for the world and the PNG")
     ap.add_argument("--timeout", type=float, default=150.0, help="s of sim time")
     ap.add_argument("--rtf", type=float, default=1.0, help="real-time factor of the simulator")
+    ap.add_argument("--no-bag", action="store_true", help="do not record the run (default: <out>/bag)")
     args = ap.parse_args(argv)
 
     import rclpy
@@ -99,6 +119,8 @@ def main(argv=None) -> int:
     try:
         for spec in specs:
             graph.start(spec)
+        if not args.no_bag:
+            graph.start(recorder_spec(out / "bag"))
         names = {s.name for s in specs}
         deadline = time.monotonic() + 120
         while not names <= set(node.get_node_names()):
@@ -133,7 +155,7 @@ def main(argv=None) -> int:
         png = td.save(out / "demo_path.png")
         print(f"demo: {outcome} in {result.elapsed:.1f} s sim time | path length {driven:.2f} m | shortest "
               f"{ep.geodesic:.2f} m | SPL {spl:.3f} | collisions {result.collisions} | recoveries "
-              f"{result.recoveries} | PNG {png}", flush=True)
+              f"{result.recoveries} | PNG {png}" + ("" if args.no_bag else f" | bag {out / 'bag'}"), flush=True)
         code = 0 if success else 1
     except KeyboardInterrupt:
         code = 130
