@@ -3,6 +3,7 @@
     glocdiff bag record out/run1 /camera/image_raw /scan /sim/ground_truth [--duration 30]
     glocdiff bag play out/run1 [--rate 2] [--loop] [--remap /camera/image_raw:=/cam] [--clock]
     glocdiff bag info out/run1
+    glocdiff bag eval out/demo/bag      # the policy replayed offline: ADE/FDE against the driven path
 """
 from __future__ import annotations
 
@@ -165,6 +166,13 @@ def info(args) -> int:
 
 def main(argv=None) -> int:
     import warnings
+
+    if argv is None:
+        argv = sys.argv[1:]
+    if argv and argv[0] == "eval":
+        from glocdiff_ros.tools.bag_eval import main as eval_main
+
+        return eval_main(argv[1:])
 
     warnings.simplefilter("ignore")  # BagReader warnings are printed as lines, not tracebacks
     ap = argparse.ArgumentParser(prog="glocdiff bag", description=__doc__,
