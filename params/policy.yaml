@@ -5,6 +5,9 @@ policy_node:
     depth_path: models/depth_rgb.safetensors
     num_samples: 8              # K
     selection: clearance        # clearance | first
+    safety_margin: 0.05         # m beyond robot_radius a chosen sample keeps from seen obstacles
+    obstacle_min_height: 0.2    # m; lower depth points count as floor
+    obstacle_max_range: 2.5     # m
     diffusion_steps: 0          # 0: the model's 10 DDPM steps; n < 10: strided DDIM
     ddim: false
     image_size: 96

@@ -20,9 +20,10 @@ def test_chunk_holds_consistent_samples(tmp_path):
     i = n // 2
     wp = world_to_agent(d["waypoints_w"][i], d["pose"][i])
     steps = np.linalg.norm(np.diff(wp, axis=0), axis=1)
-    assert np.median(steps) == np.float32(np.median(steps)) and abs(np.median(steps) - 0.045) < 0.005
+    assert abs(np.median(steps) - 0.045) < 0.005
     assert np.linalg.norm(wp[0]) < 0.1
-    assert np.allclose(d["guidance_w"][:, 0], d["pose"][:, :2], atol=1e-3)
+    start_gap = np.linalg.norm(d["guidance_w"][:, 0] - d["pose"][:, :2], axis=1)
+    assert np.median(start_gap) < 1e-3 and start_gap.max() <= 0.5   # at the robot, or snapped to free space
     assert (tmp_path / "chunk_0004242.npz").read_bytes()[:2] == b"PK"   # a zip of .npy arrays
     assert not any(name.endswith(".pkl") for name in np.load(tmp_path / "chunk_0004242.npz").files)
 

@@ -71,18 +71,16 @@ def message_definition(msgtype: str) -> str:
 
 
 def _deps(text: str, pkg: str):
+    """Types of the non-builtin fields of a .msg text, as pkg/msg/Type (constants skipped)."""
     for line in text.splitlines():
-        line = line.split("#", 1)[0].strip()
-        if not line or "=" in line.split()[0] or len(line.split()) < 2:
+        words = line.split("#", 1)[0].split()
+        if len(words) < 2 or "=" in words[1] or (len(words) > 2 and words[2].startswith("=")):
+            continue  # blank, comment, or a constant (TYPE NAME=value / TYPE NAME = value)
+        ftype = re.sub(r"(\[[^\]]*\]|<=\d+)$", "", words[0])
+        if ftype in BUILTIN_TYPES or re.sub(r"<=\d+$", "", ftype) in BUILTIN_TYPES:
             continue
-        ftype = re.sub(r"\[.*\]$", "", line.split()[0])
-        ftype = re.sub(r"<=\d+$", "", ftype)
-        if ftype in BUILTIN_TYPES:
-            continue
-        if "=" in line and not line.split()[1].startswith("="):
-            if re.match(r"^\w+\s+\w+\s*=", line):  # a constant
-                continue
-        yield (ftype if "/" in ftype else f"{pkg}/{ftype}").replace("/msg/", "/").replace("/", "/msg/", 1)
+        p, _, name = ftype.rpartition("/")
+        yield f"{p.split('/')[0] if p else pkg}/msg/{name}"
 
 
 def type_class(msgtype: str):

@@ -32,6 +32,9 @@ class PolicyConfig:
     depth_path: str = "models/depth_rgb.safetensors"
     num_samples: int = 8              # K
     selection: str = "clearance"      # "clearance" | "first"
+    safety_margin: float = 0.05       # m beyond robot_radius a sample must keep from seen obstacles
+    obstacle_min_height: float = 0.2  # m; lower points are floor (predicted depth is noisy there)
+    obstacle_max_range: float = 2.5   # m; farther points cannot touch a 1.4 m horizon
     diffusion_steps: int = 0          # 0: the model's; fewer = DDIM with a strided schedule
     ddim: bool = False
     image_size: int = 96
@@ -146,7 +149,7 @@ class Policy:
         samples = self._denoise(c_l, c_g).numpy()
         # choose: farthest from what the camera sees, or the first
         clearance = self.clearance(samples)
-        index = int(np.argmax(clearance)) if self.config.selection == "clearance" else 0
+        index = self.choose(clearance)
         return PolicyOutput(samples, samples[index], index, clearance, time.perf_counter() - t0)
 
     def _denoise(self, c_l, c_g):
@@ -167,6 +170,16 @@ class Policy:
                 x = sched.step(eps, s, x, self.generator)
         return self.net.actions_to_waypoints(x)
 
+    def choose(self, clearance: np.ndarray) -> int:
+        """'first': sample 0. 'clearance': the first sample that keeps robot_radius +
+        safety_margin from every obstacle seen in the current depth; if none does, the one
+        that keeps farthest. (Always taking the farthest sample, as the prototype did with
+        exact depth, follows the noise of predicted depth: measured worse here.)"""
+        if self.config.selection != "clearance":
+            return 0
+        safe = np.nonzero(clearance >= self.config.robot_radius + self.config.safety_margin)[0]
+        return int(safe[0]) if len(safe) else int(np.argmax(clearance))
+
     def obstacle_points(self) -> np.ndarray:
         """Obstacles seen in the last depth image, (N, 2) metres in the agent frame."""
         d = self.last_depth
@@ -178,7 +191,8 @@ class Policy:
         v, u = np.mgrid[0:h, 0:w]
         z = np.asarray(d, dtype=np.float32)
         height = cfg.camera_height_m - (v - (h - 1) / 2) * z / f
-        keep = np.isfinite(z) & (z < 4.0) & (height > 0.06) & (height < 1.6)
+        keep = (np.isfinite(z) & (z < cfg.obstacle_max_range) & (height > cfg.obstacle_min_height)
+                & (height < 1.6))
         x = z[keep] + cfg.camera_forward_m
         y = -(u[keep] - (w - 1) / 2) * z[keep] / f
         return np.stack([x, y], axis=1)[::3]

@@ -12,6 +12,7 @@ import math
 
 from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
 from rclpy.action import ActionClient, ActionServer, CancelResponse, GoalResponse
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
@@ -55,6 +56,7 @@ class NavigatorNode(Node):
         self.server = ActionServer(self, NavigateToGoal, "navigate_to_goal", execute_callback=self._execute,
                                    goal_callback=self._on_goal_request, cancel_callback=lambda _: CancelResponse.ACCEPT)
         self._self_client = ActionClient(self, NavigateToGoal, "navigate_to_goal")
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.status = NavStatus(state=NavStatus.IDLE)
         self.create_timer(0.2, lambda: self.status_pub.publish(self._stamped(self.status)))
 
@@ -63,7 +65,7 @@ class NavigatorNode(Node):
         return stamp_to_sec(self.get_clock().now().to_msg())
 
     def _on_pose(self, msg):
-        self.pose, self.pose_time = pose_msg_xyyaw(msg), self._now()
+        self.pose, self.pose_time = pose_msg_xyyaw(msg), stamp_to_sec(msg.header.stamp)
 
     def _on_collision(self, msg):
         self.collision_count += 1
@@ -93,7 +95,8 @@ class NavigatorNode(Node):
         self.status_pub.publish(self._stamped(self.status))
 
     async def _sleep(self, seconds):
-        """Await `seconds` of node time without blocking the executor."""
+        """Await `seconds` of wall time without blocking the executor (a steady clock: a
+        paused or not yet started /clock must not hang the action)."""
         fut = Future()
         timer = None
 
@@ -102,7 +105,7 @@ class NavigatorNode(Node):
             if not fut.done():
                 fut.set_result(True)
 
-        timer = self.create_timer(seconds, done)
+        timer = self.create_timer(seconds, done, clock=self._steady)
         await fut
         self.destroy_timer(timer)
 
@@ -137,6 +140,14 @@ class NavigatorNode(Node):
         self.active = True
         req = handle.request
         stats = {"t0": self._now(), "driven": 0.0, "collisions": 0, "recoveries": 0}
+        for _ in range(int(self.pose_timeout / 0.05) + 1):   # a running clock and a first pose
+            if self._now() > 0 and self.pose is not None:
+                break
+            await self._sleep(0.05)
+        else:
+            return self._finish(handle, R.NO_LOCALIZATION, "no /localization/pose (or no /clock under "
+                                "use_sim_time)", stats)
+        stats["t0"] = self._now()
         tolerance = req.goal_tolerance if req.goal_tolerance > 0 else self.goal_tolerance
         timeout = req.timeout if req.timeout > 0 else self.default_timeout
         goal = req.pose
@@ -167,10 +178,9 @@ class NavigatorNode(Node):
             now = self._now()
             if handle.is_cancel_requested:
                 return self._finish(handle, R.CANCELED, "canceled", stats)
-            if self.pose is None or now - (self.pose_time or -1e9) > self.pose_timeout:
-                if now - stats["t0"] > self.pose_timeout:
-                    return self._finish(handle, R.NO_LOCALIZATION, "no /localization/pose", stats)
-                continue
+            if now - self.pose_time > self.pose_timeout:
+                return self._finish(handle, R.NO_LOCALIZATION,
+                                    f"/localization/pose is {now - self.pose_time:.1f} s old", stats)
             if last_pose is not None:
                 stats["driven"] += math.hypot(self.pose[0] - last_pose[0], self.pose[1] - last_pose[1])
             last_pose = self.pose
