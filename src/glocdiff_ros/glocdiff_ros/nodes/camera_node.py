@@ -2,11 +2,10 @@
 
 Sources: a V4L2 device or a video file through OpenCV (`device`, `video_path`), or an
 existing image topic (`input_topic`, e.g. /camera/image_raw from the simulator or a
-driver). Publishes at `fps`, always the newest frame: frames it cannot keep up with are
-dropped, never queued."""
+driver). At most `fps` frames a second, always the newest: frames it cannot keep up with
+are dropped, never queued. A topic's frames go out as they arrive (no timer phase added to
+the latency); a device or file is read on a timer at `fps`."""
 from __future__ import annotations
-
-import threading
 
 import cv2
 from rclpy.node import Node
@@ -36,8 +35,6 @@ class CameraNode(Node):
             raise GlocDiffError(f"camera_node: fps must be > 0, got {self.fps}")
         self.pub = self.create_publisher(Image, "/glocdiff/image", 5)
         self.diag = Diagnostics(self)
-        self._lock = threading.Lock()
-        self._latest = None          # (rgb, stamp) not yet published
         self.published = self.dropped = 0
         self.capture = None
         if self.device or self.video_path:
@@ -47,21 +44,24 @@ class CameraNode(Node):
                 what = f"video file {self.video_path}" if self.video_path else f"camera device {self.device}"
                 raise GlocDiffError(f"camera_node: cannot open {what}")
             self.get_logger().info(f"reading {self.video_path or 'device ' + self.device} at {self.fps} Hz")
+            self.create_timer(1.0 / self.fps, self._tick)
         else:
             self.create_subscription(Image, self.input_topic, self._on_image, LATEST)
             self.get_logger().info(f"resizing {self.input_topic} to {self.width}x{self.height} at {self.fps} Hz")
-        self.create_timer(1.0 / self.fps, self._tick)
+        self._last_stamp = None
 
     def _on_image(self, msg: Image):
+        t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        if self._last_stamp is not None and 0 <= t - self._last_stamp < 0.9 / self.fps:
+            self.dropped += 1      # faster than fps: drop
+            return
         try:
             rgb = msg_to_image(msg, ("rgb8", "bgr8"))
         except ValueError as e:
             self.get_logger().error(f"{self.input_topic}: {e}", throttle_duration_sec=5.0)
             return
-        with self._lock:
-            if self._latest is not None:
-                self.dropped += 1
-            self._latest = (rgb, msg.header.stamp)
+        self._last_stamp = t
+        self._emit(rgb, msg.header.stamp)
 
     def _read_capture(self):
         ok, bgr = self.capture.read()
@@ -73,17 +73,13 @@ class CameraNode(Node):
         return bgr[..., ::-1], self.get_clock().now().to_msg()
 
     def _tick(self):
-        if self.capture is not None:
-            item = self._read_capture()
-            if item is None:
-                self.diag.set(Diagnostics.WARN, "end of video" if self.video_path else "no frame from the device")
-                return
-        else:
-            with self._lock:
-                item, self._latest = self._latest, None
-            if item is None:
-                return
-        rgb, stamp = item
+        item = self._read_capture()
+        if item is None:
+            self.diag.set(Diagnostics.WARN, "end of video" if self.video_path else "no frame from the device")
+            return
+        self._emit(*item)
+
+    def _emit(self, rgb, stamp):
         try:
             small = prepare_image(rgb, self.width, self.height)
         except GlocDiffError as e:
