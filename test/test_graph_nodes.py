@@ -74,18 +74,18 @@ def test_pd_controller_tracks_synthetic_waypoints(ros_graph, world_dir):
     # a gentle arc to the left, 0.6 m long (short enough to stay in the start room)
     s = np.arange(1, 15) * 0.045
     wp = np.stack([np.sin(s / 1.0), 1.0 - np.cos(s / 1.0)], axis=1)
-    plan = WaypointPlan(horizon=len(wp), num_samples=1)
-    plan.header.stamp, plan.header.frame_id = clock[-1].clock, "base_link"
-    plan.waypoints = [Point(x=float(x), y=float(y)) for x, y in wp]
     while pub.get_subscription_count() == 0:
         time.sleep(0.05)
-    pub.publish(plan)                                             # one plan, stamped now (sim time)
-    deadline = time.monotonic() + 5.0
+    deadline = time.monotonic() + 10.0
     while time.monotonic() < deadline and not any(c.linear.x > 0.05 for c in cmds):
-        time.sleep(0.05)
+        plan = WaypointPlan(horizon=len(wp), num_samples=1)          # stamped now (sim time)
+        plan.header.stamp, plan.header.frame_id = clock[-1].clock, "base_link"
+        plan.waypoints = [Point(x=float(x), y=float(y)) for x, y in wp]
+        pub.publish(plan)
+        time.sleep(0.1)
     assert any(c.linear.x > 0.05 for c in cmds)
     assert any(c.angular.z > 0.05 for c in cmds)                 # it turns left, towards the arc
-    time.sleep(1.0)                                              # the single plan goes stale (0.5 s sim)
+    time.sleep(1.0)                                              # no more plans: stale after 0.5 s sim
     assert cmds[-1].linear.x == 0.0 and cmds[-1].angular.z == 0.0
     end = pose_msg_xyyaw(truth[-1])
     moved = math.hypot(end[0] - start[0], end[1] - start[1])

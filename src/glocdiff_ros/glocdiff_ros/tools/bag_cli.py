@@ -38,7 +38,7 @@ def record(args) -> int:
     wanted = list(args.topics)
     deadline = time.monotonic() + args.discovery_timeout
     last_flush = time.monotonic()
-    t_end = time.monotonic() + args.duration if args.duration > 0 else None
+    t_end = None   # --duration counts from the moment every named topic is subscribed
     try:
         while not stop.is_set() and (t_end is None or time.monotonic() < t_end):
             for topic, types in node.get_topic_names_and_types():
@@ -63,6 +63,8 @@ def record(args) -> int:
                 subscribed[topic] = node.create_subscription(cls, topic, cb, profile, raw=True)
                 print(f"bag record: {topic} [{types[0]}]", flush=True)
             missing = [t for t in wanted if t not in subscribed]
+            if args.duration > 0 and t_end is None and subscribed and (not missing or time.monotonic() > deadline):
+                t_end = time.monotonic() + args.duration
             if missing and time.monotonic() > deadline and not subscribed:
                 print(f"bag record: no publisher for {', '.join(missing)} after {args.discovery_timeout} s",
                       file=sys.stderr)
@@ -182,7 +184,8 @@ def main(argv=None) -> int:
     r.add_argument("output", help="bag folder to create")
     r.add_argument("topics", nargs="*")
     r.add_argument("-a", "--all", action="store_true", help="every topic")
-    r.add_argument("--duration", type=float, default=0.0, help="s (0: until Ctrl-C / SIGTERM)")
+    r.add_argument("--duration", type=float, default=0.0,
+                   help="s from the moment the named topics are subscribed (0: until Ctrl-C / SIGTERM)")
     r.add_argument("--discovery-timeout", type=float, default=10.0)
     p = sub.add_parser("play")
     p.add_argument("bag")
