@@ -29,16 +29,14 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=7)
     ap.add_argument("--models", default="models")
     args = ap.parse_args(argv)
-    import rclpy
     from geometry_msgs.msg import Twist
-    from rclpy.executors import SingleThreadedExecutor
     from sensor_msgs.msg import Image
 
     from glocdiff_msgs.msg import WaypointPlan
     from glocdiff_ros.navigator_client import GlocDiffNavigator
-    from glocdiff_ros.nodes.common import BackgroundSpinner, stamp_to_sec
+    from glocdiff_ros.nodes.common import stamp_to_sec
     from glocdiff_ros.sim.world import WorldConfig, generate_world
-    from glocdiff_ros.tools.bringup import DomainLease, ProcessGraph, child_env, load_graph
+    from glocdiff_ros.tools.bringup import graph_session, load_graph, wait_for_graph
     from glocdiff_ros.tools.demo import _root
 
     root = _root()
@@ -53,15 +51,7 @@ def main(argv=None) -> int:
         "navigator_node": {"timeout": 1000.0},
         "policy_node": {"model_path": str(models / "glocdiff.safetensors"),
                         "depth_path": str(models / "depth_rgb.safetensors")}})
-    lease = DomainLease()
-    graph = ProcessGraph(env=child_env(lease.domain_id), out=open(os.devnull, "w"))
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=lease.domain_id)
-    node = rclpy.create_node("glocdiff_bench_graph", context=ctx)
-    ex = SingleThreadedExecutor(context=ctx)
-    ex.add_node(node)
-    spinner = BackgroundSpinner(ex)
-    frames, plans, lat, pending = {}, {}, [], []
+    frames, lat, pending = {}, [], []
 
     def on_image(msg):
         frames[stamp_to_sec(msg.header.stamp)] = time.perf_counter()
@@ -76,32 +66,26 @@ def main(argv=None) -> int:
         while pending:
             lat.append(now - pending.pop())
 
-    node.create_subscription(Image, "/camera/image_raw", on_image, 10)
-    node.create_subscription(WaypointPlan, "/glocdiff/waypoints", on_plan, 10)
-    node.create_subscription(Twist, "/cmd_vel", on_cmd, 10)
-    nav = GlocDiffNavigator(node=node)
-    try:
-        for s in specs:
-            graph.start(s)
-        while not {s.name for s in specs} <= set(node.get_node_names()):
-            time.sleep(0.2)
-        nav.wait_for_server(60)
-        nav.go_to_pose(*ep.goal)
-        time.sleep(5.0)                       # warm-up: JIT, first plans
-        lat.clear()
-        cpu0 = {n: _cpu_seconds(p.pid) for n, p in graph.procs.items()}
-        t0 = time.perf_counter()
-        time.sleep(args.seconds)
-        wall = time.perf_counter() - t0
-        cpu = {n: round(100 * (_cpu_seconds(p.pid) - cpu0[n]) / wall, 1) for n, p in graph.procs.items()}
-    finally:
-        graph.stop_all()
-        spinner.stop()
-        nav.destroy()
-        ex.shutdown(timeout_sec=1.0)
-        node.destroy_node()
-        rclpy.try_shutdown(context=ctx)
-        lease.release()
+    with graph_session("glocdiff_bench_graph", out=open(os.devnull, "w")) as (graph, node):
+        node.create_subscription(Image, "/camera/image_raw", on_image, 10)
+        node.create_subscription(WaypointPlan, "/glocdiff/waypoints", on_plan, 10)
+        node.create_subscription(Twist, "/cmd_vel", on_cmd, 10)
+        nav = GlocDiffNavigator(node=node)
+        try:
+            for s in specs:
+                graph.start(s)
+            wait_for_graph(graph, node, [s.name for s in specs])
+            nav.wait_for_server(60)
+            nav.go_to_pose(*ep.goal)
+            time.sleep(5.0)                       # warm-up: JIT, first plans
+            lat.clear()
+            cpu0 = {n: _cpu_seconds(p.pid) for n, p in graph.procs.items()}
+            t0 = time.perf_counter()
+            time.sleep(args.seconds)
+            wall = time.perf_counter() - t0
+            cpu = {n: round(100 * (_cpu_seconds(p.pid) - cpu0[n]) / wall, 1) for n, p in graph.procs.items()}
+        finally:
+            nav.destroy()
     ms = np.array(lat) * 1e3
     if len(ms) == 0:
         print("bench graph: no frame reached cmd_vel")

@@ -18,6 +18,7 @@ Graph file:
 """
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import fcntl
 import os
@@ -302,3 +303,45 @@ class DomainLease:
         if self._fd is not None:
             os.close(self._fd)
             self._fd = None
+
+
+@contextlib.contextmanager
+def graph_session(node_name: str, use_sim_time: bool = False, out=None):
+    """A private ROS domain with a ProcessGraph on it and an rclpy node of our own spinning in
+    the background (the demo and the graph benchmark drive their graphs through this); on
+    exit every process is stopped and the domain released."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+
+    from glocdiff_ros.nodes.common import BackgroundSpinner
+
+    lease = DomainLease()
+    graph = ProcessGraph(env=child_env(lease.domain_id), out=out)
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=lease.domain_id)
+    node = rclpy.create_node(node_name, context=context,
+                             parameter_overrides=[Parameter("use_sim_time", value=use_sim_time)])
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    spinner = BackgroundSpinner(executor)
+    try:
+        yield graph, node
+    finally:
+        graph.stop_all()
+        spinner.stop()
+        executor.shutdown(timeout_sec=1.0)
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+        lease.release()
+
+
+def wait_for_graph(graph: ProcessGraph, node, names, timeout: float = 120.0):
+    """Until every name is a node of the graph; a process that dies first is an error."""
+    deadline = time.monotonic() + timeout
+    while not set(names) <= set(node.get_node_names()):
+        dead = [n for n, p in graph.procs.items() if p.poll() is not None]
+        if dead or time.monotonic() > deadline:
+            raise GraphError(f"the graph did not come up ({', '.join(dead) or 'timeout'}):\n"
+                             + "\n".join(graph.output(n)[-2000:] for n in dead))
+        time.sleep(0.2)

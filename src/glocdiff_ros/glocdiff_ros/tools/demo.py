@@ -9,9 +9,7 @@ top-down PNG of the driven path over the floor plan.
 from __future__ import annotations
 
 import argparse
-import math
 import threading
-import time
 from pathlib import Path
 
 import numpy as np
@@ -65,16 +63,13 @@ def main(argv=None) -> int:
     ap.add_argument("--no-bag", action="store_true", help="do not record the run (default: <out>/bag)")
     args = ap.parse_args(argv)
 
-    import rclpy
     from nav_msgs.msg import Odometry
-    from rclpy.executors import SingleThreadedExecutor
-    from rclpy.parameter import Parameter
 
     from glocdiff_ros.navigator_client import GlocDiffNavigator
-    from glocdiff_ros.nodes.common import BackgroundSpinner, pose_msg_xyyaw
+    from glocdiff_ros.nodes.common import pose_msg_xyyaw
     from glocdiff_ros.sim.topdown import DRIVEN_PATH, draw_world
     from glocdiff_ros.sim.world import WorldConfig, generate_world
-    from glocdiff_ros.tools.bringup import DomainLease, ProcessGraph, child_env, load_graph
+    from glocdiff_ros.tools.bringup import GraphError, graph_session, load_graph, wait_for_graph
 
     for name in ("glocdiff.safetensors", "depth_rgb.safetensors"):
         if not (Path(args.models) / name).is_file():
@@ -91,7 +86,6 @@ def main(argv=None) -> int:
           f"goal ({ep.goal[0]:.2f}, {ep.goal[1]:.2f}), shortest {ep.geodesic:.2f} m, floor-plan path "
           f"{'blocked by furniture' if ep.blocked else 'clear'}", flush=True)
 
-    lease = DomainLease()
     models = Path(args.models).resolve()
     specs = load_graph(args.graph, overrides={
         "sim_agv_node": {"world_dir": str(folder.resolve()), "episode": args.episode, "real_time_factor": args.rtf},
@@ -99,74 +93,54 @@ def main(argv=None) -> int:
         "localization_node": {"mode": args.localization, "initial_pose": [float(v) for v in ep.start]},
         "policy_node": {"model_path": str(models / "glocdiff.safetensors"),
                         "depth_path": str(models / "depth_rgb.safetensors")}})
-    graph = ProcessGraph(env=child_env(lease.domain_id))
-    context = rclpy.Context()
-    rclpy.init(context=context, domain_id=lease.domain_id)
-    node = rclpy.create_node("glocdiff_demo", context=context,
-                             parameter_overrides=[Parameter("use_sim_time", value=True)])
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(node)
-    spinner = BackgroundSpinner(executor)
-    trace, lock = [], threading.Lock()
-
-    def on_truth(msg):
-        with lock:
-            trace.append(pose_msg_xyyaw(msg)[:2])
-
-    node.create_subscription(Odometry, "/sim/ground_truth", on_truth, 10)
-    nav = GlocDiffNavigator(node=node)
     code = 1
-    try:
-        for spec in specs:
-            graph.start(spec)
-        if not args.no_bag:
-            graph.start(recorder_spec(out / "bag"))
-        names = {s.name for s in specs}
-        deadline = time.monotonic() + 120
-        while not names <= set(node.get_node_names()):
-            dead = [n for n, p in graph.procs.items() if p.poll() is not None]
-            if dead or time.monotonic() > deadline:
-                raise RuntimeError(f"the graph did not come up ({', '.join(dead) or 'timeout'}):\n"
-                                   + "\n".join(graph.output(n)[-2000:] for n in dead))
-            time.sleep(0.2)
-        if not nav.wait_for_server(60):
-            raise RuntimeError("navigator_node offers no navigate_to_goal action")
-        if not nav.go_to_pose(*ep.goal, timeout=args.timeout):
-            raise RuntimeError("the goal was rejected")
-        last = 0.0
-        while not nav.is_task_complete(0.5):
-            fb = nav.get_feedback()
-            if fb is not None and fb.elapsed - last >= 10.0:
-                last = fb.elapsed
-                print(f"demo: {fb.elapsed:5.1f} s  {fb.distance_remaining:5.2f} m to go  "
-                      f"{fb.collisions} collisions", flush=True)
-            if any(p.poll() is not None for p in graph.procs.values()):
-                raise RuntimeError("a node died during the run")
-        result = nav.get_result()
-        with lock:
-            path = np.array(trace)
-        driven = float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum()) if len(path) > 1 else 0.0
-        success = result.error_code == 0
-        spl = ep.geodesic / max(driven, ep.geodesic) if success else 0.0
-        outcome = "SUCCEEDED" if success else f"{nav.code_name(result.error_code)} ({result.error_msg})"
-        td = draw_world(world, args.episode)
-        td.path(path, DRIVEN_PATH, 2)
-        td.text(["", "", f"driven (red): {driven:.2f} m, {outcome}, SPL {spl:.2f}, {result.collisions} collisions"])
-        png = td.save(out / "demo_path.png")
-        print(f"demo: {outcome} in {result.elapsed:.1f} s sim time | path length {driven:.2f} m | shortest "
-              f"{ep.geodesic:.2f} m | SPL {spl:.3f} | collisions {result.collisions} | recoveries "
-              f"{result.recoveries} | PNG {png}" + ("" if args.no_bag else f" | bag {out / 'bag'}"), flush=True)
-        code = 0 if success else 1
-    except KeyboardInterrupt:
-        code = 130
-    except RuntimeError as e:
-        print(f"demo: {e}", flush=True)
-    finally:
-        graph.stop_all()
-        spinner.stop()
-        nav.destroy()
-        executor.shutdown(timeout_sec=1.0)
-        node.destroy_node()
-        rclpy.try_shutdown(context=context)
-        lease.release()
+    with graph_session("glocdiff_demo", use_sim_time=True) as (graph, node):
+        trace, lock = [], threading.Lock()
+
+        def on_truth(msg):
+            with lock:
+                trace.append(pose_msg_xyyaw(msg)[:2])
+
+        node.create_subscription(Odometry, "/sim/ground_truth", on_truth, 10)
+        nav = GlocDiffNavigator(node=node)
+        try:
+            for spec in specs:
+                graph.start(spec)
+            if not args.no_bag:
+                graph.start(recorder_spec(out / "bag"))
+            wait_for_graph(graph, node, [s.name for s in specs])
+            if not nav.wait_for_server(60):
+                raise GraphError("navigator_node offers no navigate_to_goal action")
+            if not nav.go_to_pose(*ep.goal, timeout=args.timeout):
+                raise GraphError("the goal was rejected")
+            last = 0.0
+            while not nav.is_task_complete(0.5):
+                fb = nav.get_feedback()
+                if fb is not None and fb.elapsed - last >= 10.0:
+                    last = fb.elapsed
+                    print(f"demo: {fb.elapsed:5.1f} s  {fb.distance_remaining:5.2f} m to go  "
+                          f"{fb.collisions} collisions", flush=True)
+                if any(p.poll() is not None for p in graph.procs.values()):
+                    raise GraphError("a node died during the run")
+            result = nav.get_result()
+            with lock:
+                path = np.array(trace)
+            driven = float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum()) if len(path) > 1 else 0.0
+            success = result.error_code == 0
+            spl = ep.geodesic / max(driven, ep.geodesic) if success else 0.0
+            outcome = "SUCCEEDED" if success else f"{nav.code_name(result.error_code)} ({result.error_msg})"
+            td = draw_world(world, args.episode)
+            td.path(path, DRIVEN_PATH, 2)
+            td.text(["", "", f"driven (red): {driven:.2f} m, {outcome}, SPL {spl:.2f}, {result.collisions} collisions"])
+            png = td.save(out / "demo_path.png")
+            print(f"demo: {outcome} in {result.elapsed:.1f} s sim time | path length {driven:.2f} m | shortest "
+                  f"{ep.geodesic:.2f} m | SPL {spl:.3f} | collisions {result.collisions} | recoveries "
+                  f"{result.recoveries} | PNG {png}" + ("" if args.no_bag else f" | bag {out / 'bag'}"), flush=True)
+            code = 0 if success else 1
+        except KeyboardInterrupt:
+            code = 130
+        except GraphError as e:
+            print(f"demo: {e}", flush=True)
+        finally:
+            nav.destroy()
     return code
