@@ -45,11 +45,9 @@ def test_camera_node_reads_a_generated_video_file(ros_graph, tmp_path):
 
 
 def test_missing_camera_device_is_a_clear_error(ros_graph, tmp_path):
-    proc = ros_graph.start("camera_node", executable="camera_node", wait=False,
-                           parameters={"video_path": str(tmp_path / "none.avi")})
-    assert proc.wait(30) == 2
-    time.sleep(0.2)
-    assert "cannot open video file" in ros_graph.output("camera_node")
+    code, out = ros_graph.run_to_exit("camera_node", executable="camera_node",
+                                      parameters={"video_path": str(tmp_path / "none.avi")})
+    assert code == 2 and "cannot open video file" in out and "Traceback" not in out
 
 
 @pytest.fixture

@@ -111,10 +111,6 @@ def test_goal_pose_topic_sets_the_goal_too(planner):
 
 
 def test_missing_or_bad_map_exits_with_a_clear_error(ros_graph, tmp_path):
-    proc = ros_graph.start("planner_node", executable="planner_node", wait=False,
-                           parameters={"yaml_filename": str(tmp_path / "absent.yaml")})
-    assert proc.wait(30) == 2
-    import time
-    time.sleep(0.2)
-    assert "map YAML not found" in ros_graph.output("planner_node")
-    assert "Traceback" not in ros_graph.output("planner_node")
+    code, out = ros_graph.run_to_exit("planner_node", executable="planner_node",
+                                      parameters={"yaml_filename": str(tmp_path / "absent.yaml")})
+    assert code == 2 and "map YAML not found" in out and "Traceback" not in out

@@ -105,8 +105,6 @@ def test_load_episode_resets_pose_and_driving_into_a_wall_publishes_a_collision(
 
 
 def test_bad_world_dir_exits_with_a_clear_error(ros_graph, tmp_path):
-    proc = ros_graph.start("sim_agv_node", executable="sim_agv_node", wait=False,
-                           parameters={"world_dir": str(tmp_path)})
-    assert proc.wait(30) == 2
-    time.sleep(0.2)
-    assert "not a world folder" in ros_graph.output("sim_agv_node")
+    code, out = ros_graph.run_to_exit("sim_agv_node", executable="sim_agv_node",
+                                      parameters={"world_dir": str(tmp_path)})
+    assert code == 2 and "not a world folder" in out and "Traceback" not in out

@@ -57,6 +57,11 @@ class RosTestGraph:
         raise TimeoutError(f"node '{node_name}' did not appear within {timeout} s; output:\n"
                            + (self.graph.output(process) if process else ""))
 
+    def run_to_exit(self, name: str, timeout: float = 30.0, **start_args) -> tuple[int, str]:
+        """Start a process that is expected to end (a bad configuration, a CLI): (code, output)."""
+        self.start(name, wait=False, **start_args)
+        return self.graph.wait(name, timeout), self.graph.output(name)
+
     def stop(self, name: str) -> int | None:
         return self.graph.stop(name)
 

@@ -10,7 +10,6 @@ from __future__ import annotations
 import math
 import threading
 import time
-from pathlib import Path
 
 from geometry_msgs.msg import Twist, TwistStamped
 from nav_msgs.msg import Odometry
@@ -24,23 +23,7 @@ from glocdiff_ros.core.errors import GlocDiffError
 from glocdiff_ros.nodes.common import (Diagnostics, declare_config, image_to_msg, pose_to_xyyaw, run_node,
                                        sec_to_stamp, xyyaw_to_pose)
 from glocdiff_ros.sim.agv import AgvSim, SimConfig
-from glocdiff_ros.sim.world import World, WorldConfig, generate_world, world_from_map
-
-
-def load_world(world_dir: str = "", map_yaml: str = "", furniture_seed: int = -1, world_seed: int = -1,
-               style: str = "apartment", out_dir: str = "") -> World:
-    """The world named by the first of world_dir, map_yaml, world_seed that is set."""
-    if world_dir:
-        return World.load(world_dir)
-    if map_yaml:
-        world = world_from_map(map_yaml, furniture_seed if furniture_seed >= 0 else None)
-    elif world_seed >= 0:
-        world = generate_world(world_seed, WorldConfig(style=style))
-    else:
-        raise GlocDiffError("sim_agv_node: set one of 'world_dir', 'map_yaml' or 'world_seed'")
-    folder = Path(out_dir or f"/tmp/glocdiff_world_{world.name}")
-    world.save(folder)
-    return World.load(folder)
+from glocdiff_ros.sim.world import World, load_world
 
 
 class SimAgvNode(Node):

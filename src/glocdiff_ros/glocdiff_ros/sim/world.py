@@ -343,3 +343,19 @@ def _rooms_from_free(plan: FloorPlan, rng, n: int = 12) -> list:
         c = plan.cell_to_world(free[i, ::-1])
         out.append((c[0] - 1.0, c[1] - 1.0, c[0] + 1.0, c[1] + 1.0))
     return out
+
+
+def load_world(world_dir: str = "", map_yaml: str = "", furniture_seed: int = -1, world_seed: int = -1,
+               style: str = "apartment", out_dir: str = "") -> World:
+    """The world named by the first of world_dir, map_yaml, world_seed that is set."""
+    if world_dir:
+        return World.load(world_dir)
+    if map_yaml:
+        world = world_from_map(map_yaml, furniture_seed if furniture_seed >= 0 else None)
+    elif world_seed >= 0:
+        world = generate_world(world_seed, WorldConfig(style=style))
+    else:
+        raise GlocDiffError("set one of 'world_dir', 'map_yaml' or 'world_seed'")
+    folder = Path(out_dir or f"/tmp/glocdiff_world_{world.name}")
+    world.save(folder)
+    return World.load(folder)

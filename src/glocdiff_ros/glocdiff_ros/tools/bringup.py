@@ -168,7 +168,7 @@ class ProcessGraph:
         self.specs: dict[str, NodeSpec] = {}
         self.lines: dict[str, list[str]] = {}
         self._width = prefix_width
-        self._threads: list[threading.Thread] = []
+        self._threads: dict[str, threading.Thread] = {}
         self._print_lock = threading.Lock()
 
     def start(self, spec: NodeSpec) -> subprocess.Popen:
@@ -180,7 +180,7 @@ class ProcessGraph:
         self.lines[spec.name] = []
         t = threading.Thread(target=self._pump, args=(spec.name, proc), daemon=True)
         t.start()
-        self._threads.append(t)
+        self._threads[spec.name] = t
         return proc
 
     def _pump(self, name, proc):
@@ -196,6 +196,12 @@ class ProcessGraph:
 
     def output(self, name: str) -> str:
         return "\n".join(self.lines.get(name, []))
+
+    def wait(self, name: str, timeout: float) -> int:
+        """Wait for a process to exit and for its output to be read to the end; its code."""
+        code = self.procs[name].wait(timeout)
+        self._threads[name].join(timeout=5.0)
+        return code
 
     def running(self) -> list[str]:
         return [n for n, p in self.procs.items() if p.poll() is None]
@@ -241,7 +247,7 @@ class ProcessGraph:
                 pass
         for name in list(self.procs):
             self.stop(name, timeout)
-        for t in self._threads:
+        for t in self._threads.values():
             t.join(timeout=1.0)
 
 
