@@ -4,7 +4,8 @@ planner_node:
     yaml_filename: ""        # the floor plan, Nav2 map_server format
     frame_id: map
     robot_frame: base_link
-    publish_rate: 10.0       # Hz
+    publish_rate: 10.0       # Hz (/plan; and guidance when guidance_on_pose is false)
+    guidance_on_pose: true   # guidance for every /localization/pose, stamped with it
     pose_timeout: 1.0        # s; an older /localization/pose is not planned from
     # PlannerConfig
     robot_radius: 0.18

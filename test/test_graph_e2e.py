@@ -17,6 +17,10 @@ pytestmark = pytest.mark.ros
 ROOT = Path(__file__).resolve().parents[1]
 
 
+REPLAYED = ("/glocdiff/image", "/localization/pose", "/glocdiff/path_guidance", "/glocdiff/goal",
+            "/glocdiff/status", "/floorplan", "/clock")     # what policy_node reads (and the clock)
+
+
 def _start_graph(g, folder, episode, skip=(), localization="ground_truth", extra=None):
     ep_start = __import__("glocdiff_ros.sim.world", fromlist=["World"]).World.load(folder).episodes[episode].start
     overrides = {"sim_agv_node": {"world_dir": str(folder), "episode": episode, "real_time_factor": 1.5},
@@ -31,9 +35,10 @@ def _start_graph(g, folder, episode, skip=(), localization="ground_truth", extra
         g.graph.start(spec)
     for spec in specs:
         g.wait_for_node(spec.name, timeout=60, process=spec.name)
+    return {s.name: s for s in specs}
 
 
-def test_whole_graph_reaches_a_goal_in_a_small_apartment_and_its_bag_opens_in_rosbags(ros_graph, tmp_path):
+def test_whole_graph_reaches_a_goal_its_bag_opens_in_rosbags_and_replays_to_the_same_waypoints(ros_graph, tmp_path):
     from glocdiff_ros.tools.demo import recorder_spec
 
     world = generate_world(31, WorldConfig(size=(8.0, 9.0), min_distance=5.0))
@@ -49,8 +54,12 @@ def test_whole_graph_reaches_a_goal_in_a_small_apartment_and_its_bag_opens_in_ro
     ep = world.episodes[episode]
     truth = FloorPlanPlanner(world.true_map(), PlannerConfig(robot_radius=0.24, wall_cost=1.0, wall_cost_distance=0.3))
     goal = resample_path(truth.plan(ep.start[:2], ep.goal).path, 0.05)[50]
-    _start_graph(ros_graph, folder, episode)
+    specs = _start_graph(ros_graph, folder, episode)
     ros_graph.graph.start(recorder_spec(tmp_path / "bag"))      # what the demo records
+    deadline = time.monotonic() + 60                             # recording before the goal is sent
+    while time.monotonic() < deadline and not all(f"bag record: {t} [" in ros_graph.output("bag_record")
+                                                  for t in REPLAYED):
+        time.sleep(0.1)
     nav = GlocDiffNavigator(node=ros_graph.node)
     assert nav.wait_for_server(30)
     assert nav.go_to_pose(*goal, timeout=90.0)
@@ -78,6 +87,30 @@ def test_whole_graph_reaches_a_goal_in_a_small_apartment_and_its_bag_opens_in_ro
         plans = [store.deserialize_cdr(raw, "glocdiff_msgs/msg/WaypointPlan")
                  for _, _, raw in reader.messages(connections=[topics["/glocdiff/waypoints"]])]
         assert len(plans) > 5 and plans[0].num_samples == 8 and len(plans[0].waypoints) == 32
+    # the bag replayed into a fresh policy_node (the rest of the graph gone): the same waypoints
+    for name in list(ros_graph.graph.procs):
+        ros_graph.stop(name)
+    from glocdiff_ros.tools.bringup import NodeSpec
+
+    ros_graph.graph.start(NodeSpec("policy_replay", specs["policy_node"].argv))
+    ros_graph.wait_for_node("policy_node", timeout=60, process="policy_replay")
+    replayed = ros_graph.collect(WaypointPlan, "/glocdiff/waypoints", qos=50)
+    import sys
+
+    code, out = ros_graph.run_to_exit("bag_play", timeout=120, command=[
+        sys.executable, "-m", "glocdiff_ros", "bag", "play", str(tmp_path / "bag"), "--topics", *REPLAYED,
+        "--wait-subscribers", "10"])
+    assert code == 0, out
+    time.sleep(1.0)                                              # the last step finishes
+    live = {(p.header.stamp.sec, p.header.stamp.nanosec): p for p in plans}
+    again = {(p.header.stamp.sec, p.header.stamp.nanosec): p for p in replayed}
+    common = sorted(set(live) & set(again))
+    # a step the live node skipped (it was behind) may exist in the replay and vice versa;
+    # every plan made in both is the same, to the bit
+    assert len(common) >= max(5, 0.8 * len(live)), f"{len(common)} of {len(live)} live plans replayed"
+    for k in common:
+        assert [(q.x, q.y) for q in again[k].samples] == [(q.x, q.y) for q in live[k].samples], f"plan at {k} differs"
+        assert again[k].chosen_index == live[k].chosen_index
 
 
 def test_killing_the_policy_makes_the_controller_publish_zero_within_half_a_second(ros_graph, tmp_path):

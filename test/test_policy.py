@@ -83,3 +83,18 @@ def test_policy_rejects_bad_input(policy):
     policy.push_frame(np.zeros((96, 96, 3), np.uint8))
     with pytest.raises(GlocDiffError, match="finite"):
         policy.step((math.nan, 0.0, 0.0), (1.0, 1.0), np.zeros((32, 2)))
+    with pytest.raises(GlocDiffError, match=r"path guidance must be \(32, 2\) points.*got \(16, 2\)"):
+        policy.step((0.0, 0.0, 0.0), (1.0, 1.0), np.zeros((16, 2)))
+
+
+def test_a_seeded_step_depends_on_its_inputs_only(policy):
+    policy.set_floorplan(corridor().floorplan, key="c")
+    policy.reset()
+    policy.push_frame(np.full((96, 96, 3), 90, np.uint8))
+    guidance = np.stack([np.linspace(0.05, 1.4, 32), np.zeros(32)], axis=1)
+    a = policy.step((0.5, 0.0, 0.0), (4.0, 0.0), guidance, seed=11)
+    policy.step((0.5, 0.0, 0.0), (4.0, 0.0), guidance)           # the unseeded sampler moves on
+    b = policy.step((0.5, 0.0, 0.0), (4.0, 0.0), guidance, seed=11)
+    c = policy.step((0.5, 0.0, 0.0), (4.0, 0.0), guidance, seed=12)
+    assert np.array_equal(a.samples, b.samples)
+    assert not np.array_equal(a.samples, c.samples)

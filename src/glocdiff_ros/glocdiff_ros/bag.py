@@ -220,6 +220,17 @@ class BagReader:
         """{topic: msgtype} of every channel (read from the stream: a truncated file works)."""
         return {ch.topic: name for ch, name in self._scan(channels_only=True)}
 
+    def offered_qos(self) -> dict:
+        """{topic: the first offered QoS profile as a dict} (rosbag2's offered_qos_profiles)."""
+        out = {}
+        for ch, _ in self._scan(channels_only=True):
+            try:
+                profiles = yaml.safe_load(ch.metadata.get("offered_qos_profiles", "") or "[]") or []
+            except yaml.YAMLError:
+                profiles = []
+            out[ch.topic] = profiles[0] if profiles and isinstance(profiles[0], dict) else {}
+        return out
+
     def messages(self, topics=None):
         """BagMessages in file order; a corrupt chunk is skipped and a truncated end stops the
         file, each with one warning."""

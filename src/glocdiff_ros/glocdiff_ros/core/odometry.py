@@ -14,7 +14,7 @@ class ScanOdometryConfig:
     max_range: float = 12.0
     min_range: float = 0.1
     deskew: bool = False
-    voxel_size: float = 0.05
+    voxel_size: float = 0.1          # measured: 0.05 under-reads rotation on 360-beam 2-D scans
     max_points_per_voxel: int = 20
     initial_threshold: float = 0.5
     min_motion_th: float = 0.02

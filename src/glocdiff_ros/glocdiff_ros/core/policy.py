@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from glocdiff_ros.core.costmap import depth_obstacle_points
 from glocdiff_ros.core.errors import GlocDiffError
 from glocdiff_ros.core.features import FloorPlanImage, pose_goal_vector
 from glocdiff_ros.core.model.depth import DepthNet
@@ -66,6 +67,7 @@ class Policy:
         self.model_config: ModelConfig = net.config
         self.context = collections.deque(maxlen=self.model_config.context)
         self.last_depth = None
+        self._last_input = None   # the newest frame as a tensor: its depth is predicted only when a step needs it
         self._fp_cache: dict = {}
         self._fp_key = None
         self.generator = torch.Generator().manual_seed(cfg.seed)
@@ -108,29 +110,37 @@ class Policy:
     def reset(self):
         self.context.clear()
         self.last_depth = None
+        self._last_input = None
 
     def push_frame(self, rgb: np.ndarray, depth: np.ndarray | None = None):
         """Add a camera frame (H, W, 3) uint8 RGB at the model's size. Its depth feature goes
-        into the context queue; its depth (predicted, or given in RGB-D mode) is kept for
-        choosing by clearance."""
+        into the context queue; its depth (given in RGB-D mode, else predicted by the decoder
+        when a step chooses by clearance: not for frames no step uses) is kept for clearance."""
         size = self.config.image_size
         if rgb.shape != (size, size, 3) or rgb.dtype != np.uint8:
             raise GlocDiffError(f"policy: image must be ({size}, {size}, 3) uint8, got {rgb.shape} {rgb.dtype}")
         x = torch.from_numpy(np.ascontiguousarray(rgb)).permute(2, 0, 1)[None].float().div(255)
         with torch.no_grad():
             z = self.depth.encode(x)
-            if depth is None and self.config.selection == "clearance":
-                depth = self.depth.predict_depth(x)[0, 0].numpy()
         if not self.context:
             for _ in range(self.model_config.context - 1):
                 self.context.append(z)
         self.context.append(z)
         self.last_depth = depth
+        self._last_input = None if depth is not None else x
+
+    def _ensure_depth(self):
+        if self.last_depth is None and self._last_input is not None and self.config.selection == "clearance":
+            with torch.no_grad():
+                self.last_depth = self.depth.predict_depth(self._last_input)[0, 0].numpy()
+            self._last_input = None
 
     # -- the policy step -------------------------------------------------------------------
     @torch.no_grad()
-    def step(self, pose, goal, guidance: np.ndarray) -> PolicyOutput:
-        """pose (x, y, yaw) map frame, goal (x, y) map frame, guidance (m, 2) agent frame."""
+    def step(self, pose, goal, guidance: np.ndarray, seed: int | None = None) -> PolicyOutput:
+        """pose (x, y, yaw) map frame, goal (x, y) map frame, guidance (m, 2) agent frame.
+        seed: reseed the sampler first, so that this step's samples depend on its inputs only
+        (policy_node passes one derived from the image stamp: a replayed bag reproduces them)."""
         t0 = time.perf_counter()
         if self._fp_key is None:
             raise GlocDiffError("policy: set_floorplan() first")
@@ -138,16 +148,23 @@ class Policy:
             raise GlocDiffError("policy: no camera frame yet")
         if not (np.all(np.isfinite(pose)) and np.all(np.isfinite(goal)) and np.all(np.isfinite(guidance))):
             raise GlocDiffError("policy: pose, goal and guidance must be finite")
+        guidance = np.asarray(guidance, np.float32)
+        if guidance.shape != (self.model_config.horizon, 2):
+            raise GlocDiffError(f"policy: path guidance must be ({self.model_config.horizon}, 2) points "
+                                f"(planner guidance.horizon), got {guidance.shape}")
         fpi, fp_feat = self._fp_cache[self._fp_key]
         # depth cue: attention over the context's depth features, floor plan, pose and goal -> C_l
         depth_features = torch.cat(list(self.context), dim=0)[None]               # (1, N, D)
         pose_goal = torch.from_numpy(pose_goal_vector(fpi, pose, goal))[None]
         c_l = self.net.geometry_guidance(depth_features, fp_feat, pose_goal)
         # directional cue: the floor-plan path guidance C_g
-        c_g = self.net.local_condition(torch.from_numpy(np.asarray(guidance, np.float32))[None])
+        c_g = self.net.local_condition(torch.from_numpy(guidance)[None])
         # denoise K waypoint sets
+        if seed is not None:
+            self.generator.manual_seed(int(seed) % (2 ** 63))
         samples = self._denoise(c_l, c_g).numpy()
         # choose: farthest from what the camera sees, or the first
+        self._ensure_depth()
         clearance = self.clearance(samples)
         index = self.choose(clearance)
         return PolicyOutput(samples, samples[index], index, clearance, time.perf_counter() - t0)
@@ -182,20 +199,12 @@ class Policy:
 
     def obstacle_points(self) -> np.ndarray:
         """Obstacles seen in the last depth image, (N, 2) metres in the agent frame."""
-        d = self.last_depth
-        if d is None:
+        self._ensure_depth()
+        if self.last_depth is None:
             return np.zeros((0, 2))
         cfg = self.config
-        h, w = d.shape
-        f = (w / 2) / math.tan(math.radians(cfg.camera_fov_deg) / 2)
-        v, u = np.mgrid[0:h, 0:w]
-        z = np.asarray(d, dtype=np.float32)
-        height = cfg.camera_height_m - (v - (h - 1) / 2) * z / f
-        keep = (np.isfinite(z) & (z < cfg.obstacle_max_range) & (height > cfg.obstacle_min_height)
-                & (height < 1.6))
-        x = z[keep] + cfg.camera_forward_m
-        y = -(u[keep] - (w - 1) / 2) * z[keep] / f
-        return np.stack([x, y], axis=1)[::3]
+        return depth_obstacle_points(self.last_depth, cfg.camera_fov_deg, cfg.camera_height_m, cfg.camera_forward_m,
+                                     cfg.obstacle_min_height, 1.6, cfg.obstacle_max_range)[::3]
 
     def clearance(self, samples: np.ndarray) -> np.ndarray:
         """Per sample, the smallest distance of its waypoints to a seen obstacle (inf if none)."""

@@ -2,7 +2,8 @@
 
 Loads the map YAML (`yaml_filename`, as Nav2's map_server), latches /floorplan, takes the
 goal from /planner/set_goal (the navigator) or /goal_pose (RViz), the pose from
-/localization/pose, and publishes /plan and /glocdiff/path_guidance at `publish_rate`.
+/localization/pose, and publishes /plan at `publish_rate` and /glocdiff/path_guidance for
+every pose (`guidance_on_pose`, stamped with the pose's stamp) or at `publish_rate`.
 """
 from __future__ import annotations
 
@@ -42,6 +43,9 @@ class PlannerNode(Node):
         self.robot_frame = self.declare_parameter("robot_frame", "base_link").value
         rate = float(self.declare_parameter("publish_rate", 10.0).value)
         self.pose_timeout = float(self.declare_parameter("pose_timeout", 1.0).value)
+        # guidance for every pose (stamped with it): policy_node then finds guidance made at its
+        # image's stamp, and a replayed bag feeds it the same inputs as the live run
+        self.guidance_on_pose = bool(self.declare_parameter("guidance_on_pose", True).value)
         self.planner_config = declare_config(self, PlannerConfig)
         self.guidance_config = declare_config(self, GuidanceConfig, "guidance.")
         if not yaml_filename:
@@ -75,6 +79,8 @@ class PlannerNode(Node):
             return
         with self._lock:
             self.pose, self.pose_stamp = pose, msg.header.stamp
+        if self.guidance_on_pose:
+            self._publish(guidance_only=True)
 
     def _set_goal(self, goal_msg: PoseStamped):
         """Validate and store a goal -> (error_code, message, goal_used, path_length)."""
@@ -123,6 +129,10 @@ class PlannerNode(Node):
 
     # -- output ----------------------------------------------------------------------------
     def _tick(self):
+        self._publish(guidance_only=False)
+
+    def _publish(self, guidance_only):
+        """/plan (on the timer) and /glocdiff/path_guidance (on the timer, or on every pose)."""
         with self._lock:
             goal, pose, stamp = self.goal, self.pose, self.pose_stamp
         if goal is None or pose is None:
@@ -139,14 +149,17 @@ class PlannerNode(Node):
             self.diag.set(Diagnostics.ERROR, e.message)
             self.get_logger().error(f"planning failed: {e.message}", throttle_duration_sec=2.0)
             return
-        path = Path()
-        path.header.stamp, path.header.frame_id = stamp, self.frame_id
-        for x, y in result.path:
-            ps = PoseStamped()
-            ps.header = path.header
-            ps.pose = xyyaw_to_pose(x, y, 0.0)
-            path.poses.append(ps)
-        self.plan_pub.publish(path)
+        if not guidance_only:
+            path = Path()
+            path.header.stamp, path.header.frame_id = stamp, self.frame_id
+            for x, y in result.path:
+                ps = PoseStamped()
+                ps.header = path.header
+                ps.pose = xyyaw_to_pose(x, y, 0.0)
+                path.poses.append(ps)
+            self.plan_pub.publish(path)
+            if self.guidance_on_pose:
+                return
         guidance = PathGuidance()
         guidance.header.stamp, guidance.header.frame_id = stamp, self.robot_frame
         guidance.points = points_to_msg(path_guidance(result.path, pose, self.guidance_config))

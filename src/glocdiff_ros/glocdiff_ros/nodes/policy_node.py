@@ -1,11 +1,22 @@
-"""policy_node: the GlocDiff policy on the newest camera frame, pose and path guidance.
+"""policy_node: the GlocDiff policy on the camera frames, pose and path guidance.
 
-Frames enter the context at the model card's spacing; inference runs in a worker thread of
-its own (the executor only stores messages), publishes /glocdiff/waypoints with the source
-image's stamp and the latency, and holds (publishes nothing) while an input is stale or the
-navigator is not navigating."""
+Every plan is a function of message contents and stamps only, never of arrival timing, so
+that a bag replayed into this node gives the live run's waypoints exactly:
+  - context frames are chosen by image stamp (the model card's spacing) and all of them enter
+    the context, in order; when inference falls behind, only the newest frame is predicted on;
+  - the pose is the one at the image's stamp (waiting, up to sync_timeout, for it to arrive);
+  - the guidance is the newest one stamped at or before the image, re-expressed in the frame of
+    that pose (planner_node stamps guidance with the pose it was made from);
+  - navigating or not is the navigator's status as of the image's stamp; a new NAVIGATING
+    epoch (a goal, the end of a recovery turn) starts a fresh context;
+  - the sampler is reseeded per plan from `seed` and the image stamp.
+Inference runs in a worker thread (the executor only stores messages) and publishes
+/glocdiff/waypoints with the image's stamp; it holds (publishes nothing) while an input is
+stale or the navigator is not navigating."""
 from __future__ import annotations
 
+import bisect
+import collections
 import threading
 import time
 
@@ -18,11 +29,45 @@ from sensor_msgs.msg import Image
 
 from glocdiff_msgs.msg import NavStatus, PathGuidance, WaypointPlan
 from glocdiff_ros.core.errors import GlocDiffError
+from glocdiff_ros.core.geometry import agent_to_world, world_to_agent
 from glocdiff_ros.core.policy import Policy, PolicyConfig
+from glocdiff_ros.core.timeline import PoseHistory
 from glocdiff_ros.nodes.common import (Diagnostics, declare_config, msg_to_floorplan, msg_to_image, msg_to_points,
                                        points_to_msg, pose_msg_xyyaw, run_node, stamp_to_sec)
 
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
+
+
+def stamp_seed(seed: int, stamp) -> int:
+    """The sampler seed of the plan made on the image with this stamp."""
+    return (int(seed) * 1_000_003 + int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)) % (2 ** 63)
+
+
+class StatusTimeline:
+    """The navigator's NAVIGATING epochs by stamp: which epoch (or none) a time falls in."""
+
+    def __init__(self, always_navigating: bool):
+        self.always = always_navigating
+        self.times, self.navigating = [], []
+        self.latest_stamp = -1e18
+        self.generation = 0
+
+    def add(self, t: float, navigating: bool):
+        if self.times and t < self.times[-1]:       # time went backwards (a sim reset): start over
+            self.times, self.navigating = [], []
+            self.generation += 1
+            self.latest_stamp = -1e18
+        self.latest_stamp = max(self.latest_stamp, t)
+        if not self.navigating or self.navigating[-1] != navigating:
+            self.times.append(t)
+            self.navigating.append(navigating)
+
+    def epoch_at(self, t: float):
+        """The index of the NAVIGATING transition in force at t, or None when not navigating."""
+        if self.always:
+            return 0
+        i = bisect.bisect_right(self.times, t) - 1
+        return (self.generation, i) if i >= 0 and self.navigating[i] else None
 
 
 class PolicyNode(Node):
@@ -33,19 +78,24 @@ class PolicyNode(Node):
         self.image_timeout = float(p("image_timeout", 0.5).value)
         self.pose_timeout = float(p("pose_timeout", 0.5).value)
         self.guidance_timeout = float(p("guidance_timeout", 1.0).value)
+        self.sync_timeout = float(p("sync_timeout", 0.25).value)
         self.require_status = bool(p("require_navigating", True).value)
         self.policy = Policy.load(self.config)
-        self._lock = threading.Lock()
-        self._new_image = threading.Event()
-        self.image = self.pose = self.guidance = self.goal = self.floorplan = None
-        self.navigating = not self.require_status
+        self._cv = threading.Condition()
+        self.images = collections.deque(maxlen=int(p("image_queue", 30).value))
+        self.poses = PoseHistory(horizon=5.0)
+        self.guidances = collections.deque(maxlen=50)      # (stamp, points in the agent frame then)
+        self.status = StatusTimeline(always_navigating=not self.require_status)
+        self.goal = self.floorplan = None
+        self.epoch = None            # the NAVIGATING epoch the context belongs to
         self.last_pushed = -1e9
+        self._degraded = False
         self.pub = self.create_publisher(WaypointPlan, "/glocdiff/waypoints", 5)
         self.diag = Diagnostics(self)
         self.create_subscription(OccupancyGrid, "/floorplan", self._on_floorplan, LATCHED)
-        self.create_subscription(Image, "/glocdiff/image", self._on_image, 2)
-        self.create_subscription(PoseWithCovarianceStamped, "/localization/pose", self._on_pose, 10)
-        self.create_subscription(PathGuidance, "/glocdiff/path_guidance", self._on_guidance, 5)
+        self.create_subscription(Image, "/glocdiff/image", self._on_image, 10)
+        self.create_subscription(PoseWithCovarianceStamped, "/localization/pose", self._on_pose, 50)
+        self.create_subscription(PathGuidance, "/glocdiff/path_guidance", self._on_guidance, 50)
         self.create_subscription(PoseStamped, "/glocdiff/goal", self._on_goal, LATCHED)
         self.create_subscription(NavStatus, "/glocdiff/status", self._on_status, 10)
         self._running = True
@@ -56,64 +106,125 @@ class PolicyNode(Node):
 
     # -- inputs: store only --------------------------------------------------------------------
     def _on_floorplan(self, msg):
-        with self._lock:
+        with self._cv:
             self.floorplan = msg_to_floorplan(msg)
 
     def _on_image(self, msg):
-        with self._lock:
-            self.image = msg
-        self._new_image.set()
+        with self._cv:
+            if len(self.images) == self.images.maxlen:
+                self.get_logger().warn("image queue full: dropping the oldest frame", throttle_duration_sec=2.0)
+            self.images.append(msg)
+            self._cv.notify_all()
 
     def _on_pose(self, msg):
-        with self._lock:
-            self.pose = (stamp_to_sec(msg.header.stamp), pose_msg_xyyaw(msg))
+        with self._cv:
+            self.poses.add(stamp_to_sec(msg.header.stamp), pose_msg_xyyaw(msg))
+            self._cv.notify_all()
 
     def _on_guidance(self, msg):
-        with self._lock:
-            self.guidance = (stamp_to_sec(msg.header.stamp), msg_to_points(msg.points))
+        with self._cv:
+            t = stamp_to_sec(msg.header.stamp)
+            if self.guidances and t < self.guidances[-1][0]:
+                self.guidances.clear()
+            self.guidances.append((t, msg_to_points(msg.points)))
+            self._cv.notify_all()
 
     def _on_goal(self, msg):
-        with self._lock:
+        with self._cv:
             self.goal = None if msg.header.frame_id == "" else (msg.pose.position.x, msg.pose.position.y)
 
     def _on_status(self, msg):
-        navigating = msg.state == NavStatus.NAVIGATING
-        with self._lock:
-            if navigating and not self.navigating:
-                self.policy.reset()       # a new goal or after a recovery turn: fresh context
-                self.last_pushed = -1e9
-            self.navigating = navigating or not self.require_status
+        with self._cv:
+            self.status.add(stamp_to_sec(msg.header.stamp), msg.state == NavStatus.NAVIGATING)
+            self._cv.notify_all()
 
     # -- the worker ------------------------------------------------------------------------
+    def _next_image(self):
+        """The oldest queued image, once what decides its plan has arrived (or sync_timeout)."""
+        with self._cv:
+            if not self._cv.wait_for(lambda: self.images or not self._running, timeout=0.2) or not self._running:
+                return None
+            image = self.images[0]
+            t = stamp_to_sec(image.header.stamp)
+
+            def ready():
+                if not self._running:
+                    return True
+                epoch = self.status.epoch_at(t)
+                if epoch is None:    # not navigating as far as we know: wait only to know it
+                    return self.status.latest_stamp >= t
+                pose_t = self.poses.latest[0]
+                return (pose_t is not None and pose_t >= t - 1e-9
+                        and bool(self.guidances) and self.guidances[-1][0] >= t - 1e-9)
+            # while an input is missing altogether, do not wait on every frame (the queue would grow)
+            self._degraded = not self._cv.wait_for(ready, timeout=0.0 if self._degraded else self.sync_timeout)
+            return self.images.popleft()
+
+    def _inputs_at(self, t):
+        """(pose, guidance re-expressed in that pose's frame) at time t, or a reason to hold."""
+        pose = self.poses.at(t)
+        if pose is None:
+            latest_t, latest = self.poses.latest
+            if latest_t is None or abs(latest_t - t) > self.pose_timeout:
+                return None, None, "no /localization/pose near the image's stamp"
+            pose = latest
+        older = [g for g in self.guidances if g[0] <= t + 1e-9]
+        if not older:
+            return None, None, "no path guidance at or before the image's stamp"
+        tg, points = older[-1]
+        if t - tg > self.guidance_timeout:
+            return None, None, f"path guidance {t - tg:.2f} s older than the image"
+        if abs(tg - t) > 1e-9:
+            made_at = self.poses.at(tg)
+            if made_at is None:
+                return None, None, "no pose at the guidance's stamp"
+            points = world_to_agent(agent_to_world(points, made_at), pose)
+        return np.asarray(pose, dtype=float), points, ""
+
     def _work(self):
         fp_key = None
         while self._running:
-            if not self._new_image.wait(0.2):
+            image = self._next_image()
+            if image is None:
                 continue
-            self._new_image.clear()
-            with self._lock:
-                image, pose, guidance, goal = self.image, self.pose, self.guidance, self.goal
-                floorplan, navigating = self.floorplan, self.navigating
-            now = stamp_to_sec(self.get_clock().now().to_msg())
             t_img = stamp_to_sec(image.header.stamp)
-            why = self._stale(now, t_img, pose, guidance, goal, floorplan, navigating)
-            if why:
-                self.diag.set(Diagnostics.OK if why.startswith("not navigating") else Diagnostics.WARN, f"holding: {why}")
+            with self._cv:
+                epoch, goal, floorplan = self.status.epoch_at(t_img), self.goal, self.floorplan
+                newest = self.images[-1] if self.images else None
+                pose, guidance, why = self._inputs_at(t_img) if epoch is not None else (None, None, "")
+            now = stamp_to_sec(self.get_clock().now().to_msg())
+            if epoch is None:
+                self.diag.set(Diagnostics.OK, "holding: not navigating")
                 continue
             try:
+                if epoch != self.epoch:            # a new goal, or after a recovery turn: fresh context
+                    self.policy.reset()
+                    self.epoch, self.last_pushed = epoch, -1e9
+                if not self._is_context_frame(t_img):
+                    continue                       # between context frames
+                # every context frame enters the context, whatever else is missing (a replay
+                # must build the same context even where the live run held)
+                self.policy.push_frame(msg_to_image(image, "rgb8"))
+                self.last_pushed = t_img
+                why = ("no /floorplan" if floorplan is None else "no goal" if goal is None
+                       else f"image {now - t_img:.2f} s old" if now - t_img > self.image_timeout else why)
+                if why:
+                    self.diag.set(Diagnostics.WARN, f"holding: {why}")
+                    continue
+                if newest is not None and self._is_context_frame(stamp_to_sec(newest.header.stamp)):
+                    continue                       # behind: predict on the newest context frame only
                 if fp_key != id(floorplan):
                     self.policy.set_floorplan(floorplan, key=id(floorplan))
                     fp_key = id(floorplan)
-                if t_img - self.last_pushed >= self.config.frame_spacing - 1e-3 or not self.policy.context:
-                    self.policy.push_frame(msg_to_image(image, "rgb8"))
-                    self.last_pushed = t_img
-                else:
-                    continue  # between context frames: nothing new to predict from
                 t0 = time.perf_counter()
-                out = self.policy.step(pose[1], goal, guidance[1])
+                out = self.policy.step(pose, goal, guidance, seed=stamp_seed(self.config.seed, image.header.stamp))
             except (GlocDiffError, ValueError) as e:
                 self.diag.set(Diagnostics.ERROR, str(e))
                 self.get_logger().error(str(e), throttle_duration_sec=2.0)
+                continue
+            except Exception as e:  # noqa: BLE001 - the worker must outlive a bad message
+                self.diag.set(Diagnostics.ERROR, f"policy step failed: {e!r}")
+                self.get_logger().error(f"policy step failed: {e!r}", throttle_duration_sec=2.0)
                 continue
             plan = WaypointPlan()
             plan.header.stamp, plan.header.frame_id = image.header.stamp, "base_link"
@@ -127,24 +238,13 @@ class PolicyNode(Node):
             self.pub.publish(plan)
             self.diag.set(Diagnostics.OK, "predicting", latency_ms=f"{1e3 * plan.inference_latency:.1f}")
 
-    def _stale(self, now, t_img, pose, guidance, goal, floorplan, navigating):
-        if not navigating:
-            return "not navigating"
-        if floorplan is None:
-            return "no /floorplan"
-        if goal is None:
-            return "no goal"
-        if now - t_img > self.image_timeout:
-            return f"image {now - t_img:.2f} s old"
-        if pose is None or now - pose[0] > self.pose_timeout:
-            return "no recent /localization/pose"
-        if guidance is None or now - guidance[0] > self.guidance_timeout:
-            return "no recent path guidance"
-        return ""
+    def _is_context_frame(self, t):
+        return t - self.last_pushed >= self.config.frame_spacing - 1e-3
 
     def destroy_node(self):
         self._running = False
-        self._new_image.set()
+        with self._cv:
+            self._cv.notify_all()
         self._worker.join(timeout=2.0)
         return super().destroy_node()
 

@@ -89,6 +89,8 @@ class GlocDiffMethod:
         self.last_frame = self.last_plan = -1e9
 
     def waypoints(self, sim, pose, t):
+        """pose: the pose source's estimate (what the policy is given); the plan is carried
+        forward by the true motion since it was made (the controller's wheel odometry)."""
         if t - self.last_frame >= self.cfg.frame_period - 1e-9:
             rgb, _ = sim.render()
             self.policy.push_frame(rgb)
@@ -100,30 +102,39 @@ class GlocDiffMethod:
                 guidance = np.zeros_like(guidance)
             out = self.policy.step(pose, self.goal, guidance)
             self.latencies.append(out.latency)
-            self.plan, self.plan_pose, self.last_plan = out.chosen, pose, t
-        return world_to_agent(agent_to_world(self.plan, self.plan_pose), pose)
+            self.plan, self.plan_pose, self.last_plan = out.chosen, sim.pose, t
+        return world_to_agent(agent_to_world(self.plan, self.plan_pose), sim.pose)
 
     def on_collision(self):
         self.plan = None  # re-predict after the recovery turn
 
 
 def run_episode(world, episode, method, sim: AgvSim, cfg: EvalConfig | None = None,
-                controller: ControllerConfig | None = None, rng=None) -> EpisodeResult:
+                controller: ControllerConfig | None = None, rng=None, pose_source=None) -> EpisodeResult:
+    """pose_source (sim.pose_sources): what the method is told the pose is; success,
+    path length and collisions are measured on the true pose."""
+    from glocdiff_ros.sim.pose_sources import GroundTruthPose
+
     cfg = cfg or EvalConfig()
     rng = rng or np.random.default_rng(0)
+    pose_source = pose_source or GroundTruthPose()
     sim.reset(episode.start)
     goal = np.asarray(episode.goal, dtype=float)
+    pose_source.reset(sim, episode.start, np.random.default_rng(rng.integers(0, 2 ** 31)))
     method.reset(sim, goal)
     pd = PDController(controller or ControllerConfig())
     steps = max(1, round(cfg.control_period / sim.config.dt))
     trace = [sim.pose[:2]]
     t = 0.0
     success = False
+    estimate = pose_source.update(sim) if not isinstance(pose_source, GroundTruthPose) else None
     while t < cfg.max_time and sim.collisions <= cfg.max_collisions:
         pose = sim.pose
         if math.dist(pose[:2], goal) <= cfg.goal_tolerance:
             success = True
             break
+        if estimate is not None:
+            pose = estimate
         try:
             wp = method.waypoints(sim, pose, t)
         except PlanningError:
@@ -135,11 +146,20 @@ def run_episode(world, episode, method, sim: AgvSim, cfg: EvalConfig | None = No
                 collided = True
                 break
         t += cfg.control_period
+        if estimate is not None:
+            estimate = pose_source.update(sim)
         if collided:  # the paper's recovery: turn 45 degrees, then re-predict
             direction = 1.0 if rng.random() < 0.5 else -1.0
             turn_time = cfg.recovery_turn / 1.0
             t += turn_time
-            sim.run(0.0, direction * 1.0, turn_time)
+            # in control periods, so that a pose source sees every scan of the turn
+            n_full = int(turn_time / cfg.control_period)
+            for k in range(n_full + 1):
+                dur = cfg.control_period if k < n_full else turn_time - n_full * cfg.control_period
+                if dur > 1e-9:
+                    sim.run(0.0, direction * 1.0, dur)
+                    if estimate is not None:
+                        estimate = pose_source.update(sim)
             pd.reset()
             method.on_collision()
         trace.append(sim.pose[:2])

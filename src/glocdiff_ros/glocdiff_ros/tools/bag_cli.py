@@ -84,6 +84,19 @@ def record(args) -> int:
     return 0
 
 
+def _profile(d: dict):
+    """The QoS a topic was recorded with (latched topics stay latched), depth at least 10."""
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+    durability = {"transient_local": DurabilityPolicy.TRANSIENT_LOCAL}.get(str(d.get("durability", "")).lower(),
+                                                                        DurabilityPolicy.VOLATILE)
+    reliability = {"best_effort": ReliabilityPolicy.BEST_EFFORT}.get(str(d.get("reliability", "")).lower(),
+                                                                   ReliabilityPolicy.RELIABLE)
+    depth = d.get("depth", 10)
+    return QoSProfile(depth=max(10, int(depth) if isinstance(depth, int) else 10), durability=durability,
+                      reliability=reliability)
+
+
 def play(args) -> int:
     import rclpy
     from rosgraph_msgs.msg import Clock
@@ -103,13 +116,14 @@ def play(args) -> int:
     for s in (signal.SIGINT, signal.SIGTERM):
         signal.signal(s, lambda *_: stop.set())
     node = _node("glocdiff_bag_player")
+    offered = reader.offered_qos()
     pubs = {}
     for topic, msgtype in topics.items():
         cls = type_class(msgtype)
         if cls is None:
             print(f"bag play: skipping {topic}: unknown message type {msgtype!r}", file=sys.stderr)
             continue
-        pubs[topic] = node.create_publisher(cls, remap.get(topic, topic), 10)
+        pubs[topic] = node.create_publisher(cls, remap.get(topic, topic), _profile(offered.get(topic, {})))
     clock_pub = node.create_publisher(Clock, "/clock", 10) if args.clock else None
     if args.wait_subscribers > 0:
         deadline = time.monotonic() + args.wait_subscribers

@@ -1,7 +1,9 @@
 """`glocdiff eval`: closed-loop navigation in the fast evaluator, the paper's protocol.
 
-    glocdiff eval --split procedural-test --methods loc_astar,glocdiff      # 50 scenes x 10 episodes
-    glocdiff eval --quick                                                   # 3 scenes x 2 episodes
+    glocdiff eval                                      # procedural-test, 50 scenes x 10 episodes, every method
+    glocdiff eval --quick                              # 3 scenes x 1 episode (CI size)
+    glocdiff eval --map my_map.yaml --scenes 5         # any Nav2 map, furnished with seeds 0..4
+    glocdiff eval --methods loc_astar,glocdiff         # a subset
 
 Held-out worlds (generator seeds from 900000), one worker per core, resumable: every episode
 is a JSON line in <out>/<method>.jsonl; the table (Markdown + CSV) is rebuilt from those.
@@ -9,6 +11,7 @@ is a JSON line in <out>/<method>.jsonl; the table (Markdown + CSV) is rebuilt fr
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import multiprocessing as mp
@@ -20,49 +23,124 @@ import numpy as np
 
 from glocdiff_ros.tools.dataset import TEST_FIRST_SEED
 
-METHODS = ("loc_astar", "glocdiff", "glocdiff_first", "glocdiff_nopath")
+
+@dataclasses.dataclass(frozen=True)
+class MethodSpec:
+    """One row of the table: which navigator, on which pose, with which weights."""
+    kind: str                       # loc_astar | map_astar | costmap_astar | glocdiff
+    label: str
+    pose: str = "gt"                # sim.pose_sources: gt | lidar | noise:<a>
+    model: str = "glocdiff.safetensors"
+    depth: str = "depth_rgb.safetensors"
+    ablation: bool = False          # weights from --ablations (glocdiff train --ablation ...)
+    selection: str = "clearance"
+    use_path: bool = True
 
 
-def _make_method(name, world, cfg, models):
+METHODS = {
+    "loc_astar": MethodSpec("loc_astar", "Loc-A* (GT)"),
+    "map_astar": MethodSpec("map_astar", "Map-A* (GT)"),
+    "costmap_astar": MethodSpec("costmap_astar", "Floor plan + LiDAR costmap A* (GT)"),
+    "glocdiff": MethodSpec("glocdiff", "GlocDiff (GT)"),
+    "glocdiff_lidar": MethodSpec("glocdiff", "GlocDiff (LiDAR odometry)", pose="lidar"),
+    "glocdiff_noise05": MethodSpec("glocdiff", "GlocDiff (GT + U(0, 0.5) m)", pose="noise:0.5"),
+    "glocdiff_noise10": MethodSpec("glocdiff", "GlocDiff (GT + U(0, 1.0) m)", pose="noise:1.0"),
+    "glocdiff_first": MethodSpec("glocdiff", "GlocDiff, first sample (GT)", selection="first"),
+    "glocdiff_nodepth": MethodSpec("glocdiff", "w/o depth: RGB encoder (GT)", model="glocdiff_rgb.safetensors",
+                                   depth="rgb_encoder.safetensors", ablation=True, selection="first"),
+    "glocdiff_nopath": MethodSpec("glocdiff", "w/o path: goal only (GT)", model="glocdiff_nopath.safetensors",
+                                  ablation=True, use_path=False),
+    "glocdiff_noperturb": MethodSpec("glocdiff", "w/o perturbation (GT)", model="glocdiff_noperturb.safetensors",
+                                     ablation=True),
+}
+TRAIN_HINT = {"glocdiff_rgb.safetensors": "rgb-encoder", "rgb_encoder.safetensors": "rgb-encoder",
+              "glocdiff_nopath.safetensors": "no-path", "glocdiff_noperturb.safetensors": "no-perturbation"}
+
+
+def weights_for(spec: MethodSpec, models, ablations):
+    """(policy weights, depth/RGB encoder weights) of a method; a missing file says how to make it."""
+    model = Path(ablations if spec.ablation else models) / spec.model
+    depth = Path(ablations if spec.ablation and spec.depth != "depth_rgb.safetensors" else models) / spec.depth
+    for f in (model, depth):
+        if not f.exists():
+            hint = (f"glocdiff train --ablation {TRAIN_HINT[f.name]} --ablation-dir {ablations}"
+                    if f.name in TRAIN_HINT else "glocdiff train")
+            raise SystemExit(f"eval: {f} is missing (make it with: {hint})")
+    return str(model), str(depth)
+
+
+def _make_method(name, world, cfg, models, ablations):
     from glocdiff_ros.sim.evaluate import GlocDiffMethod, LocAStar
 
-    if name == "loc_astar":
+    spec = METHODS[name]
+    if spec.kind == "loc_astar":
         return LocAStar(world)
     from glocdiff_ros.core.policy import Policy, PolicyConfig
 
-    key = (name, models)
+    key = (name, models, ablations)
     if key not in _POLICIES:
-        pc = PolicyConfig(model_path=str(Path(models) / "glocdiff.safetensors"),
-                          depth_path=str(Path(models) / "depth_rgb.safetensors"), threads=1,
-                          selection="first" if name == "glocdiff_first" else "clearance")
+        model, depth = weights_for(spec, models, ablations)
+        pc = PolicyConfig(model_path=model, depth_path=depth, threads=1, selection=spec.selection,
+                          jit=spec.kind == "glocdiff")
         _POLICIES[key] = Policy.load(pc)
-    return GlocDiffMethod(world, _POLICIES[key], cfg, use_path=name != "glocdiff_nopath")
+    policy = _POLICIES[key]
+    if spec.kind in ("map_astar", "costmap_astar"):
+        import functools
+
+        from glocdiff_ros.core.costmap import depth_obstacle_points
+        from glocdiff_ros.sim.baselines import ObservedMapAStar
+
+        c = policy.config
+        camera = functools.partial(depth_obstacle_points, fov_deg=c.camera_fov_deg, height_m=c.camera_height_m,
+                                   forward_m=c.camera_forward_m, min_height=c.obstacle_min_height,
+                                   max_range=c.obstacle_max_range)
+        return ObservedMapAStar(world, "depth" if spec.kind == "map_astar" else "lidar", cfg,
+                                depth_net=policy.depth, camera=camera)
+    return GlocDiffMethod(world, policy, cfg, use_path=spec.use_path)
 
 
 _POLICIES: dict = {}
 
 
-def run_scene(seed, method, episodes, models, out_file):
+def scene_world(seed, episodes, map_yaml=None):
+    """A held-out procedural world (generator seed), or the --map world furnished with this seed."""
+    from glocdiff_ros.sim.world import WorldConfig, generate_world, world_from_map
+
+    if map_yaml:
+        return world_from_map(map_yaml, furniture_seed=seed, config=WorldConfig(episodes=episodes))
+    style = "office" if seed % 3 == 0 else "apartment"
+    return generate_world(seed, WorldConfig(style=style, episodes=episodes))
+
+
+def run_scene(seed, method, episodes, models, out_file=None, map_yaml=None, ablations="runs/ablations", only=None,
+              eval_config=None, world=None):
+    """Episodes of one scene (all `episodes`, or the indices in `only`) -> JSON-ready rows.
+    A world's first k episodes do not depend on how many it has, so runs of different
+    sizes share their episodes."""
     os.environ.setdefault("MUJOCO_GL", "egl")
     import torch
 
     torch.set_num_threads(1)
     from glocdiff_ros.sim.agv import AgvSim
     from glocdiff_ros.sim.evaluate import EvalConfig, run_episode
-    from glocdiff_ros.sim.world import WorldConfig, generate_world
+    from glocdiff_ros.sim.pose_sources import pose_source
 
-    style = "office" if seed % 3 == 0 else "apartment"
-    world = generate_world(seed, WorldConfig(style=style, episodes=episodes))
-    cfg = EvalConfig()
+    world = world or scene_world(seed, episodes, map_yaml)
+    cfg = eval_config or EvalConfig()
     sim = AgvSim(world)
-    m = _make_method(method, world, cfg, models)
+    m = _make_method(method, world, cfg, models, ablations)
     rows = []
     for i, ep in enumerate(world.episodes[:episodes]):
-        r = run_episode(world, ep, m, sim, cfg, rng=np.random.default_rng([seed, i]))
+        if only is not None and i not in only:
+            continue
+        t0 = time.perf_counter()
+        r = run_episode(world, ep, m, sim, cfg, rng=np.random.default_rng([seed, i]),
+                        pose_source=pose_source(METHODS[method].pose))
         rows.append({"scene": seed, "episode": i, "method": method, "success": r.success,
                      "path_length": round(r.path_length, 4), "collisions": r.collisions, "time": round(r.time, 2),
                      "geodesic": r.geodesic, "final_distance": round(r.final_distance, 3), "blocked": r.blocked,
-                     "latency_ms": round(r.latency_ms, 2), "trace": np.round(r.trace[::5], 3).tolist()})
+                     "latency_ms": round(r.latency_ms, 2), "wall_s": round(time.perf_counter() - t0, 2),
+                     "trace": np.round(r.trace[::5], 3).tolist()})
     sim.close()
     return rows
 
@@ -74,12 +152,13 @@ def load_rows(path):
 
 
 def table(out_dir, methods):
+    """Table I from the per-episode logs: Markdown and CSV in out_dir."""
     from glocdiff_ros.sim.evaluate import EpisodeResult, summarise
 
-    lines = ["| method | episodes | blocked % | SR@10 | SR@30 | SR@50 | SR@inf | SPL@10 | SPL@inf | collisions | "
-             "path m | latency ms |", "|" + "---|" * 12]
-    csv = ["method,episodes,blocked_share,SR@10,SR@30,SR@50,SR@inf,SPL@10,SPL@30,SPL@50,SPL@inf,collisions,"
-           "path_length,latency_ms"]
+    lines = ["| method | episodes | blocked % | SR@10 | SR@30 | SR@50 | SR@inf | SPL@10 | SPL@30 | SPL@50 | SPL@inf | "
+             "collisions | path m | latency ms | wall s/episode |", "|" + "---|" * 15]
+    csv = ["method,label,episodes,blocked_share,SR@10,SR@30,SR@50,SR@inf,SPL@10,SPL@30,SPL@50,SPL@inf,collisions,"
+           "path_length,latency_ms,wall_s_per_episode"]
     summaries = {}
     for m in methods:
         rows = load_rows(Path(out_dir) / f"{m}.jsonl")
@@ -88,62 +167,122 @@ def table(out_dir, methods):
         res = [EpisodeResult(r["success"], r["path_length"], r["collisions"], r["time"], r["geodesic"],
                              r["final_distance"], r["blocked"], r["latency_ms"]) for r in rows]
         s = summarise(res)
+        s["wall_s"] = float(np.mean([r.get("wall_s", float("nan")) for r in rows]))
         summaries[m] = s
-        lines.append(f"| {m} | {s['episodes']} | {100 * s['blocked_share']:.0f} | {s['SR@10']:.1f} | {s['SR@30']:.1f} | "
-                     f"{s['SR@50']:.1f} | {s['SR@inf']:.1f} | {s['SPL@10']:.1f} | {s['SPL@inf']:.1f} | "
-                     f"{s['collisions']:.1f} | {s['path_length']:.1f} | {s['latency_ms']:.1f} |")
+        label = METHODS[m].label if m in METHODS else m
+        lines.append(f"| {label} | {s['episodes']} | {100 * s['blocked_share']:.0f} | {s['SR@10']:.1f} | "
+                     f"{s['SR@30']:.1f} | {s['SR@50']:.1f} | {s['SR@inf']:.1f} | {s['SPL@10']:.1f} | "
+                     f"{s['SPL@30']:.1f} | {s['SPL@50']:.1f} | {s['SPL@inf']:.1f} | {s['collisions']:.1f} | "
+                     f"{s['path_length']:.1f} | {s['latency_ms']:.1f} | {s['wall_s']:.1f} |")
         csv.append(",".join(str(round(v, 4)) if isinstance(v, float) else str(v) for v in
-                            [m, s["episodes"], s["blocked_share"], s["SR@10"], s["SR@30"], s["SR@50"], s["SR@inf"],
-                             s["SPL@10"], s["SPL@30"], s["SPL@50"], s["SPL@inf"], s["collisions"], s["path_length"],
-                             s["latency_ms"]]))
+                            [m, f'"{label}"', s["episodes"], s["blocked_share"], s["SR@10"], s["SR@30"], s["SR@50"],
+                             s["SR@inf"], s["SPL@10"], s["SPL@30"], s["SPL@50"], s["SPL@inf"], s["collisions"],
+                             s["path_length"], s["latency_ms"], s["wall_s"]]))
     (Path(out_dir) / "table.md").write_text("\n".join(lines) + "\n")
     (Path(out_dir) / "table.csv").write_text("\n".join(csv) + "\n")
     return "\n".join(lines), summaries
+
+
+def plot_episodes(out_dir, methods, seeds, episodes, map_yaml=None, count=3):
+    """One PNG per episode for the first `count` episodes: every method's driven path over
+    the world, the floor-plan path and the true shortest path."""
+    import cv2
+
+    from glocdiff_ros.sim.topdown import FLOORPLAN_PATH, TRUE_PATH, draw_world
+
+    colours = [(0, 0, 220), (0, 140, 255), (180, 0, 180), (0, 200, 200), (120, 60, 0), (60, 60, 60),
+               (0, 90, 0), (200, 0, 90), (90, 90, 200), (0, 60, 140), (140, 140, 0)]
+    rows = {m: {(r["scene"], r["episode"]): r for r in load_rows(Path(out_dir) / f"{m}.jsonl")} for m in methods}
+    written = []
+    plots = Path(out_dir) / "plots"
+    plots.mkdir(parents=True, exist_ok=True)
+    for seed in seeds:
+        world = None
+        for i in range(episodes):
+            if len(written) >= count:
+                return written
+            if not any((seed, i) in rows[m] for m in methods):
+                continue
+            world = world or scene_world(seed, episodes, map_yaml)
+            td = draw_world(world, i)
+            legend = [f"scene {seed} episode {i}: blue floor-plan A*, green true shortest path"]
+            for k, m in enumerate(methods):
+                r = rows[m].get((seed, i))
+                if r is None:
+                    continue
+                col = colours[k % len(colours)]
+                td.path(np.asarray(r["trace"]), col, 2)
+                legend.append(f"{METHODS[m].label if m in METHODS else m}: "
+                              f"{'success' if r['success'] else 'fail'}, {r['collisions']} coll, "
+                              f"{r['path_length']:.1f} m")
+            td.text(legend)
+            for k, line in enumerate(legend[1:]):   # a colour key next to each method's line
+                cv2.rectangle(td.img, (2, 28 + 18 * k), (6, 34 + 18 * k), colours[k % len(colours)], -1)
+            written.append(td.save(plots / f"scene{seed}_ep{i}.png"))
+    return written
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="glocdiff eval", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--split", default="procedural-test", choices=["procedural-test"])
-    ap.add_argument("--quick", action="store_true", help="3 scenes x 2 episodes (CI size)")
+    ap.add_argument("--map", help="a Nav2 map YAML: furnished with seeds 0..scenes-1 (out of distribution)")
+    ap.add_argument("--quick", action="store_true", help="3 scenes x 1 episode (CI size)")
     ap.add_argument("--scenes", type=int, default=50)
     ap.add_argument("--episodes", type=int, default=10)
-    ap.add_argument("--methods", default="loc_astar,glocdiff")
+    ap.add_argument("--first-scene", type=int, default=0, help="skip this many scenes of the split")
+    ap.add_argument("--methods", default=",".join(METHODS), help="comma-separated; default: all")
     ap.add_argument("--models", default="models")
+    ap.add_argument("--ablations", default="runs/ablations", help="weights of the ablations")
     ap.add_argument("--workers", type=int, default=os.cpu_count() or 2)
+    ap.add_argument("--plots", type=int, default=3, help="trajectory PNGs for this many episodes")
     ap.add_argument("--out", default="results/eval")
     args = ap.parse_args(argv)
     if args.quick:
-        args.scenes, args.episodes = 3, 2
+        args.scenes, args.episodes = 3, 1
     methods = [m.strip() for m in args.methods.split(",") if m.strip()]
     for m in methods:
         if m not in METHODS:
             ap.error(f"unknown method {m!r}; choose from {', '.join(METHODS)}")
+    if args.map and not Path(args.map).is_file():
+        ap.error(f"--map {args.map}: no such file")
+    for m in methods:                   # fail before any work when weights are missing
+        if METHODS[m].kind != "loc_astar":
+            weights_for(METHODS[m], args.models, args.ablations)
     from tqdm import tqdm
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    seeds = [TEST_FIRST_SEED + i for i in range(args.scenes)]
+    first = 0 if args.map else TEST_FIRST_SEED
+    seeds = [first + args.first_scene + i for i in range(args.scenes)]
     t0 = time.time()
     for m in methods:
         path = out / f"{m}.jsonl"
-        done = {r["scene"] for r in load_rows(path)}
-        todo = [s for s in seeds if s not in done]
-        with mp.get_context("spawn").Pool(args.workers) as pool, open(path, "a") as f, \
+        done = {(r["scene"], r["episode"]) for r in load_rows(path)}
+        todo = {s: [i for i in range(args.episodes) if (s, i) not in done] for s in seeds}
+        todo = {s: left for s, left in todo.items() if left}
+        if not todo:
+            continue
+        with mp.get_context("spawn").Pool(min(args.workers, len(todo))) as pool, open(path, "a") as f, \
                 tqdm(total=len(todo), desc=m, unit="scene") as bar:
-            for rows in pool.imap_unordered(_run_scene_args, [(s, m, args.episodes, args.models) for s in todo]):
+            jobs = [(s, m, args.episodes, args.models, None, args.map, args.ablations, left) for s, left in todo.items()]
+            for rows in pool.imap_unordered(_run_scene_args, jobs):
                 for r in rows:
                     f.write(json.dumps(r) + "\n")
                 f.flush()
                 bar.update(1)
+    elapsed = time.time() - t0
     text, _ = table(out, methods)
+    pngs = plot_episodes(out, methods, seeds, args.episodes, args.map, args.plots) if args.plots else []
     print(text)
-    print(f"eval: {time.time() - t0:.0f} s on {args.workers} workers -> {out}/table.md")
+    for png in pngs:
+        print(f"eval: trajectories -> {png}")
+    print(f"eval: {elapsed:.0f} s on {args.workers} workers -> {out}/table.md")
     return 0
 
 
 def _run_scene_args(a):
-    return run_scene(*a, None)
+    return run_scene(*a)
 
 
 if __name__ == "__main__":

@@ -36,8 +36,18 @@ def _chunks(data_dir):
     return files
 
 
+# The benchmark's ablations (DESIGN section 6): what each changes against the shipped model.
+ABLATIONS = {
+    "no-path": {"name": "nopath", "use_path": False},                 # goal only: guidance zeroed
+    "no-perturbation": {"name": "noperturb", "no_perturbation": True},
+    "rgb-encoder": {"name": "rgb", "rgb_encoder": True},               # an RGB encoder, no depth
+}
+
+
 # -- depth --------------------------------------------------------------------------------
-def train_depth(data_dir, out, iters, batch, seed, log_every=50):
+def train_depth(data_dir, out, iters, batch, seed, log_every=50, target="depth"):
+    """target 'depth': the depth module. 'image': the same network, same budget, taught to
+    reconstruct the frame's grey level instead (the w/o-depth ablation's RGB encoder)."""
     import torch
     from tqdm import tqdm
 
@@ -66,6 +76,17 @@ def train_depth(data_dir, out, iters, batch, seed, log_every=50):
             pool_rgb, pool_depth = np.concatenate(rgbs), np.concatenate(depths)
         j = rng.integers(0, len(pool_rgb), batch)
         x = torch.from_numpy(pool_rgb[j]).permute(0, 3, 1, 2).float().div(255).to(dev)
+        if target == "image":   # grey level + 0.5 as a positive "depth": the same log-L1 loss
+            x = x.flip(-1) if rng.random() < 0.5 else x
+            loss = net.loss(x, x.mean(dim=1, keepdim=True) + 0.5)
+            opt.zero_grad(set_to_none=True)
+            loss.backward()
+            opt.step()
+            sched.step()
+            losses.append(float(loss))
+            if it % log_every == 0:
+                bar.set_postfix(loss=f"{np.mean(losses[-log_every:]):.4f}")
+            continue
         if rng.random() < 0.5:  # horizontal flip: depth flips with it
             x, dep = x.flip(-1), torch.from_numpy(pool_depth[j][:, None, :, ::-1].copy()).to(dev)
         else:
@@ -79,11 +100,12 @@ def train_depth(data_dir, out, iters, batch, seed, log_every=50):
         if it % log_every == 0:
             bar.set_postfix(loss=f"{np.mean(losses[-log_every:]):.4f}")
     save_module(net.cpu(), out, None, {"kind": "DepthNet", "in_channels": 3, "feature_dim": net.feature_dim,
-                                       "final_loss": float(np.mean(losses[-200:])), "iters": iters})
+                                       "target": target, "final_loss": float(np.mean(losses[-200:])),
+                                       "iters": iters})
     return float(np.mean(losses[-200:]))
 
 
-def compute_features(data_dir, depth_weights, batch=256):
+def compute_features(data_dir, depth_weights, batch=256, prefix="feat_"):
     import torch
     from tqdm import tqdm
 
@@ -93,7 +115,7 @@ def compute_features(data_dir, depth_weights, batch=256):
     dev = _device()
     net = load_module(DepthNet(), depth_weights).to(dev).eval()
     for f in tqdm(_chunks(data_dir), desc="features", unit="chunk"):
-        out = f.with_name(f.name.replace("chunk_", "feat_").replace(".npz", ".npy"))
+        out = f.with_name(f.name.replace("chunk_", prefix).replace(".npz", ".npy"))
         if out.exists():
             continue
         with np.load(f) as d:
@@ -110,11 +132,11 @@ def compute_features(data_dir, depth_weights, batch=256):
 class SampleBank:
     """Every sample of every chunk in memory (features, not pixels), batched with numpy."""
 
-    def __init__(self, data_dir):
+    def __init__(self, data_dir, prefix="feat_"):
         feats, ctx, pose, goal, guid, wps, cid, fps, meta = [], [], [], [], [], [], [], [], []
         offset = 0
         for c, f in enumerate(_chunks(data_dir)):
-            ff = f.with_name(f.name.replace("chunk_", "feat_").replace(".npz", ".npy"))
+            ff = f.with_name(f.name.replace("chunk_", prefix).replace(".npz", ".npy"))
             with np.load(f) as d:
                 n = len(d["pose"])
                 feats.append(np.load(ff))
@@ -136,7 +158,8 @@ class SampleBank:
         sizes = np.bincount(self.cid, minlength=len(fps))
         self.chunk_start, self.chunk_size = np.concatenate([[0], np.cumsum(sizes)[:-1]]), sizes
 
-    def batch(self, rng, size, path_bound, pose_noise=True, sigma_xy=0.1, sigma_yaw=math.pi / 36, maps=16):
+    def batch(self, rng, size, path_bound, pose_noise=True, sigma_xy=0.1, sigma_yaw=math.pi / 36, maps=16,
+              use_path=True):
         """A batch from `maps` worlds (the floor-plan encoder then runs on 16 images, not 192):
         each world's samples are drawn uniformly, worlds in proportion to their samples."""
         m = min(maps, len(self.chunk_size))
@@ -151,7 +174,7 @@ class SampleBank:
             noisy[:, :2] += rng.normal(0, sigma_xy, (size, 2))
             noisy[:, 2] += rng.normal(0, sigma_yaw, size)
         guid_w = self.guid[i] + (rng.uniform(0, path_bound, self.guid[i].shape) if path_bound > 0 else 0.0)
-        guid = _to_agent(guid_w, noisy)
+        guid = _to_agent(guid_w, noisy) if use_path else np.zeros(self.guid[i].shape)
         target = _to_agent(self.wps[i], pose)
         meta = self.meta[self.cid[i]]
         return {"feats": self.feats[self.ctx[i]].astype(np.float32), "floorplan": self.floorplans[chosen],
@@ -178,7 +201,7 @@ def _pose_goal(pose, goal, meta, size=128, goal_scale=10.0):
 
 
 def train_policy(data_dir, out, iters, batch, seed, lr=3e-4, epochs=20, alpha=0.1, ckpt_every=500,
-                 ckpt_dir="runs/policy", no_perturbation=False, log_every=50):
+                 ckpt_dir="runs/policy", no_perturbation=False, log_every=50, use_path=True, features="feat_"):
     import torch
     from tqdm import tqdm
 
@@ -193,7 +216,7 @@ def train_policy(data_dir, out, iters, batch, seed, lr=3e-4, epochs=20, alpha=0.
     torch.manual_seed(seed + rank)
     rng = np.random.default_rng(seed + 7919 * rank)
     dev = _device()
-    bank = SampleBank(data_dir)
+    bank = SampleBank(data_dir, features)
     cfg = ModelConfig()
     net = GlocDiffNet(cfg).to(dev)
     ema = GlocDiffNet(cfg).to(dev)
@@ -224,7 +247,7 @@ def train_policy(data_dir, out, iters, batch, seed, lr=3e-4, epochs=20, alpha=0.
     for step in bar:
         epoch = step // iters_per_epoch
         bound = 0.0 if no_perturbation else perturbation_bound(epoch, epochs, alpha)
-        b = bank.batch(rng, batch, bound, pose_noise=not no_perturbation)
+        b = bank.batch(rng, batch, bound, pose_noise=not no_perturbation, use_path=use_path)
         t = {k: torch.from_numpy(v).to(dev) for k, v in b.items()}
         fp = t["floorplan"].float().div(255).unsqueeze(1)
         loss = model(t["feats"], fp, t["pose_goal"], t["guidance"], t["waypoints"], t["fp_index"])  # forward = loss
@@ -251,7 +274,8 @@ def train_policy(data_dir, out, iters, batch, seed, lr=3e-4, epochs=20, alpha=0.
     if rank == 0:
         save_module(ema.cpu(), out, cfg, {"kind": "GlocDiffNet", "iters": iters, "batch": batch * world,
                                           "samples": bank.n, "final_loss": final, "seed": seed,
-                                          "perturbation": not no_perturbation, "train_seconds": elapsed})
+                                          "perturbation": not no_perturbation, "path": use_path,
+                                          "features": features, "train_seconds": elapsed})
     if world > 1:
         torch.distributed.destroy_process_group()
     return final
@@ -301,14 +325,30 @@ def main(argv=None) -> int:
     ap.add_argument("--ckpt-dir", default="runs/policy")
     ap.add_argument("--ckpt-every", type=int, default=500)
     ap.add_argument("--no-perturbation", action="store_true", help="ablation: no path/pose noise")
+    ap.add_argument("--ablation", choices=sorted(ABLATIONS),
+                    help="train one of the benchmark's ablations into <ablation-dir>/glocdiff_<name>.safetensors "
+                         "(same data, iterations and seed as the shipped model)")
+    ap.add_argument("--ablation-dir", default="runs/ablations", help="where ablation weights go (not shipped)")
     ap.add_argument("--out-name", default="glocdiff.safetensors")
     ap.add_argument("--stages", default="data,depth,features,policy")
     ap.add_argument("--force", action="store_true")
     args = ap.parse_args(argv)
     import torch
 
+    use_path, features = True, "feat_"
+    if args.ablation:
+        ab = ABLATIONS[args.ablation]
+        args.out_name = f"glocdiff_{ab['name']}.safetensors"
+        args.ckpt_dir = f"{args.ckpt_dir}_{ab['name']}"
+        stages = [s for s in args.stages.split(",") if s != "data"]   # the shipped model's data
+        args.no_perturbation = args.no_perturbation or ab.get("no_perturbation", False)
+        use_path = ab.get("use_path", True)
+        if ab.get("rgb_encoder"):
+            features = "rgbfeat_"
+
     torch.set_num_threads(int(os.environ.get("GLOCDIFF_THREADS", os.cpu_count() or 2)))
-    stages = args.stages.split(",")
+    if not args.ablation:
+        stages = args.stages.split(",")
     models = Path(args.models)
     depth_w = models / "depth_rgb.safetensors"
     t_all = time.time()
@@ -320,13 +360,23 @@ def main(argv=None) -> int:
         t = time.time()
         loss = train_depth(args.data, depth_w, args.depth_iters, args.depth_batch, args.seed)
         print(f"train: depth module L1(log depth) {loss:.4f} in {time.time() - t:.0f} s -> {depth_w}")
-    if "features" in stages:
+    if args.ablation and ABLATIONS[args.ablation].get("rgb_encoder"):
+        rgb_w = Path(args.ablation_dir) / "rgb_encoder.safetensors"
+        rgb_w.parent.mkdir(parents=True, exist_ok=True)
+        if args.force or not rgb_w.exists():
+            t = time.time()
+            loss = train_depth(args.data, rgb_w, args.depth_iters, args.depth_batch, args.seed, target="image")
+            print(f"train: RGB encoder L1(log grey) {loss:.4f} in {time.time() - t:.0f} s -> {rgb_w}")
+        compute_features(args.data, rgb_w, prefix="rgbfeat_")
+    elif "features" in stages:
         compute_features(args.data, depth_w)
-    out = models / args.out_name
+    out = (Path(args.ablation_dir) if args.ablation else models) / args.out_name
+    out.parent.mkdir(parents=True, exist_ok=True)
     if "policy" in stages and (args.force or not out.exists()):
         t = time.time()
         loss = train_policy(args.data, out, args.iters, args.batch, args.seed, args.lr, ckpt_dir=args.ckpt_dir,
-                            ckpt_every=args.ckpt_every, no_perturbation=args.no_perturbation)
+                            ckpt_every=args.ckpt_every, no_perturbation=args.no_perturbation, use_path=use_path,
+                            features=features)
         print(f"train: policy loss {loss:.4f} in {time.time() - t:.0f} s -> {out}")
     print(f"train: done in {time.time() - t_all:.0f} s")
     return 0

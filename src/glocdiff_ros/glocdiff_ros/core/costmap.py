@@ -1,0 +1,77 @@
+"""Obstacles seen by a sensor, marked on a copy of the floor plan: what the classical
+baselines plan on (Map-A*: predicted depth; costmap A*: LiDAR). Marks persist (no ray
+clearing), as a static-layer-plus-obstacle-layer costmap without decay."""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from glocdiff_ros.core.floorplan import FloorPlan
+from glocdiff_ros.core.geometry import agent_to_world
+
+
+@dataclasses.dataclass
+class ObstacleGridConfig:
+    min_hits: int = 2          # a cell counts as an obstacle after this many observed points
+    max_range: float = 4.0     # m; farther points are not marked (noise grows with range)
+
+
+class ObstacleGrid:
+    def __init__(self, floorplan: FloorPlan, config: ObstacleGridConfig | None = None):
+        self.base = floorplan
+        self.config = config or ObstacleGridConfig()
+        self.hits = np.zeros(floorplan.grid.shape, dtype=np.int32)
+        self.version = 0      # bumps when the set of obstacle cells changes
+
+    def reset(self):
+        self.hits[:] = 0
+        self.version += 1
+
+    def add_points(self, points_agent: np.ndarray, pose) -> int:
+        """Mark obstacle points (N, 2) given in the agent frame at `pose`; returns new obstacle cells."""
+        pts = np.asarray(points_agent, dtype=float).reshape(-1, 2)
+        if len(pts) == 0 or not all(math.isfinite(v) for v in pose):
+            return 0
+        pts = pts[np.linalg.norm(pts, axis=1) <= self.config.max_range]
+        if len(pts) == 0:
+            return 0
+        cells = self.base.world_to_cell(agent_to_world(pts, pose))
+        cells = cells[self.base.in_bounds(cells)]
+        before = self.hits >= self.config.min_hits
+        np.add.at(self.hits, (cells[:, 1], cells[:, 0]), 1)
+        new = int(((self.hits >= self.config.min_hits) & ~before).sum())
+        if new:
+            self.version += 1
+        return new
+
+    def floorplan(self) -> FloorPlan:
+        """The floor plan with every observed obstacle cell set to 100."""
+        grid = self.base.grid.copy()
+        grid[self.hits >= self.config.min_hits] = 100
+        return dataclasses.replace(self.base, grid=grid)
+
+
+def scan_points(ranges: np.ndarray, max_range: float) -> np.ndarray:
+    """LiDAR ranges (counter-clockwise from +X, evenly over 360 degrees) -> (N, 2) agent-frame points."""
+    r = np.asarray(ranges, dtype=float)
+    a = np.arange(len(r)) * (2 * math.pi / len(r))
+    ok = np.isfinite(r) & (r <= max_range)
+    return np.stack([r[ok] * np.cos(a[ok]), r[ok] * np.sin(a[ok])], axis=1)
+
+
+def depth_obstacle_points(depth: np.ndarray, fov_deg: float, height_m: float, forward_m: float,
+                          min_height: float = 0.2, max_height: float = 1.6, max_range: float = 2.5) -> np.ndarray:
+    """Obstacles in a depth image (metres along the optical axis, a pinhole camera looking
+    forward, level): (N, 2) agent-frame points of pixels between min_height and max_height
+    above the floor and nearer than max_range (lower points are floor)."""
+    d = np.asarray(depth, dtype=np.float32)
+    h, w = d.shape
+    f = (w / 2) / math.tan(math.radians(fov_deg) / 2)
+    v, u = np.mgrid[0:h, 0:w]
+    height = height_m - (v - (h - 1) / 2) * d / f
+    keep = np.isfinite(d) & (d < max_range) & (height > min_height) & (height < max_height)
+    x = d[keep] + forward_m
+    y = -(u[keep] - (w - 1) / 2) * d[keep] / f
+    return np.stack([x, y], axis=1)
