@@ -23,3 +23,6 @@ policy_node:
     pose_timeout: 0.5
     guidance_timeout: 1.0
     require_navigating: true    # predict only while the navigator says NAVIGATING
+    sync_timeout: 0.25          # s (wall) to wait for the pose and guidance at an image's stamp
+    predict_every_context_frame: false  # true: a step on every context frame, late or not (offline replay)
+    image_queue: 100            # frames waiting for the worker; the oldest is dropped beyond

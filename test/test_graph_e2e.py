@@ -21,9 +21,10 @@ REPLAYED = ("/glocdiff/image", "/localization/pose", "/glocdiff/path_guidance", 
             "/glocdiff/status", "/floorplan", "/clock")     # what policy_node reads (and the clock)
 
 
-def _start_graph(g, folder, episode, skip=(), localization="ground_truth", extra=None):
-    ep_start = __import__("glocdiff_ros.sim.world", fromlist=["World"]).World.load(folder).episodes[episode].start
-    overrides = {"sim_agv_node": {"world_dir": str(folder), "episode": episode, "real_time_factor": 1.5},
+def _start_graph(g, folder, episode, skip=(), localization="ground_truth", extra=None, start=None):
+    ep_start = start or __import__("glocdiff_ros.sim.world", fromlist=["World"]).World.load(folder).episodes[episode].start
+    overrides = {"sim_agv_node": {"world_dir": str(folder), "episode": episode, "real_time_factor": 1.5,
+                                  "start": [float(v) for v in ep_start]},
                  "planner_node": {"yaml_filename": str(folder / "floorplan.yaml")},
                  "localization_node": {"mode": localization, "initial_pose": [float(v) for v in ep_start]},
                  "policy_node": {"model_path": str(ROOT / "models" / "glocdiff.safetensors"),
@@ -53,8 +54,12 @@ def test_whole_graph_reaches_a_goal_its_bag_opens_in_rosbags_and_replays_to_the_
 
     ep = world.episodes[episode]
     truth = FloorPlanPlanner(world.true_map(), PlannerConfig(robot_radius=0.24, wall_cost=1.0, wall_cost_distance=0.3))
-    goal = resample_path(truth.plan(ep.start[:2], ep.goal).path, 0.05)[50]
-    specs = _start_graph(ros_graph, folder, episode)
+    path = resample_path(truth.plan(ep.start[:2], ep.goal).path, 0.05)
+    goal = path[50]
+    # facing along the path: a start facing away makes the policy dither between turning left
+    # and right (a skill the benchmark measures; here it would only make the test flaky)
+    start = (ep.start[0], ep.start[1], math.atan2(*(path[10] - path[0])[::-1]))
+    specs = _start_graph(ros_graph, folder, episode, start=start)
     ros_graph.graph.start(recorder_spec(tmp_path / "bag"))      # what the demo records
     deadline = time.monotonic() + 60                             # recording before the goal is sent
     while time.monotonic() < deadline and not all(f"bag record: {t} [" in ros_graph.output("bag_record")
@@ -70,7 +75,7 @@ def test_whole_graph_reaches_a_goal_its_bag_opens_in_rosbags_and_replays_to_the_
     assert result is not None, "no result"
     assert result.error_code == 0, f"{nav.code_name(result.error_code)}: {result.error_msg}"
     assert result.final_distance <= 0.25
-    assert result.path_length >= math.dist(ep.start[:2], goal) - 0.3
+    assert result.path_length >= math.dist(start[:2], goal) - 0.3
     ros_graph.stop("bag_record")                                 # SIGINT: the recorder closes the bag
     from rosbags.rosbag2 import Reader
     from rosbags.typesys import Stores, get_typestore
@@ -92,22 +97,33 @@ def test_whole_graph_reaches_a_goal_its_bag_opens_in_rosbags_and_replays_to_the_
         ros_graph.stop(name)
     from glocdiff_ros.tools.bringup import NodeSpec
 
-    ros_graph.graph.start(NodeSpec("policy_replay", specs["policy_node"].argv))
+    ros_graph.graph.start(NodeSpec("policy_replay", [*specs["policy_node"].argv, "-p",   # offline: every frame,
+                                                     "predict_every_context_frame:=true", "-p",  # inputs waited for
+                                                     "sync_timeout:=10.0"]))
     ros_graph.wait_for_node("policy_node", timeout=60, process="policy_replay")
     replayed = ros_graph.collect(WaypointPlan, "/glocdiff/waypoints", qos=50)
     import sys
 
     code, out = ros_graph.run_to_exit("bag_play", timeout=120, command=[
         sys.executable, "-m", "glocdiff_ros", "bag", "play", str(tmp_path / "bag"), "--topics", *REPLAYED,
-        "--wait-subscribers", "10"])
+        "--wait-subscribers", "10", "--rate", "0.5"])
     assert code == 0, out
-    time.sleep(1.0)                                              # the last step finishes
     live = {(p.header.stamp.sec, p.header.stamp.nanosec): p for p in plans}
+    last = max(live)
+    deadline, seen, quiet_since = time.monotonic() + 60, 0, time.monotonic()
+    while time.monotonic() < deadline and time.monotonic() - quiet_since < 5.0:   # offline: it may lag
+        if any((p.header.stamp.sec, p.header.stamp.nanosec) >= last for p in replayed):
+            break
+        if len(replayed) != seen:
+            seen, quiet_since = len(replayed), time.monotonic()
+        time.sleep(0.1)
     again = {(p.header.stamp.sec, p.header.stamp.nanosec): p for p in replayed}
     common = sorted(set(live) & set(again))
-    # a step the live node skipped (it was behind) may exist in the replay and vice versa;
-    # every plan made in both is the same, to the bit
-    assert len(common) >= max(5, 0.8 * len(live)), f"{len(common)} of {len(live)} live plans replayed"
+    # the live node skips a step when it falls behind, the replay predicts on every context
+    # frame: every live plan is replayed, the same to the bit
+    assert len(common) == len(live) > 5, (f"{len(common)} of {len(live)} live plans replayed "
+                                                    f"({len(again)} replayed); live only {sorted(set(live) - set(again))[:20]}; "
+                                                    f"replay only {sorted(set(again) - set(live))[:20]}")
     for k in common:
         assert [(q.x, q.y) for q in again[k].samples] == [(q.x, q.y) for q in live[k].samples], f"plan at {k} differs"
         assert again[k].chosen_index == live[k].chosen_index

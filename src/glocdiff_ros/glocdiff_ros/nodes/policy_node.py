@@ -3,7 +3,8 @@
 Every plan is a function of message contents and stamps only, never of arrival timing, so
 that a bag replayed into this node gives the live run's waypoints exactly:
   - context frames are chosen by image stamp (the model card's spacing) and all of them enter
-    the context, in order; when inference falls behind, only the newest frame is predicted on;
+    the context, in order; when inference falls behind, only the newest frame is predicted on
+    (unless predict_every_context_frame);
   - the pose is the one at the image's stamp (waiting, up to sync_timeout, for it to arrive);
   - the guidance is the newest one stamped at or before the image, re-expressed in the frame of
     that pose (planner_node stamps guidance with the pose it was made from);
@@ -80,11 +81,14 @@ class PolicyNode(Node):
         self.guidance_timeout = float(p("guidance_timeout", 1.0).value)
         self.sync_timeout = float(p("sync_timeout", 0.25).value)
         self.require_status = bool(p("require_navigating", True).value)
+        # false (real time): when behind, predict on the newest context frame only; true: on
+        # every context frame, however late, and never hold for an old image (offline replay)
+        self.every_frame = bool(p("predict_every_context_frame", False).value)
         self.policy = Policy.load(self.config)
         self._cv = threading.Condition()
-        self.images = collections.deque(maxlen=int(p("image_queue", 30).value))
+        self.images = collections.deque(maxlen=int(p("image_queue", 100).value))
         self.poses = PoseHistory(horizon=5.0)
-        self.guidances = collections.deque(maxlen=50)      # (stamp, points in the agent frame then)
+        self.guidances = collections.deque(maxlen=500)     # (stamp, points in the agent frame then): 10 s at 50 Hz
         self.status = StatusTimeline(always_navigating=not self.require_status)
         self.goal = self.floorplan = None
         self.epoch = None            # the NAVIGATING epoch the context belongs to
@@ -170,7 +174,8 @@ class PolicyNode(Node):
             pose = latest
         older = [g for g in self.guidances if g[0] <= t + 1e-9]
         if not older:
-            return None, None, "no path guidance at or before the image's stamp"
+            have = f"{self.guidances[0][0]:.2f}..{self.guidances[-1][0]:.2f} s" if self.guidances else "none"
+            return None, None, f"no path guidance at or before the image's stamp {t:.2f} s (have {have})"
         tg, points = older[-1]
         if t - tg > self.guidance_timeout:
             return None, None, f"path guidance {t - tg:.2f} s older than the image"
@@ -207,11 +212,13 @@ class PolicyNode(Node):
                 self.policy.push_frame(msg_to_image(image, "rgb8"))
                 self.last_pushed = t_img
                 why = ("no /floorplan" if floorplan is None else "no goal" if goal is None
-                       else f"image {now - t_img:.2f} s old" if now - t_img > self.image_timeout else why)
+                       else f"image {now - t_img:.2f} s old"
+                       if now - t_img > self.image_timeout and not self.every_frame else why)
                 if why:
                     self.diag.set(Diagnostics.WARN, f"holding: {why}")
                     continue
-                if newest is not None and self._is_context_frame(stamp_to_sec(newest.header.stamp)):
+                if (not self.every_frame and newest is not None
+                        and self._is_context_frame(stamp_to_sec(newest.header.stamp))):
                     continue                       # behind: predict on the newest context frame only
                 if fp_key != id(floorplan):
                     self.policy.set_floorplan(floorplan, key=id(floorplan))

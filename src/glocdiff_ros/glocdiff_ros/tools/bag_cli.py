@@ -50,7 +50,9 @@ def record(args) -> int:
                     subscribed[topic] = None
                     continue
                 infos = node.get_publishers_info_by_topic(topic)
-                qos = [qos_to_dict(i.qos_profile) for i in infos] or None
+                if not infos:      # only subscribers so far: wait for a publisher, to record its QoS
+                    continue
+                qos = [qos_to_dict(i.qos_profile) for i in infos]
                 writer.add_topic(topic, types[0], qos)
                 profile = infos[0].qos_profile if infos else QoSProfile(depth=10)
                 profile = QoSProfile(depth=max(10, profile.depth), reliability=profile.reliability,
