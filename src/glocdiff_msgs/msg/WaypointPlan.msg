@@ -30,3 +30,11 @@ float32 inference_latency
 
 # Age of the newest input image when inference started, seconds.
 float32 input_age
+
+# Stamps of the pose and the path guidance the plan was made from (provenance for replays).
+# pose_stamp equals header.stamp unless the pose at the image's stamp had not arrived within
+# policy_node's sync_timeout (then it is the newest pose's); guidance_stamp is the newest
+# guidance at or before header.stamp that had arrived. A plan whose three stamps are equal
+# used exactly the inputs a replay of the same messages gives it.
+builtin_interfaces/Time pose_stamp
+builtin_interfaces/Time guidance_stamp

@@ -34,6 +34,8 @@ class PoseHistory:
             return None
         times = list(self.times)
         i = bisect.bisect_left(times, t)
+        if i < len(times) and abs(times[i] - t) <= 1e-9:   # a sample at t: itself, bit for bit
+            return self.poses[i]
         if i == 0:
             return self.poses[0]
         if i >= len(times):

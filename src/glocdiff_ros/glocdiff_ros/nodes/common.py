@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import faulthandler
 import signal
 import sys
 import traceback
@@ -209,6 +210,7 @@ def run_node(node_factory, args=None, threads: int = 1) -> int:
     nodes keep slow work off the executor in threads of their own instead."""
     signal.signal(signal.SIGTERM, _interrupt)
     signal.signal(signal.SIGINT, _interrupt)
+    faulthandler.register(signal.SIGUSR1, all_threads=True)   # `kill -USR1 <pid>`: where is a hung node?
     rclpy.init(args=args if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
     node = executor = None
     code = 0

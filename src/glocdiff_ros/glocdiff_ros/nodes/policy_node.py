@@ -8,8 +8,8 @@ that a bag replayed into this node gives the live run's waypoints exactly:
   - the pose is the one at the image's stamp (waiting, up to sync_timeout, for it to arrive);
   - the guidance is the newest one stamped at or before the image, re-expressed in the frame of
     that pose (planner_node stamps guidance with the pose it was made from);
-  - navigating or not is the navigator's status as of the image's stamp; a new NAVIGATING
-    epoch (a goal, the end of a recovery turn) starts a fresh context;
+  - navigating or not, and the goal, are the navigator's status as of the image's stamp; a
+    new NAVIGATING epoch (a goal, the end of a recovery turn) starts a fresh context;
   - the sampler is reseeded per plan from `seed` and the image stamp.
 Inference runs in a worker thread (the executor only stores messages) and publishes
 /glocdiff/waypoints with the image's stamp; it holds (publishes nothing) while an input is
@@ -34,7 +34,7 @@ from glocdiff_ros.core.geometry import agent_to_world, world_to_agent
 from glocdiff_ros.core.policy import Policy, PolicyConfig
 from glocdiff_ros.core.timeline import PoseHistory
 from glocdiff_ros.nodes.common import (Diagnostics, declare_config, msg_to_floorplan, msg_to_image, msg_to_points,
-                                       points_to_msg, pose_msg_xyyaw, run_node, stamp_to_sec)
+                                       points_to_msg, pose_msg_xyyaw, run_node, sec_to_stamp, stamp_to_sec)
 
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
 
@@ -45,23 +45,26 @@ def stamp_seed(seed: int, stamp) -> int:
 
 
 class StatusTimeline:
-    """The navigator's NAVIGATING epochs by stamp: which epoch (or none) a time falls in."""
+    """The navigator's NAVIGATING epochs by stamp: which epoch (or none) a time falls in, and
+    its goal (the one its status carried: /glocdiff/goal is cleared when a goal ends, which a
+    lagging replay must not see early)."""
 
     def __init__(self, always_navigating: bool):
         self.always = always_navigating
-        self.times, self.navigating = [], []
+        self.times, self.navigating, self.goals = [], [], []
         self.latest_stamp = -1e18
         self.generation = 0
 
-    def add(self, t: float, navigating: bool):
+    def add(self, t: float, navigating: bool, goal=None):
         if self.times and t < self.times[-1]:       # time went backwards (a sim reset): start over
-            self.times, self.navigating = [], []
+            self.times, self.navigating, self.goals = [], [], []
             self.generation += 1
             self.latest_stamp = -1e18
         self.latest_stamp = max(self.latest_stamp, t)
         if not self.navigating or self.navigating[-1] != navigating:
             self.times.append(t)
             self.navigating.append(navigating)
+            self.goals.append(goal)
 
     def epoch_at(self, t: float):
         """The index of the NAVIGATING transition in force at t, or None when not navigating."""
@@ -69,6 +72,10 @@ class StatusTimeline:
             return 0
         i = bisect.bisect_right(self.times, t) - 1
         return (self.generation, i) if i >= 0 and self.navigating[i] else None
+
+    def goal_at(self, t: float):
+        i = bisect.bisect_right(self.times, t) - 1
+        return self.goals[i] if i >= 0 and self.navigating[i] else None
 
 
 class PolicyNode(Node):
@@ -87,19 +94,22 @@ class PolicyNode(Node):
         self.policy = Policy.load(self.config)
         self._cv = threading.Condition()
         self.images = collections.deque(maxlen=int(p("image_queue", 100).value))
-        self.poses = PoseHistory(horizon=5.0)
-        self.guidances = collections.deque(maxlen=500)     # (stamp, points in the agent frame then): 10 s at 50 Hz
+        self.poses = PoseHistory(horizon=30.0)       # an offline replay may lag its input by seconds
+        self.guidances = collections.deque(maxlen=1500)    # (stamp, points in the agent frame then): 30 s at 50 Hz
         self.status = StatusTimeline(always_navigating=not self.require_status)
         self.goal = self.floorplan = None
         self.epoch = None            # the NAVIGATING epoch the context belongs to
         self.last_pushed = -1e9
         self._degraded = False
+        self.used = (0.0, 0.0)
         self.pub = self.create_publisher(WaypointPlan, "/glocdiff/waypoints", 5)
         self.diag = Diagnostics(self)
         self.create_subscription(OccupancyGrid, "/floorplan", self._on_floorplan, LATCHED)
-        self.create_subscription(Image, "/glocdiff/image", self._on_image, 10)
-        self.create_subscription(PoseWithCovarianceStamped, "/localization/pose", self._on_pose, 50)
-        self.create_subscription(PathGuidance, "/glocdiff/path_guidance", self._on_guidance, 50)
+        # deep queues: a busy executor (2 cores, inference beside it) must not lose a frame or
+        # a pose that a plan depends on
+        self.create_subscription(Image, "/glocdiff/image", self._on_image, 100)
+        self.create_subscription(PoseWithCovarianceStamped, "/localization/pose", self._on_pose, 200)
+        self.create_subscription(PathGuidance, "/glocdiff/path_guidance", self._on_guidance, 200)
         self.create_subscription(PoseStamped, "/glocdiff/goal", self._on_goal, LATCHED)
         self.create_subscription(NavStatus, "/glocdiff/status", self._on_status, 10)
         self._running = True
@@ -139,7 +149,8 @@ class PolicyNode(Node):
 
     def _on_status(self, msg):
         with self._cv:
-            self.status.add(stamp_to_sec(msg.header.stamp), msg.state == NavStatus.NAVIGATING)
+            goal = (msg.goal.pose.position.x, msg.goal.pose.position.y) if msg.goal.header.frame_id else None
+            self.status.add(stamp_to_sec(msg.header.stamp), msg.state == NavStatus.NAVIGATING, goal)
             self._cv.notify_all()
 
     # -- the worker ------------------------------------------------------------------------
@@ -165,18 +176,20 @@ class PolicyNode(Node):
             return self.images.popleft()
 
     def _inputs_at(self, t):
-        """(pose, guidance re-expressed in that pose's frame) at time t, or a reason to hold."""
-        pose = self.poses.at(t)
+        """(pose, guidance re-expressed in that pose's frame, reason to hold) at time t; the
+        stamps used go to self.used (pose_stamp, guidance_stamp)."""
+        pose, pose_t = self.poses.at(t), t
         if pose is None:
             latest_t, latest = self.poses.latest
             if latest_t is None or abs(latest_t - t) > self.pose_timeout:
                 return None, None, "no /localization/pose near the image's stamp"
-            pose = latest
+            pose, pose_t = latest, latest_t
         older = [g for g in self.guidances if g[0] <= t + 1e-9]
         if not older:
             have = f"{self.guidances[0][0]:.2f}..{self.guidances[-1][0]:.2f} s" if self.guidances else "none"
             return None, None, f"no path guidance at or before the image's stamp {t:.2f} s (have {have})"
         tg, points = older[-1]
+        self.used = (pose_t, tg)
         if t - tg > self.guidance_timeout:
             return None, None, f"path guidance {t - tg:.2f} s older than the image"
         if abs(tg - t) > 1e-9:
@@ -194,9 +207,11 @@ class PolicyNode(Node):
                 continue
             t_img = stamp_to_sec(image.header.stamp)
             with self._cv:
-                epoch, goal, floorplan = self.status.epoch_at(t_img), self.goal, self.floorplan
+                epoch, floorplan = self.status.epoch_at(t_img), self.floorplan
+                goal = self.goal if self.status.always else (self.status.goal_at(t_img) or self.goal)
                 newest = self.images[-1] if self.images else None
                 pose, guidance, why = self._inputs_at(t_img) if epoch is not None else (None, None, "")
+                used = self.used
             now = stamp_to_sec(self.get_clock().now().to_msg())
             if epoch is None:
                 self.diag.set(Diagnostics.OK, "holding: not navigating")
@@ -242,6 +257,7 @@ class PolicyNode(Node):
             plan.clearance = [float(c) if np.isfinite(c) else 1e9 for c in out.clearance]
             plan.inference_latency = float(time.perf_counter() - t0)
             plan.input_age = float(now - t_img)
+            plan.pose_stamp, plan.guidance_stamp = sec_to_stamp(used[0]), sec_to_stamp(used[1])
             self.pub.publish(plan)
             self.diag.set(Diagnostics.OK, "predicting", latency_ms=f"{1e3 * plan.inference_latency:.1f}")
 

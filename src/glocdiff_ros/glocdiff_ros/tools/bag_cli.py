@@ -87,7 +87,7 @@ def record(args) -> int:
 
 
 def _profile(d: dict):
-    """The QoS a topic was recorded with (latched topics stay latched), depth at least 10."""
+    """The QoS a topic was recorded with (latched topics stay latched), depth at least 100."""
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
     durability = {"transient_local": DurabilityPolicy.TRANSIENT_LOCAL}.get(str(d.get("durability", "")).lower(),
@@ -95,12 +95,14 @@ def _profile(d: dict):
     reliability = {"best_effort": ReliabilityPolicy.BEST_EFFORT}.get(str(d.get("reliability", "")).lower(),
                                                                    ReliabilityPolicy.RELIABLE)
     depth = d.get("depth", 10)
-    return QoSProfile(depth=max(10, int(depth) if isinstance(depth, int) else 10), durability=durability,
+    # a deep history: a subscriber that is briefly busy must not lose what a replay sends it
+    return QoSProfile(depth=max(100, int(depth) if isinstance(depth, int) else 100), durability=durability,
                       reliability=reliability)
 
 
 def play(args) -> int:
     import rclpy
+    from rclpy.duration import Duration
     from rosgraph_msgs.msg import Clock
 
     from glocdiff_ros.bag import BagReader, type_class
@@ -155,6 +157,8 @@ def play(args) -> int:
                 count += 1
             if not args.loop:
                 break
+        for pub in pubs.values():   # what is still in flight reaches the subscribers before we go
+            pub.wait_for_all_acked(Duration(seconds=5.0))
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
