@@ -108,6 +108,11 @@ class GlocDiffMethod:
     def on_collision(self):
         self.plan = None  # re-predict after the recovery turn
 
+    def reseed(self, seed: int):
+        """The sampler's seed for the next episode: results then depend on the episode, not
+        on which episodes a worker process happened to run before."""
+        self.policy.generator.manual_seed(int(seed))
+
 
 def run_episode(world, episode, method, sim: AgvSim, cfg: EvalConfig | None = None,
                 controller: ControllerConfig | None = None, rng=None, pose_source=None) -> EpisodeResult:

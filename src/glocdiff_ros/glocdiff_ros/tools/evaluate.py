@@ -134,6 +134,8 @@ def run_scene(seed, method, episodes, models, out_file=None, map_yaml=None, abla
         if only is not None and i not in only:
             continue
         t0 = time.perf_counter()
+        if hasattr(m, "reseed"):
+            m.reseed(seed * 1000 + i)
         r = run_episode(world, ep, m, sim, cfg, rng=np.random.default_rng([seed, i]),
                         pose_source=pose_source(METHODS[method].pose))
         rows.append({"scene": seed, "episode": i, "method": method, "success": r.success,

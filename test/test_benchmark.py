@@ -1,0 +1,176 @@
+"""The benchmark's methods, pose sources and obstacle maps (issue: the paper's evaluation)."""
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from glocdiff_ros.core.costmap import ObstacleGrid, ObstacleGridConfig, depth_obstacle_points, scan_points
+from glocdiff_ros.sim.agv import AgvSim
+from glocdiff_ros.sim.evaluate import EvalConfig, LocAStar, run_episode
+from glocdiff_ros.sim.pose_sources import LidarOdometryPose, NoisyPose, pose_source
+from glocdiff_ros.sim.world import Episode, Furniture, World, WorldConfig, generate_world
+from glocdiff_ros.tools import evaluate as bench
+from worlds import three_rooms
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def ablations(tmp_path_factory):
+    """Untrained weights in the ablations' places: the smoke run checks plumbing, not skill."""
+    import torch
+
+    from glocdiff_ros.core.model.depth import DepthNet
+    from glocdiff_ros.core.model.glocdiff import GlocDiffNet, ModelConfig
+    from glocdiff_ros.core.weights import save_module
+
+    folder = tmp_path_factory.mktemp("ablations")
+    torch.manual_seed(0)
+    for name in ("glocdiff_rgb", "glocdiff_nopath", "glocdiff_noperturb"):
+        save_module(GlocDiffNet(ModelConfig()), folder / f"{name}.safetensors", ModelConfig())
+    save_module(DepthNet(), folder / "rgb_encoder.safetensors", None, {"in_channels": 3, "feature_dim": 256})
+    return folder
+
+
+def small_world():
+    return generate_world(31, WorldConfig(size=(8.0, 9.0), episodes=3, min_distance=4.0))
+
+
+def test_every_method_runs_three_episodes(ablations):
+    world = small_world()
+    cfg = EvalConfig(max_time=3.0)
+    for method in bench.METHODS:
+        rows = bench.run_scene(world.seed, method, 3, str(ROOT / "models"), ablations=str(ablations),
+                               eval_config=cfg, world=world)
+        assert [r["episode"] for r in rows] == [0, 1, 2], method
+        for r in rows:
+            assert r["method"] == method and r["time"] >= 3.0 and r["path_length"] >= 0.0
+            assert len(r["trace"]) >= 2 and r["geodesic"] > 0
+        assert any(r["path_length"] > 0.05 for r in rows), f"{method} never moved"
+        if bench.METHODS[method].kind == "glocdiff":
+            assert all(r["latency_ms"] > 0 for r in rows)
+
+
+def test_evaluator_is_deterministic_under_a_fixed_seed():
+    world = small_world()
+    cfg = EvalConfig(max_time=6.0)
+    a, b = (bench.run_scene(world.seed, "glocdiff_noise05", 3, str(ROOT / "models"), eval_config=cfg, world=world,
+                            only=[0, 1]) for _ in range(2))
+    timing = ("wall_s", "latency_ms")
+    assert [{k: v for k, v in r.items() if k not in timing} for r in a] == \
+        [{k: v for k, v in r.items() if k not in timing} for r in b]
+
+
+def test_missing_ablation_weights_say_how_to_make_them(tmp_path):
+    with pytest.raises(SystemExit, match=r"glocdiff_nopath.safetensors is missing.*--ablation no-path"):
+        bench.weights_for(bench.METHODS["glocdiff_nopath"], str(ROOT / "models"), str(tmp_path))
+
+
+def _blocked_corridor():
+    """A 10 m x 3 m corridor; a cabinet the floor plan does not show sits on its centre line."""
+    w, h, t = 10.0, 3.0, 0.1
+    walls = [(0, 0, w, t), (0, h - t, w, h), (0, 0, t, h), (w - t, 0, w, h)]
+    block = Furniture("cabinet", "box", 5.0, 1.5, 0.0, (0.4, 0.6), 1.0, (0.5, 0.5, 0.5, 1.0))
+    world = World.from_walls(walls, w, h, furniture=[block])
+    ep = Episode(start=(1.0, 1.5, 0.0), goal=(9.0, 1.5), geodesic=8.2, euclidean=8.0, floorplan_length=8.0,
+                 blocked=True)
+    return world, ep
+
+
+def test_costmap_astar_goes_around_what_the_lidar_sees_and_loc_astar_does_not():
+    world, ep = _blocked_corridor()
+    cfg = EvalConfig(max_time=40.0, max_collisions=8)
+    sim = AgvSim(world)
+    loc = run_episode(world, ep, LocAStar(world), sim, cfg)
+    from glocdiff_ros.sim.baselines import ObservedMapAStar
+
+    costmap = run_episode(world, ep, ObservedMapAStar(world, "lidar", cfg), sim, cfg)
+    assert costmap.success and costmap.collisions <= 1
+    assert loc.collisions > costmap.collisions
+
+
+def test_obstacle_grid_marks_after_enough_hits_and_merges_with_the_plan():
+    plan = three_rooms()
+    grid = ObstacleGrid(plan, ObstacleGridConfig(min_hits=2, max_range=3.0))
+    v0 = grid.version
+    pose = (0.5, 0.0, math.pi / 2)                       # facing +y
+    assert grid.add_points(np.array([[1.0, 0.0]]), pose) == 0   # one hit: not yet
+    assert grid.add_points(np.array([[1.0, 0.0], [5.0, 0.0]]), pose) == 1   # two: marked; 5 m is out of range
+    assert grid.version > v0
+    merged = grid.floorplan()
+    cell = plan.world_to_cell(np.array([0.5, 1.0]))    # 1 m ahead of a robot facing +y
+    assert merged.grid[cell[1], cell[0]] == 100 and plan.grid[cell[1], cell[0]] == 0
+    grid.reset()
+    assert (grid.floorplan().grid == plan.grid).all()
+
+
+def test_scan_and_depth_points_land_where_the_obstacle_is():
+    ranges = np.full(360, np.inf)
+    ranges[0], ranges[90] = 2.0, 1.0                   # ahead and to the left
+    pts = scan_points(ranges, 4.0)
+    assert np.allclose(pts, [[2.0, 0.0], [0.0, 1.0]], atol=1e-9)
+    depth = np.full((96, 96), 1.5, np.float32)         # a wall 1.5 m in front of the camera
+    pts = depth_obstacle_points(depth, 90.0, 0.45, 0.108, min_height=0.2)
+    assert len(pts) > 0 and np.allclose(pts[:, 0], 1.608)
+    assert np.abs(pts[:, 1]).max() <= 1.5 + 1e-6       # within the 90-degree field of view
+
+
+def test_noisy_pose_is_off_by_at_most_a():
+    world = small_world()
+    sim = AgvSim(world)
+    sim.reset(world.episodes[0].start)
+    src = NoisyPose(0.5)
+    src.reset(sim, world.episodes[0].start, np.random.default_rng(3))
+    errs = [math.dist(src.update(sim)[:2], sim.pose[:2]) for _ in range(200)]
+    assert max(errs) <= 0.5 and np.mean(errs) > 0.15
+    assert pose_source("noise:1.0").a == 1.0 and pose_source("gt").name == "GT"
+    with pytest.raises(ValueError, match="unknown pose source"):
+        pose_source("gps")
+
+
+def test_lidar_odometry_tracks_a_drive_with_turns():
+    world = small_world()
+    sim = AgvSim(world)
+    ep = world.episodes[0]
+    sim.reset(ep.start)
+    src = LidarOdometryPose()
+    src.reset(sim, ep.start, np.random.default_rng(0))
+    method = LocAStar(world)
+    method.reset(sim, np.asarray(ep.goal))
+    from glocdiff_ros.core.controller import ControllerConfig, PDController
+
+    pd = PDController(ControllerConfig())
+    worst = 0.0
+    for _ in range(100):                                # 10 s along the floor-plan path
+        v, w = pd.command(method.waypoints(sim, sim.pose, 0.0), 0.1)
+        sim.run(v, w, 0.1)
+        est = src.update(sim)
+        worst = max(worst, math.dist(est[:2], sim.pose[:2]))
+    assert sim.distance > 1.0 and worst < 0.1
+
+
+def test_table_and_trajectory_pngs_from_episode_logs(tmp_path):
+    world = small_world()
+    folder = world.save(tmp_path / "world")
+    code = bench.main(["--map", str(folder / "floorplan.yaml"), "--scenes", "1", "--episodes", "1",
+                       "--methods", "loc_astar,costmap_astar", "--out", str(tmp_path / "out"), "--plots", "1",
+                       "--workers", "1"])
+    assert code == 0
+    table = (tmp_path / "out" / "table.md").read_text()
+    assert "Loc-A* (GT)" in table and "LiDAR costmap A*" in table
+    csv = (tmp_path / "out" / "table.csv").read_text().splitlines()
+    assert len(csv) == 3 and csv[0].startswith("method,label,episodes")
+    rows = [json.loads(line) for line in (tmp_path / "out" / "loc_astar.jsonl").read_text().splitlines()]
+    assert len(rows) == 1 and rows[0]["scene"] == 0
+    pngs = list((tmp_path / "out" / "plots").glob("*.png"))
+    assert len(pngs) == 1
+    import cv2
+
+    img = cv2.imread(str(pngs[0]))
+    assert img is not None and img.shape[0] > 100
+    # resumable: a second run finds everything done and runs nothing
+    assert bench.main(["--map", str(folder / "floorplan.yaml"), "--scenes", "1", "--episodes", "1",
+                       "--methods", "loc_astar", "--out", str(tmp_path / "out"), "--plots", "0"]) == 0
+    assert len((tmp_path / "out" / "loc_astar.jsonl").read_text().splitlines()) == 1
