@@ -175,7 +175,7 @@ def table(out_dir, methods):
         lines.append(f"| {label} | {s['episodes']} | {100 * s['blocked_share']:.0f} | {s['SR@10']:.1f} | "
                      f"{s['SR@30']:.1f} | {s['SR@50']:.1f} | {s['SR@inf']:.1f} | {s['SPL@10']:.1f} | "
                      f"{s['SPL@30']:.1f} | {s['SPL@50']:.1f} | {s['SPL@inf']:.1f} | {s['collisions']:.1f} | "
-                     f"{s['path_length']:.1f} | {s['latency_ms']:.1f} | {s['wall_s']:.1f} |")
+                     f"{s['path_length']:.1f} | {_cell(s['latency_ms'])} | {_cell(s['wall_s'])} |")
         csv.append(",".join(str(round(v, 4)) if isinstance(v, float) else str(v) for v in
                             [m, f'"{label}"', s["episodes"], s["blocked_share"], s["SR@10"], s["SR@30"], s["SR@50"],
                              s["SR@inf"], s["SPL@10"], s["SPL@30"], s["SPL@50"], s["SPL@inf"], s["collisions"],
@@ -183,6 +183,11 @@ def table(out_dir, methods):
     (Path(out_dir) / "table.md").write_text("\n".join(lines) + "\n")
     (Path(out_dir) / "table.csv").write_text("\n".join(csv) + "\n")
     return "\n".join(lines), summaries
+
+
+def _cell(v):
+    """A figure for the table; '-' where a method has none (no policy, or logs from before wall_s)."""
+    return "-" if not math.isfinite(v) or v == 0 else f"{v:.1f}"
 
 
 def plot_episodes(out_dir, methods, seeds, episodes, map_yaml=None, count=3):
