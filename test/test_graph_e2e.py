@@ -140,3 +140,5 @@ def test_whole_graph_reaches_a_goal_its_bag_opens_in_rosbags_and_replays_to_the_
         assert xy(again[k].samples) == xy(live[k].samples), f"plan at {k} differs"
         assert again[k].chosen_index == live[k].chosen_index
     assert all(exact(again[k]) for k in common), "the replay waited for every input"
+    print(f"replay: {len(common)} of {len(live)} live plans replayed, {len(exact_keys)} made from exact inputs "
+          f"and bit-identical, {len(again) - len(common)} more in the replay")
