@@ -222,9 +222,12 @@ def plot_episodes(out_dir, methods, seeds, episodes, map_yaml=None, count=3):
                 legend.append(f"{METHODS[m].label if m in METHODS else m}: "
                               f"{'success' if r['success'] else 'fail'}, {r['collisions']} coll, "
                               f"{r['path_length']:.1f} m")
-            td.text(legend)
-            for k, line in enumerate(legend[1:]):   # a colour key next to each method's line
-                cv2.rectangle(td.img, (2, 28 + 18 * k), (6, 34 + 18 * k), colours[k % len(colours)], -1)
+            skip = 3                                 # below draw_world's own header lines
+            td.text([""] * skip + legend)
+            for k, m in enumerate(methods):          # a colour key next to each method's line
+                if (seed, i) in rows[m]:
+                    row = skip + 1 + sum((seed, i) in rows[x] for x in methods[:k])
+                    cv2.rectangle(td.img, (2, 8 + 18 * row), (6, 14 + 18 * row), colours[k % len(colours)], -1)
             written.append(td.save(plots / f"scene{seed}_ep{i}.png"))
     return written
 
