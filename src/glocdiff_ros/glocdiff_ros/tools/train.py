@@ -76,18 +76,11 @@ def train_depth(data_dir, out, iters, batch, seed, log_every=50, target="depth")
             pool_rgb, pool_depth = np.concatenate(rgbs), np.concatenate(depths)
         j = rng.integers(0, len(pool_rgb), batch)
         x = torch.from_numpy(pool_rgb[j]).permute(0, 3, 1, 2).float().div(255).to(dev)
-        if target == "image":   # grey level + 0.5 as a positive "depth": the same log-L1 loss
-            x = x.flip(-1) if rng.random() < 0.5 else x
-            loss = net.loss(x, x.mean(dim=1, keepdim=True) + 0.5)
-            opt.zero_grad(set_to_none=True)
-            loss.backward()
-            opt.step()
-            sched.step()
-            losses.append(float(loss))
-            if it % log_every == 0:
-                bar.set_postfix(loss=f"{np.mean(losses[-log_every:]):.4f}")
-            continue
-        if rng.random() < 0.5:  # horizontal flip: depth flips with it
+        flip = rng.random() < 0.5   # horizontal flip: the target flips with it
+        if target == "image":       # grey level + 0.5 as a positive "depth": the same log-L1 loss
+            x = x.flip(-1) if flip else x
+            dep = x.mean(dim=1, keepdim=True) + 0.5
+        elif flip:
             x, dep = x.flip(-1), torch.from_numpy(pool_depth[j][:, None, :, ::-1].copy()).to(dev)
         else:
             dep = torch.from_numpy(pool_depth[j][:, None]).to(dev)
