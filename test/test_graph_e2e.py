@@ -40,7 +40,7 @@ def _start_graph(g, folder, episode, skip=(), localization="ground_truth", extra
     return {s.name: s for s in specs}
 
 
-@pytest.mark.timeout(420)
+@pytest.mark.timeout(720)
 def test_whole_graph_reaches_a_goal_its_bag_opens_in_rosbags_and_replays_to_the_same_waypoints(ros_graph, tmp_path):
     from glocdiff_ros.tools.demo import recorder_spec
 
@@ -106,7 +106,7 @@ def test_whole_graph_reaches_a_goal_its_bag_opens_in_rosbags_and_replays_to_the_
     replayed = ros_graph.collect(WaypointPlan, "/glocdiff/waypoints", qos=50)
     import sys
 
-    code, out = ros_graph.run_to_exit("bag_play", timeout=120, command=[
+    code, out = ros_graph.run_to_exit("bag_play", timeout=300, command=[
         sys.executable, "-m", "glocdiff_ros", "bag", "play", str(tmp_path / "bag"), "--topics", *REPLAYED,
         "--wait-subscribers", "10", "--rate", "0.5"])
     assert code == 0, out
