@@ -46,10 +46,46 @@ class GlocDiffNavigator:
         self._done.clear()
         self._result = self._feedback = None
         accepted = threading.Event()
-        fut = self.client.send_goal_async(goal, feedback_callback=self._on_feedback)
-        fut.add_done_callback(lambda f: (self._on_accepted(f), accepted.set()))
+
+        def send():
+            fut = self.client.send_goal_async(goal, feedback_callback=self._on_feedback)
+            fut.add_done_callback(lambda f: (self._on_accepted(f), accepted.set()))
+
+        self._in_executor(send)
         self._spin_until(accepted, wait_accept)
         return self._handle is not None and self._handle.accepted
+
+    def _in_executor(self, fn):
+        """Run fn where the node is spun.
+
+        rclpy's ActionClient is not thread-safe: a goal sent from this thread while another thread
+        spins the node can be answered before send_goal_async has registered its future (seen in
+        CI: ValueError in remove_future, or the response dropped as unexpected). A one-shot timer
+        hands the call to the spinning thread.
+        """
+        if self._own:
+            fn()
+            return
+        ran, failed = threading.Event(), []
+        timer = None
+
+        def once():
+            timer.cancel()
+            try:
+                fn()
+            except Exception as exc:  # raised in the caller, not in someone else's executor
+                failed.append(exc)
+            finally:
+                ran.set()
+
+        timer = self.node.create_timer(0.0, once)
+        try:
+            if not ran.wait(10.0):
+                raise TimeoutError("GlocDiffNavigator: the node passed in is not being spun")
+        finally:
+            self.node.destroy_timer(timer)
+        if failed:
+            raise failed[0]
 
     def _on_feedback(self, msg):
         self._feedback = msg.feedback
@@ -85,7 +121,7 @@ class GlocDiffNavigator:
 
     def cancel_task(self):
         if self._handle is not None:
-            self._handle.cancel_goal_async()
+            self._in_executor(self._handle.cancel_goal_async)
 
     @staticmethod
     def code_name(code: int) -> str:
