@@ -159,3 +159,24 @@ def test_recorder_stopped_by_sigterm_leaves_a_readable_bag(tmp_path):
 
     with Reader(tmp_path / "b") as reader:
         assert reader.message_count > 20
+
+
+@pytest.mark.ros
+def test_play_as_fast_as_it_goes_loses_nothing_on_a_reliable_topic(ros_graph, tmp_path):
+    # 600 images in 0.6 s of bag time, played at 100x: a reliable writer that never waits for
+    # acknowledgements overwrites its history (measured: 59% lost at --rate 1000)
+    folder = tmp_path / "fast"
+    w = BagWriter(folder)
+    w.add_topic("/camera/image_raw", "sensor_msgs/msg/Image")
+    for i, msg in _images(600):
+        w.write("/camera/image_raw", serialize_message(msg), 1_000_000_000 + i * 1_000_000)
+    w.close()
+    got = ros_graph.collect(Image, "/camera/image_raw", qos=1000)
+    play = ros_graph.start("bag_play", command=[sys.executable, "-m", "glocdiff_ros", "bag", "play", str(folder),
+                                                "--rate", "100", "--wait-subscribers", "10"], wait=False)
+    assert play.wait(60) == 0, ros_graph.output("bag_play")
+    deadline = time.monotonic() + 10
+    while len(got) < 600 and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert len(got) == 600
+    assert [m.header.stamp.nanosec for m in got[:3]] == [0, 100_000_000, 200_000_000]

@@ -98,3 +98,30 @@ def test_a_seeded_step_depends_on_its_inputs_only(policy):
     c = policy.step((0.5, 0.0, 0.0), (4.0, 0.0), guidance, seed=12)
     assert np.array_equal(a.samples, b.samples)
     assert not np.array_equal(a.samples, c.samples)
+
+
+def test_obstacle_memory_keeps_what_a_turn_took_out_of_view():
+    import dataclasses
+
+    from glocdiff_ros.core.policy import Policy, PolicyConfig
+
+    base = PolicyConfig(model_path=str(MODELS / "glocdiff.safetensors"), depth_path=str(MODELS / "depth_rgb.safetensors"),
+                        jit=False)
+    world = corridor(box=True)                     # a box 1.45 m ahead of the start, across the corridor
+    sim = AgvSim(world)
+    toward_box = np.stack([np.zeros(32), -np.arange(32) * 0.045], axis=1)[None]   # after the turn: agent -y
+    got = {}
+    for memory in (0, 3):
+        p = Policy.load(dataclasses.replace(base, obstacle_memory=memory))
+        sim.reset((1.0, 1.5, 0.0))
+        rgb, depth = sim.render()
+        p.push_frame(rgb, depth, pose=sim.pose)    # the box in view
+        sim.reset((1.0, 1.5, math.pi / 2))
+        rgb, depth = sim.render()
+        p.push_frame(rgb, depth, pose=sim.pose)    # turned left: the box is behind the camera's right edge
+        got[memory] = p.clearance(toward_box, sim.pose)[0]
+    sim.close()
+    assert got[3] < 0.3          # driving into the remembered box
+    assert got[0] > 1.0          # only the far wall is in view
+    with pytest.raises(GlocDiffError, match="obstacle_memory needs each frame's finite pose"):
+        p.push_frame(rgb, depth)

@@ -22,6 +22,7 @@ import torch
 from glocdiff_ros.core.costmap import depth_obstacle_points
 from glocdiff_ros.core.errors import GlocDiffError
 from glocdiff_ros.core.features import FloorPlanImage, pose_goal_vector
+from glocdiff_ros.core.geometry import agent_to_world, world_to_agent
 from glocdiff_ros.core.model.depth import DepthNet
 from glocdiff_ros.core.model.glocdiff import GlocDiffNet, ModelConfig
 from glocdiff_ros.core.weights import load_module, read_metadata
@@ -44,6 +45,8 @@ class PolicyConfig:
     camera_height_m: float = 0.45
     camera_forward_m: float = 0.108
     robot_radius: float = 0.18
+    obstacle_memory: int = 0          # context frames whose seen obstacles clearance also avoids (map frame,
+                                      # needs the frame's pose); 0 = the current depth only, as the paper
     threads: int = 2
     jit: bool = True
     seed: int = 0
@@ -68,6 +71,7 @@ class Policy:
         self.context = collections.deque(maxlen=self.model_config.context)
         self.last_depth = None
         self._last_input = None   # the newest frame as a tensor: its depth is predicted only when a step needs it
+        self.memory = collections.deque(maxlen=max(1, cfg.obstacle_memory))   # (N, 2) map-frame points per frame
         self._fp_cache: dict = {}
         self._fp_key = None
         self.generator = torch.Generator().manual_seed(cfg.seed)
@@ -109,13 +113,16 @@ class Policy:
 
     def reset(self):
         self.context.clear()
+        self.memory.clear()
         self.last_depth = None
         self._last_input = None
 
-    def push_frame(self, rgb: np.ndarray, depth: np.ndarray | None = None):
+    def push_frame(self, rgb: np.ndarray, depth: np.ndarray | None = None, pose=None):
         """Add a camera frame (H, W, 3) uint8 RGB at the model's size. Its depth feature goes
         into the context queue; its depth (given in RGB-D mode, else predicted by the decoder
-        when a step chooses by clearance: not for frames no step uses) is kept for clearance."""
+        when a step chooses by clearance: not for frames no step uses) is kept for clearance.
+        pose (x, y, yaw, map frame, at the frame's stamp): with obstacle_memory, the frame's
+        obstacles are remembered there, so that clearance still avoids what a turn took out of view."""
         size = self.config.image_size
         if rgb.shape != (size, size, 3) or rgb.dtype != np.uint8:
             raise GlocDiffError(f"policy: image must be ({size}, {size}, 3) uint8, got {rgb.shape} {rgb.dtype}")
@@ -128,6 +135,10 @@ class Policy:
         self.context.append(z)
         self.last_depth = depth
         self._last_input = None if depth is not None else x
+        if self.config.obstacle_memory > 0 and self.config.selection == "clearance":
+            if pose is None or not np.all(np.isfinite(pose)):
+                raise GlocDiffError("policy: obstacle_memory needs each frame's finite pose (x, y, yaw)")
+            self.memory.append(agent_to_world(self.obstacle_points(), np.asarray(pose, float)))
 
     def _ensure_depth(self):
         if self.last_depth is None and self._last_input is not None and self.config.selection == "clearance":
@@ -165,7 +176,7 @@ class Policy:
         samples = self._denoise(c_l, c_g).numpy()
         # choose: farthest from what the camera sees, or the first
         self._ensure_depth()
-        clearance = self.clearance(samples)
+        clearance = self.clearance(samples, pose)
         index = self.choose(clearance)
         return PolicyOutput(samples, samples[index], index, clearance, time.perf_counter() - t0)
 
@@ -206,9 +217,13 @@ class Policy:
         return depth_obstacle_points(self.last_depth, cfg.camera_fov_deg, cfg.camera_height_m, cfg.camera_forward_m,
                                      cfg.obstacle_min_height, 1.6, cfg.obstacle_max_range)[::3]
 
-    def clearance(self, samples: np.ndarray) -> np.ndarray:
-        """Per sample, the smallest distance of its waypoints to a seen obstacle (inf if none)."""
-        obs = self.obstacle_points()
+    def clearance(self, samples: np.ndarray, pose=None) -> np.ndarray:
+        """Per sample, the smallest distance of its waypoints to a seen obstacle (inf if none):
+        the current depth's, and with obstacle_memory (and the step's pose) the recent frames'."""
+        if self.config.obstacle_memory > 0 and pose is not None and len(self.memory):
+            obs = world_to_agent(np.concatenate(list(self.memory)), np.asarray(pose, float))
+        else:
+            obs = self.obstacle_points()
         if len(obs) == 0:
             return np.full(len(samples), np.inf)
         d = np.linalg.norm(samples[:, :, None, :] - obs[None, None], axis=-1)   # (K, T, N)

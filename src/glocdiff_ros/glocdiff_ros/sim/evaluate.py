@@ -93,7 +93,7 @@ class GlocDiffMethod:
         forward by the true motion since it was made (the controller's wheel odometry)."""
         if t - self.last_frame >= self.cfg.frame_period - 1e-9:
             rgb, _ = sim.render()
-            self.policy.push_frame(rgb)
+            self.policy.push_frame(rgb, pose=pose)
             self.last_frame = t
         if self.plan is None or t - self.last_plan >= self.cfg.replan_period - 1e-9:
             path = self.planner.plan(pose[:2], self.goal).path

@@ -39,6 +39,10 @@ def record(args) -> int:
     deadline = time.monotonic() + args.discovery_timeout
     last_flush = time.monotonic()
     t_end = None   # --duration counts from the moment every named topic is subscribed
+    from rclpy.executors import SingleThreadedExecutor
+
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
     try:
         while not stop.is_set() and (t_end is None or time.monotonic() < t_end):
             for topic, types in node.get_topic_names_and_types():
@@ -55,7 +59,8 @@ def record(args) -> int:
                 qos = [qos_to_dict(i.qos_profile) for i in infos]
                 writer.add_topic(topic, types[0], qos)
                 profile = infos[0].qos_profile if infos else QoSProfile(depth=10)
-                profile = QoSProfile(depth=max(10, profile.depth), reliability=profile.reliability,
+                # deep: a burst (a clock at 100 Hz, guidance on every pose) waits here, not lost
+                profile = QoSProfile(depth=max(200, profile.depth), reliability=profile.reliability,
                                      durability=profile.durability)
 
                 def cb(data, topic=topic):
@@ -71,7 +76,11 @@ def record(args) -> int:
                 print(f"bag record: no publisher for {', '.join(missing)} after {args.discovery_timeout} s",
                       file=sys.stderr)
                 return 2
-            rclpy.spin_once(node, timeout_sec=0.05)
+            # every ready message, for a while, before the next (costly) look at the graph: one
+            # message per graph query capped recording near 300 msg/s and dropped messages
+            busy_until = time.monotonic() + 0.25
+            while time.monotonic() < busy_until and not stop.is_set():
+                executor.spin_once(timeout_sec=0.05)
             if time.monotonic() - last_flush > 1.0:
                 with lock:
                     writer.flush()
@@ -79,6 +88,7 @@ def record(args) -> int:
     finally:
         with lock:
             writer.close()
+        executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
     n = sum(t.count for t in writer.topics.values())
@@ -103,6 +113,7 @@ def _profile(d: dict):
 def play(args) -> int:
     import rclpy
     from rclpy.duration import Duration
+    from rclpy.qos import ReliabilityPolicy
     from rosgraph_msgs.msg import Clock
 
     from glocdiff_ros.bag import BagReader, type_class
@@ -121,13 +132,16 @@ def play(args) -> int:
         signal.signal(s, lambda *_: stop.set())
     node = _node("glocdiff_bag_player")
     offered = reader.offered_qos()
-    pubs = {}
+    pubs, gate = {}, {}
     for topic, msgtype in topics.items():
         cls = type_class(msgtype)
         if cls is None:
             print(f"bag play: skipping {topic}: unknown message type {msgtype!r}", file=sys.stderr)
             continue
-        pubs[topic] = node.create_publisher(cls, remap.get(topic, topic), _profile(offered.get(topic, {})))
+        profile = _profile(offered.get(topic, {}))
+        pubs[topic] = node.create_publisher(cls, remap.get(topic, topic), profile)
+        if profile.reliability == ReliabilityPolicy.RELIABLE:   # flow control: see below
+            gate[topic] = [0, profile.depth // 2]
     clock_pub = node.create_publisher(Clock, "/clock", 10) if args.clock else None
     if args.wait_subscribers > 0:
         deadline = time.monotonic() + args.wait_subscribers
@@ -155,6 +169,11 @@ def play(args) -> int:
                     time.sleep(min(0.005, target - now))
                 pubs[m.topic].publish(m.data)
                 count += 1
+                g = gate.get(m.topic)
+                if g is not None:   # a reliable writer overwrites unacknowledged messages once its
+                    g[0] += 1       # history is full (fast play lost 60% of them): wait for acks at half
+                    if g[0] % g[1] == 0:
+                        pubs[m.topic].wait_for_all_acked(Duration(seconds=1.0))
             if not args.loop:
                 break
         for pub in pubs.values():   # what is still in flight reaches the subscribers before we go

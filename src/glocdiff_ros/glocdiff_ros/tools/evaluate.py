@@ -35,6 +35,7 @@ class MethodSpec:
     ablation: bool = False          # weights from --ablations (glocdiff train --ablation ...)
     selection: str = "clearance"
     use_path: bool = True
+    obstacle_memory: int = 0        # PolicyConfig.obstacle_memory (frames)
 
 
 METHODS = {
@@ -45,6 +46,7 @@ METHODS = {
     "glocdiff_lidar": MethodSpec("glocdiff", "GlocDiff (LiDAR odometry)", pose="lidar"),
     "glocdiff_noise05": MethodSpec("glocdiff", "GlocDiff (GT + U(0, 0.5) m)", pose="noise:0.5"),
     "glocdiff_noise10": MethodSpec("glocdiff", "GlocDiff (GT + U(0, 1.0) m)", pose="noise:1.0"),
+    "glocdiff_memory": MethodSpec("glocdiff", "GlocDiff, clearance over 5 frames (GT)", obstacle_memory=5),
     "glocdiff_first": MethodSpec("glocdiff", "GlocDiff, first sample (GT)", selection="first"),
     "glocdiff_nodepth": MethodSpec("glocdiff", "w/o depth: RGB encoder (GT)", model="glocdiff_rgb.safetensors",
                                    depth="rgb_encoder.safetensors", ablation=True, selection="first"),
@@ -81,7 +83,7 @@ def _make_method(name, world, cfg, models, ablations):
     if key not in _POLICIES:
         model, depth = weights_for(spec, models, ablations)
         pc = PolicyConfig(model_path=model, depth_path=depth, threads=1, selection=spec.selection,
-                          jit=spec.kind == "glocdiff")
+                          jit=spec.kind == "glocdiff", obstacle_memory=spec.obstacle_memory)
         _POLICIES[key] = Policy.load(pc)
     policy = _POLICIES[key]
     if spec.kind in ("map_astar", "costmap_astar"):
