@@ -125,3 +125,18 @@ def test_obstacle_memory_keeps_what_a_turn_took_out_of_view():
     assert got[0] > 1.0          # only the far wall is in view
     with pytest.raises(GlocDiffError, match="obstacle_memory needs each frame's finite pose"):
         p.push_frame(rgb, depth)
+
+
+def test_nearest_obstacle_distance_matches_brute_force_to_a_cell():
+    from glocdiff_ros.core.costmap import nearest_obstacle_distance
+
+    rng = np.random.default_rng(3)
+    for n_obs in (3000, 40, 1):
+        obs = rng.uniform(-2.5, 2.5, (n_obs, 2))
+        q = rng.uniform(-0.5, 1.6, (256, 2))
+        d = nearest_obstacle_distance(q, obs, cell=0.01, reach=0.5)
+        truth = np.linalg.norm(q[:, None] - obs[None], axis=-1).min(axis=1)
+        near = truth <= 0.48
+        assert np.all(np.abs(d[near] - truth[near]) <= 0.01 * math.sqrt(2) + 1e-9)
+        assert np.all(np.isinf(d[truth > 0.52]))
+    assert np.all(np.isinf(nearest_obstacle_distance(q, np.zeros((0, 2)))))

@@ -75,3 +75,32 @@ def depth_obstacle_points(depth: np.ndarray, fov_deg: float, height_m: float, fo
     x = d[keep] + forward_m
     y = -(u[keep] - (w - 1) / 2) * d[keep] / f
     return np.stack([x, y], axis=1)
+
+
+def nearest_obstacle_distance(queries: np.ndarray, obstacles: np.ndarray, cell: float = 0.02,
+                              reach: float = 0.5) -> np.ndarray:
+    """Distance from each query point (N, 2) to the nearest obstacle point (M, 2), exact to a
+    cell (an Euclidean distance transform on a raster around the queries), inf where none is
+    within `reach`. The brute-force N x M distances of a depth image's ~3000 points cost
+    10-30 ms a policy step; this costs well under one."""
+    import cv2
+
+    queries = np.asarray(queries, dtype=float).reshape(-1, 2)
+    out = np.full(len(queries), np.inf)
+    if len(queries) == 0 or len(obstacles) == 0:
+        return out
+    lo = queries.min(axis=0) - reach - cell
+    hi = queries.max(axis=0) + reach + cell
+    obs = np.asarray(obstacles, dtype=float)
+    obs = obs[np.all((obs >= lo) & (obs < hi), axis=1)]
+    if len(obs) == 0:
+        return out
+    shape = np.ceil((hi - lo) / cell).astype(int) + 1          # (nx, ny)
+    free = np.ones((shape[1], shape[0]), np.uint8)              # rows: y, cols: x
+    oi = np.floor((obs - lo) / cell).astype(int)
+    free[oi[:, 1], oi[:, 0]] = 0
+    dist = cv2.distanceTransform(free, cv2.DIST_L2, cv2.DIST_MASK_PRECISE) * cell
+    qi = np.floor((queries - lo) / cell).astype(int)
+    d = dist[qi[:, 1], qi[:, 0]].astype(float)
+    out[d <= reach] = d[d <= reach]
+    return out

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from glocdiff_ros.core.costmap import depth_obstacle_points
+from glocdiff_ros.core.costmap import depth_obstacle_points, nearest_obstacle_distance
 from glocdiff_ros.core.errors import GlocDiffError
 from glocdiff_ros.core.features import FloorPlanImage, pose_goal_vector
 from glocdiff_ros.core.geometry import agent_to_world, world_to_agent
@@ -37,6 +37,7 @@ class PolicyConfig:
     safety_margin: float = 0.05       # m beyond robot_radius a sample must keep from seen obstacles
     obstacle_min_height: float = 0.2  # m; lower points are floor (predicted depth is noisy there)
     obstacle_max_range: float = 2.5   # m; farther points cannot touch a 1.4 m horizon
+    clearance_cell: float = 0.01      # m; clearance is exact to a cell of this size
     diffusion_steps: int = 0          # 0: the model's; fewer = DDIM with a strided schedule
     ddim: bool = False
     image_size: int = 96
@@ -215,19 +216,22 @@ class Policy:
             return np.zeros((0, 2))
         cfg = self.config
         return depth_obstacle_points(self.last_depth, cfg.camera_fov_deg, cfg.camera_height_m, cfg.camera_forward_m,
-                                     cfg.obstacle_min_height, 1.6, cfg.obstacle_max_range)[::3]
+                                     cfg.obstacle_min_height, 1.6, cfg.obstacle_max_range)
 
     def clearance(self, samples: np.ndarray, pose=None) -> np.ndarray:
-        """Per sample, the smallest distance of its waypoints to a seen obstacle (inf if none):
-        the current depth's, and with obstacle_memory (and the step's pose) the recent frames'."""
+        """Per sample, the smallest distance of its waypoints to a seen obstacle, exact to
+        clearance_cell, inf if none is within 0.5 m (the choice only asks for
+        robot_radius + safety_margin): the current depth's obstacles, and with obstacle_memory
+        (and the step's pose) the recent frames'."""
         if self.config.obstacle_memory > 0 and pose is not None and len(self.memory):
             obs = world_to_agent(np.concatenate(list(self.memory)), np.asarray(pose, float))
         else:
             obs = self.obstacle_points()
         if len(obs) == 0:
             return np.full(len(samples), np.inf)
-        d = np.linalg.norm(samples[:, :, None, :] - obs[None, None], axis=-1)   # (K, T, N)
-        return d.min(axis=(1, 2))
+        reach = max(0.5, 2 * (self.config.robot_radius + self.config.safety_margin))
+        d = nearest_obstacle_distance(samples.reshape(-1, 2), obs, self.config.clearance_cell, reach)
+        return d.reshape(len(samples), -1).min(axis=1)
 
 
 def resolve_model_path(path: str) -> str:
