@@ -123,8 +123,10 @@ def test_obstacle_memory_keeps_what_a_turn_took_out_of_view():
     sim.close()
     assert got[3] < 0.3          # driving into the remembered box
     assert got[0] > 1.0          # only the far wall is in view
-    with pytest.raises(GlocDiffError, match="obstacle_memory needs each frame's finite pose"):
-        p.push_frame(rgb, depth)
+    p.push_frame(rgb, depth)                       # no pose: used, not remembered
+    assert len(p.memory) == 2
+    with pytest.raises(GlocDiffError, match="pose must be finite"):
+        p.push_frame(rgb, depth, pose=(1.0, math.nan, 0.0))
 
 
 def test_nearest_obstacle_distance_matches_brute_force_to_a_cell():

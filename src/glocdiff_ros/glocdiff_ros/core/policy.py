@@ -136,9 +136,9 @@ class Policy:
         self.context.append(z)
         self.last_depth = depth
         self._last_input = None if depth is not None else x
-        if self.config.obstacle_memory > 0 and self.config.selection == "clearance":
-            if pose is None or not np.all(np.isfinite(pose)):
-                raise GlocDiffError("policy: obstacle_memory needs each frame's finite pose (x, y, yaw)")
+        if self.config.obstacle_memory > 0 and self.config.selection == "clearance" and pose is not None:
+            if not np.all(np.isfinite(pose)):   # a frame without a pose is not remembered; a NaN pose is a bug
+                raise GlocDiffError(f"policy: a frame's pose must be finite (x, y, yaw), got {tuple(pose)}")
             self.memory.append(agent_to_world(self.obstacle_points(), np.asarray(pose, float)))
 
     def _ensure_depth(self):

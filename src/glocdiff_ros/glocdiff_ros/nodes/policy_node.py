@@ -224,7 +224,7 @@ class PolicyNode(Node):
                     continue                       # between context frames
                 # every context frame enters the context, whatever else is missing (a replay
                 # must build the same context even where the live run held)
-                self.policy.push_frame(msg_to_image(image, "rgb8"))
+                self.policy.push_frame(msg_to_image(image, "rgb8"), pose=pose)   # pose: None when missing
                 self.last_pushed = t_img
                 why = ("no /floorplan" if floorplan is None else "no goal" if goal is None
                        else f"image {now - t_img:.2f} s old"

@@ -36,6 +36,7 @@ class MethodSpec:
     selection: str = "clearance"
     use_path: bool = True
     obstacle_memory: int = 0        # PolicyConfig.obstacle_memory (frames)
+    diffusion_steps: int = 0        # PolicyConfig.diffusion_steps (0: the model's 10 DDPM steps)
 
 
 METHODS = {
@@ -47,6 +48,7 @@ METHODS = {
     "glocdiff_noise05": MethodSpec("glocdiff", "GlocDiff (GT + U(0, 0.5) m)", pose="noise:0.5"),
     "glocdiff_noise10": MethodSpec("glocdiff", "GlocDiff (GT + U(0, 1.0) m)", pose="noise:1.0"),
     "glocdiff_memory": MethodSpec("glocdiff", "GlocDiff, clearance over 5 frames (GT)", obstacle_memory=5),
+    "glocdiff_ddim5": MethodSpec("glocdiff", "GlocDiff, 5 DDIM steps (GT)", diffusion_steps=5),
     "glocdiff_first": MethodSpec("glocdiff", "GlocDiff, first sample (GT)", selection="first"),
     "glocdiff_nodepth": MethodSpec("glocdiff", "w/o depth: RGB encoder (GT)", model="glocdiff_rgb.safetensors",
                                    depth="rgb_encoder.safetensors", ablation=True, selection="first"),
@@ -83,7 +85,8 @@ def _make_method(name, world, cfg, models, ablations):
     if key not in _POLICIES:
         model, depth = weights_for(spec, models, ablations)
         pc = PolicyConfig(model_path=model, depth_path=depth, threads=1, selection=spec.selection,
-                          jit=spec.kind == "glocdiff", obstacle_memory=spec.obstacle_memory)
+                          jit=spec.kind == "glocdiff", obstacle_memory=spec.obstacle_memory,
+                          diffusion_steps=spec.diffusion_steps)
         _POLICIES[key] = Policy.load(pc)
     policy = _POLICIES[key]
     if spec.kind in ("map_astar", "costmap_astar"):
