@@ -142,3 +142,30 @@ def test_nearest_obstacle_distance_matches_brute_force_to_a_cell():
         assert np.all(np.abs(d[near] - truth[near]) <= 0.01 * math.sqrt(2) + 1e-9)
         assert np.all(np.isinf(d[truth > 0.52]))
     assert np.all(np.isinf(nearest_obstacle_distance(q, np.zeros((0, 2)))))
+
+
+def test_a_contact_is_remembered_ahead_of_the_base_and_expires_with_the_frames():
+    import dataclasses
+
+    from glocdiff_ros.core.policy import Policy, PolicyConfig
+
+    cfg = PolicyConfig(model_path=str(MODELS / "glocdiff.safetensors"), depth_path=str(MODELS / "depth_rgb.safetensors"),
+                       jit=False, obstacle_memory=2)
+    p = Policy.load(cfg)
+    far = np.full((96, 96), 10.0, np.float32)           # RGB-D: nothing in view
+    frame = np.zeros((96, 96, 3), np.uint8)
+    pose = (2.0, 1.0, math.pi / 2)                       # facing map +y
+    p.push_frame(frame, far, pose=pose)
+    ahead = np.stack([np.arange(1, 33) * 0.045, np.zeros(32)], axis=1)
+    samples = np.stack([ahead, -ahead])                  # forward into the contact, and back out
+    assert np.all(np.isinf(p.clearance(samples, pose)))
+    p.mark_contact(pose)
+    c = p.clearance(samples, pose)
+    assert c[0] < cfg.robot_radius and c[1] > c[0] + 0.15  # forward is blocked, reversing is not
+    assert p.choose(c) == 1
+    p.push_frame(frame, far, pose=pose)
+    p.push_frame(frame, far, pose=pose)                  # two frames later the contact has expired
+    assert np.all(np.isinf(p.clearance(samples, pose)))
+    off = Policy.load(dataclasses.replace(cfg, obstacle_memory=0))
+    off.mark_contact(pose)                               # no memory: nothing to remember it in
+    assert len(off.memory) == 0

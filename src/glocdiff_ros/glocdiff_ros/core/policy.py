@@ -141,6 +141,19 @@ class Policy:
                 raise GlocDiffError(f"policy: a frame's pose must be finite (x, y, yaw), got {tuple(pose)}")
             self.memory.append(agent_to_world(self.obstacle_points(), np.asarray(pose, float)))
 
+    def mark_contact(self, pose, backwards: bool = False, arc: float = 0.6):
+        """A collision the robot felt (a bumper; the simulator's contact), at pose (map frame):
+        remembered with the frames' obstacles, as an arc just outside the base in the direction
+        it was driving, so that the next choices steer away from it. What the robot touches is
+        often below the camera's view. Needs obstacle_memory > 0; expires with the frames."""
+        if self.config.obstacle_memory <= 0 or self.config.selection != "clearance":
+            return
+        if not np.all(np.isfinite(pose)):
+            raise GlocDiffError(f"policy: a contact's pose must be finite (x, y, yaw), got {tuple(pose)}")
+        a = np.linspace(-arc, arc, 13) + (math.pi if backwards else 0.0)
+        r = self.config.robot_radius + 0.02
+        self.memory.append(agent_to_world(np.stack([r * np.cos(a), r * np.sin(a)], axis=1), np.asarray(pose, float)))
+
     def _ensure_depth(self):
         if self.last_depth is None and self._last_input is not None and self.config.selection == "clearance":
             with torch.no_grad():

@@ -73,8 +73,10 @@ class GlocDiffMethod:
 
     name = "GlocDiff"
 
-    def __init__(self, world, policy, cfg: EvalConfig, guidance: GuidanceConfig | None = None, use_path=True):
+    def __init__(self, world, policy, cfg: EvalConfig, guidance: GuidanceConfig | None = None, use_path=True,
+                 contacts: bool = False):
         self.policy = policy
+        self.contacts = contacts   # tell the policy where the robot touched (Policy.mark_contact)
         self.cfg = cfg
         self.planner = FloorPlanPlanner(world.floorplan)
         self.guidance = guidance or GuidanceConfig()
@@ -107,6 +109,10 @@ class GlocDiffMethod:
 
     def on_collision(self):
         self.plan = None  # re-predict after the recovery turn
+
+    def on_contact(self, pose, backwards: bool):
+        if self.contacts:
+            self.policy.mark_contact(pose, backwards)
 
     def reseed(self, seed: int):
         """The sampler's seed for the next episode: results then depend on the episode, not
@@ -154,6 +160,8 @@ def run_episode(world, episode, method, sim: AgvSim, cfg: EvalConfig | None = No
         if estimate is not None:
             estimate = pose_source.update(sim)
         if collided:  # the paper's recovery: turn 45 degrees, then re-predict
+            if hasattr(method, "on_contact"):
+                method.on_contact(pose, v < 0)
             direction = 1.0 if rng.random() < 0.5 else -1.0
             turn_time = cfg.recovery_turn / 1.0
             t += turn_time

@@ -37,6 +37,7 @@ class MethodSpec:
     use_path: bool = True
     obstacle_memory: int = 0        # PolicyConfig.obstacle_memory (frames)
     diffusion_steps: int = 0        # PolicyConfig.diffusion_steps (0: the model's 10 DDPM steps)
+    contacts: bool = False          # collisions remembered as obstacles (Policy.mark_contact)
 
 
 METHODS = {
@@ -48,6 +49,8 @@ METHODS = {
     "glocdiff_noise05": MethodSpec("glocdiff", "GlocDiff (GT + U(0, 0.5) m)", pose="noise:0.5"),
     "glocdiff_noise10": MethodSpec("glocdiff", "GlocDiff (GT + U(0, 1.0) m)", pose="noise:1.0"),
     "glocdiff_memory": MethodSpec("glocdiff", "GlocDiff, clearance over 5 frames (GT)", obstacle_memory=5),
+    "glocdiff_contact": MethodSpec("glocdiff", "GlocDiff, clearance over 5 frames + contacts (GT)", obstacle_memory=5,
+                                   contacts=True),
     "glocdiff_ddim5": MethodSpec("glocdiff", "GlocDiff, 5 DDIM steps (GT)", diffusion_steps=5),
     "glocdiff_first": MethodSpec("glocdiff", "GlocDiff, first sample (GT)", selection="first"),
     "glocdiff_nodepth": MethodSpec("glocdiff", "w/o depth: RGB encoder (GT)", model="glocdiff_rgb.safetensors",
@@ -101,7 +104,7 @@ def _make_method(name, world, cfg, models, ablations):
                                    max_range=c.obstacle_max_range)
         return ObservedMapAStar(world, "depth" if spec.kind == "map_astar" else "lidar", cfg,
                                 depth_net=policy.depth, camera=camera)
-    return GlocDiffMethod(world, policy, cfg, use_path=spec.use_path)
+    return GlocDiffMethod(world, policy, cfg, use_path=spec.use_path, contacts=spec.contacts)
 
 
 _POLICIES: dict = {}
