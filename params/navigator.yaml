@@ -7,5 +7,6 @@ navigator_node:
     recovery_timeout: 3.0
     pose_timeout: 2.0
     feedback_rate: 2.0
+    status_period: 0.05         # s between status heartbeats (policy_node syncs plans on them)
     frame_id: map
     collision_topic: /sim/collision

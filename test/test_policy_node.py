@@ -104,3 +104,81 @@ def test_plans_depend_on_stamps_and_contents_not_on_arrival_order(ros_graph):
     # and the plans do differ between frames (the samples are not one constant)
     a, b = (msg_to_points(live[t].waypoints) for t in sorted(live)[-2:])
     assert not np.array_equal(a, b)
+
+
+def _status_stream():
+    """The navigator's 20 Hz status: navigating, a recovery turn at T0+0.5..0.7, navigating."""
+    from glocdiff_msgs.msg import NavStatus
+
+    out = []
+    for k in range(26):
+        t = T0 + 0.05 * k
+        s = NavStatus(state=NavStatus.RECOVERING if T0 + 0.5 - 1e-9 <= t < T0 + 0.7 - 1e-9 else NavStatus.NAVIGATING)
+        s.header.stamp, s.header.frame_id = sec_to_stamp(t), "map"
+        s.goal.header.frame_id = "map"
+        s.goal.pose.position.x, s.goal.pose.position.y = 4.5, -0.5
+        out.append(s)
+    return out
+
+
+def _run_with_status(ros_graph, name, order):
+    from glocdiff_msgs.msg import NavStatus
+
+    ros_graph.start(name, executable="policy_node", timeout=60, parameters={
+        "model_path": str(ROOT / "models" / "glocdiff.safetensors"),
+        "depth_path": str(ROOT / "models" / "depth_rgb.safetensors"),
+        "require_navigating": True, "image_timeout": 1e12, "pose_timeout": 1e12, "sync_timeout": 10.0,
+        "predict_every_context_frame": True, "seed": 5})
+    node = ros_graph.node
+    pubs = {"pose": node.create_publisher(PoseWithCovarianceStamped, "/localization/pose", 100),
+            "guidance": node.create_publisher(PathGuidance, "/glocdiff/path_guidance", 100),
+            "image": node.create_publisher(Image, "/glocdiff/image", 100),
+            "status": node.create_publisher(NavStatus, "/glocdiff/status", 100)}
+    node.create_publisher(OccupancyGrid, "/floorplan", LATCHED).publish(floorplan_to_msg(three_rooms(), sec_to_stamp(T0)))
+    plans = ros_graph.collect(WaypointPlan, "/glocdiff/waypoints", qos=50)
+    while any(p.get_subscription_count() == 0 for p in pubs.values()):
+        time.sleep(0.05)
+    time.sleep(0.5)
+    poses, guidance, images = _stream()
+    status = _status_stream()
+    if order == "late status":           # each status reaches the node after the next frame does
+        sent = 0
+        for k, (p, g) in enumerate(zip(poses, guidance)):
+            pubs["pose"].publish(p)
+            pubs["guidance"].publish(g)
+            if k % 5 == 0:
+                pubs["image"].publish(images[k // 5])
+                time.sleep(0.15)             # the node has the frame, pose and guidance, not the status
+                t_img = stamp_to_sec(images[k // 5].header.stamp)
+                while sent < len(status) and stamp_to_sec(status[sent].header.stamp) <= t_img + 1e-9:
+                    pubs["status"].publish(status[sent])
+                    sent += 1
+        for s in status[sent:]:
+            pubs["status"].publish(s)
+    else:                                # status first, then everything else
+        for s in status:
+            pubs["status"].publish(s)
+        time.sleep(0.3)
+        for k, (p, g) in enumerate(zip(poses, guidance)):
+            pubs["pose"].publish(p)
+            pubs["guidance"].publish(g)
+            if k % 5 == 0:
+                pubs["image"].publish(images[k // 5])
+    deadline = time.monotonic() + 30
+    last = images[-1].header.stamp
+    while time.monotonic() < deadline and not any(p.header.stamp == last for p in plans):
+        time.sleep(0.05)
+    ros_graph.stop(name)
+    return {round(stamp_to_sec(p.header.stamp), 3): p for p in plans}
+
+
+def test_plans_follow_the_navigators_epochs_by_stamp_even_when_the_status_comes_late(ros_graph):
+    late = _run_with_status(ros_graph, "policy_late_status", "late status")
+    early = _run_with_status(ros_graph, "policy_early_status", "status first")
+    # context frames 0.2 s apart within each navigating epoch; the recovery (0.5-0.7 s) makes
+    # none, and the new epoch's chain starts at its first frame
+    expected = [round(T0 + dt, 3) for dt in (0.0, 0.2, 0.4, 0.7, 0.9, 1.1)]
+    assert sorted(late) == expected
+    assert sorted(early) == expected
+    for t in expected:
+        assert np.array_equal(msg_to_points(late[t].samples), msg_to_points(early[t].samples))

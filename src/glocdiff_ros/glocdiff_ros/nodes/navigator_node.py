@@ -58,7 +58,10 @@ class NavigatorNode(Node):
         self._self_client = ActionClient(self, NavigateToGoal, "navigate_to_goal")
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.status = NavStatus(state=NavStatus.IDLE)
-        self.create_timer(0.2, lambda: self.status_pub.publish(self._stamped(self.status)))
+        # a heartbeat: policy_node decides by the status as of an image's stamp and waits for a
+        # status stamped at or after it (a replay must see the same epochs); 20 Hz keeps that wait short
+        self.create_timer(float(p("status_period", 0.05).value),
+                          lambda: self.status_pub.publish(self._stamped(self.status)))
 
     # -- inputs ----------------------------------------------------------------------------
     def _now(self):

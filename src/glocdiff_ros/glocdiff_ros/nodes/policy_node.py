@@ -111,7 +111,7 @@ class PolicyNode(Node):
         self.create_subscription(PoseWithCovarianceStamped, "/localization/pose", self._on_pose, 200)
         self.create_subscription(PathGuidance, "/glocdiff/path_guidance", self._on_guidance, 200)
         self.create_subscription(PoseStamped, "/glocdiff/goal", self._on_goal, LATCHED)
-        self.create_subscription(NavStatus, "/glocdiff/status", self._on_status, 10)
+        self.create_subscription(NavStatus, "/glocdiff/status", self._on_status, 100)
         self._running = True
         self._worker = threading.Thread(target=self._work, name="policy", daemon=True)
         self._worker.start()
@@ -165,11 +165,15 @@ class PolicyNode(Node):
             def ready():
                 if not self._running:
                     return True
+                # the navigator's status as of t is known once one stamped at or after t came
+                # (it beats at 20 Hz): a live run and its replay then see the same epochs, and so
+                # the same context frames (a recovery's new epoch restarts the frame chain)
+                known = self.status.always or self.status.latest_stamp >= t - 1e-9
                 epoch = self.status.epoch_at(t)
                 if epoch is None:    # not navigating as far as we know: wait only to know it
-                    return self.status.latest_stamp >= t
+                    return known
                 pose_t = self.poses.latest[0]
-                return (pose_t is not None and pose_t >= t - 1e-9
+                return (known and pose_t is not None and pose_t >= t - 1e-9
                         and bool(self.guidances) and self.guidances[-1][0] >= t - 1e-9)
             # while an input is missing altogether, do not wait on every frame (the queue would grow)
             self._degraded = not self._cv.wait_for(ready, timeout=0.0 if self._degraded else self.sync_timeout)
