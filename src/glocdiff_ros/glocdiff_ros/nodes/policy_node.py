@@ -101,6 +101,7 @@ class PolicyNode(Node):
         self.epoch = None            # the NAVIGATING epoch the context belongs to
         self.last_pushed = -1e9
         self._degraded = False
+        self._status_degraded = False
         self.used = (0.0, 0.0)
         self.pub = self.create_publisher(WaypointPlan, "/glocdiff/waypoints", 5)
         self.diag = Diagnostics(self)
@@ -162,20 +163,27 @@ class PolicyNode(Node):
             image = self.images[0]
             t = stamp_to_sec(image.header.stamp)
 
-            def ready():
-                if not self._running:
-                    return True
+            def known():
                 # the navigator's status as of t is known once one stamped at or after t came
                 # (it beats at 20 Hz): a live run and its replay then see the same epochs, and so
-                # the same context frames (a recovery's new epoch restarts the frame chain)
-                known = self.status.always or self.status.latest_stamp >= t - 1e-9
-                epoch = self.status.epoch_at(t)
-                if epoch is None:    # not navigating as far as we know: wait only to know it
-                    return known
+                # the same context frames (a new epoch restarts the frame chain)
+                return not self._running or self.status.always or self.status.latest_stamp >= t - 1e-9
+
+            def ready():
+                if not self._running or self.status.epoch_at(t) is None:   # not navigating: nothing more
+                    return True
                 pose_t = self.poses.latest[0]
-                return (known and pose_t is not None and pose_t >= t - 1e-9
+                return (pose_t is not None and pose_t >= t - 1e-9
                         and bool(self.guidances) and self.guidances[-1][0] >= t - 1e-9)
-            # while an input is missing altogether, do not wait on every frame (the queue would grow)
+            # the status is always waited for (it decides which frames enter the context); while
+            # the pose or guidance is missing altogether, do not wait for them on every frame
+            # (the queue would grow)
+            # (no navigator at all: one wait, then none until a status comes again)
+            self._status_degraded = not self._cv.wait_for(
+                known, timeout=0.0 if self._status_degraded else self.sync_timeout)
+            if self._status_degraded:
+                self.get_logger().warn("no /glocdiff/status at or after the image's stamp: deciding on the "
+                                       "last one (a replay may differ here)", throttle_duration_sec=5.0)
             self._degraded = not self._cv.wait_for(ready, timeout=0.0 if self._degraded else self.sync_timeout)
             return self.images.popleft()
 
