@@ -59,6 +59,8 @@ METHODS = {
                                   ablation=True, use_path=False),
     "glocdiff_noperturb": MethodSpec("glocdiff", "w/o perturbation (GT)", model="glocdiff_noperturb.safetensors",
                                      ablation=True),
+    "glocdiff_noperturb_noise05": MethodSpec("glocdiff", "w/o perturbation (GT + U(0, 0.5) m)", pose="noise:0.5",
+                                             model="glocdiff_noperturb.safetensors", ablation=True),
 }
 TRAIN_HINT = {"glocdiff_rgb.safetensors": "rgb-encoder", "rgb_encoder.safetensors": "rgb-encoder",
               "glocdiff_nopath.safetensors": "no-path", "glocdiff_noperturb.safetensors": "no-perturbation"}
