@@ -27,3 +27,23 @@ def test_time_going_backwards_starts_a_new_history():
     h.add(10.0, (1.0, 1.0, 0.0))
     h.add(0.5, (2.0, 2.0, 0.0))           # a sim reset
     assert h.at(10.0) is None and h.latest == (0.5, (2.0, 2.0, 0.0))
+
+
+def test_status_timeline_gives_the_epoch_and_goal_in_force_at_a_stamp():
+    from glocdiff_ros.core.timeline import StatusTimeline
+
+    s = StatusTimeline(always_navigating=False)
+    assert s.epoch_at(1.0) is None
+    s.add(1.0, False)
+    s.add(2.0, True, (4.0, 1.0))
+    s.add(2.05, True, (4.0, 1.0))          # a heartbeat: the same epoch
+    s.add(3.0, False)                      # a recovery turn
+    s.add(3.8, True, (4.0, 1.0))           # a new epoch, same goal
+    assert s.latest_stamp == 3.8
+    assert s.epoch_at(1.5) is None and s.epoch_at(3.5) is None
+    assert s.epoch_at(2.0) == s.epoch_at(2.9) != s.epoch_at(3.8) is not None
+    assert s.goal_at(2.5) == (4.0, 1.0) and s.goal_at(3.2) is None
+    before = s.epoch_at(5.0)
+    s.add(0.5, True, (1.0, 1.0))           # time went backwards (a sim reset): a new generation
+    assert s.epoch_at(5.0) != before and s.goal_at(0.6) == (1.0, 1.0) and s.latest_stamp == 0.5
+    assert StatusTimeline(always_navigating=True).epoch_at(0.0) == 0

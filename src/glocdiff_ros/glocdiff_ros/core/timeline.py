@@ -1,4 +1,5 @@
-"""A short history of stamped poses, to re-express data made at one time in the frame of another."""
+"""Stamped histories: poses (to re-express data made at one time in the frame of another) and the
+navigator's status epochs (which frames a plan may use), looked up by stamp, never by arrival."""
 from __future__ import annotations
 
 import bisect
@@ -45,3 +46,37 @@ class PoseHistory:
         p0, p1 = self.poses[i - 1], self.poses[i]
         yaw = p0[2] + a * float(wrap_angle(p1[2] - p0[2]))
         return (p0[0] + a * (p1[0] - p0[0]), p0[1] + a * (p1[1] - p0[1]), float(wrap_angle(yaw)))
+
+
+class StatusTimeline:
+    """The navigator's NAVIGATING epochs by stamp: which epoch (or none) a time falls in, and
+    its goal (the one its status carried: /glocdiff/goal is cleared when a goal ends, which a
+    lagging replay must not see early)."""
+
+    def __init__(self, always_navigating: bool):
+        self.always = always_navigating
+        self.times, self.navigating, self.goals = [], [], []
+        self.latest_stamp = -1e18
+        self.generation = 0
+
+    def add(self, t: float, navigating: bool, goal=None):
+        if self.times and t < self.times[-1]:       # time went backwards (a sim reset): start over
+            self.times, self.navigating, self.goals = [], [], []
+            self.generation += 1
+            self.latest_stamp = -1e18
+        self.latest_stamp = max(self.latest_stamp, t)
+        if not self.navigating or self.navigating[-1] != navigating:
+            self.times.append(t)
+            self.navigating.append(navigating)
+            self.goals.append(goal)
+
+    def epoch_at(self, t: float):
+        """The index of the NAVIGATING transition in force at t, or None when not navigating."""
+        if self.always:
+            return 0
+        i = bisect.bisect_right(self.times, t) - 1
+        return (self.generation, i) if i >= 0 and self.navigating[i] else None
+
+    def goal_at(self, t: float):
+        i = bisect.bisect_right(self.times, t) - 1
+        return self.goals[i] if i >= 0 and self.navigating[i] else None

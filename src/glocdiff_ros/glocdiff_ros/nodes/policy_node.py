@@ -16,7 +16,6 @@ Inference runs in a worker thread (the executor only stores messages) and publis
 stale or the navigator is not navigating."""
 from __future__ import annotations
 
-import bisect
 import collections
 import threading
 import time
@@ -32,7 +31,7 @@ from glocdiff_msgs.msg import NavStatus, PathGuidance, WaypointPlan
 from glocdiff_ros.core.errors import GlocDiffError
 from glocdiff_ros.core.geometry import agent_to_world, world_to_agent
 from glocdiff_ros.core.policy import Policy, PolicyConfig
-from glocdiff_ros.core.timeline import PoseHistory
+from glocdiff_ros.core.timeline import PoseHistory, StatusTimeline
 from glocdiff_ros.nodes.common import (Diagnostics, declare_config, msg_to_floorplan, msg_to_image, msg_to_points,
                                        points_to_msg, pose_msg_xyyaw, run_node, sec_to_stamp, stamp_to_sec)
 
@@ -42,40 +41,6 @@ LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, relia
 def stamp_seed(seed: int, stamp) -> int:
     """The sampler seed of the plan made on the image with this stamp."""
     return (int(seed) * 1_000_003 + int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)) % (2 ** 63)
-
-
-class StatusTimeline:
-    """The navigator's NAVIGATING epochs by stamp: which epoch (or none) a time falls in, and
-    its goal (the one its status carried: /glocdiff/goal is cleared when a goal ends, which a
-    lagging replay must not see early)."""
-
-    def __init__(self, always_navigating: bool):
-        self.always = always_navigating
-        self.times, self.navigating, self.goals = [], [], []
-        self.latest_stamp = -1e18
-        self.generation = 0
-
-    def add(self, t: float, navigating: bool, goal=None):
-        if self.times and t < self.times[-1]:       # time went backwards (a sim reset): start over
-            self.times, self.navigating, self.goals = [], [], []
-            self.generation += 1
-            self.latest_stamp = -1e18
-        self.latest_stamp = max(self.latest_stamp, t)
-        if not self.navigating or self.navigating[-1] != navigating:
-            self.times.append(t)
-            self.navigating.append(navigating)
-            self.goals.append(goal)
-
-    def epoch_at(self, t: float):
-        """The index of the NAVIGATING transition in force at t, or None when not navigating."""
-        if self.always:
-            return 0
-        i = bisect.bisect_right(self.times, t) - 1
-        return (self.generation, i) if i >= 0 and self.navigating[i] else None
-
-    def goal_at(self, t: float):
-        i = bisect.bisect_right(self.times, t) - 1
-        return self.goals[i] if i >= 0 and self.navigating[i] else None
 
 
 class PolicyNode(Node):
