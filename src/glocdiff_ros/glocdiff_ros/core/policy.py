@@ -136,23 +136,27 @@ class Policy:
         self.context.append(z)
         self.last_depth = depth
         self._last_input = None if depth is not None else x
-        if self.config.obstacle_memory > 0 and self.config.selection == "clearance" and pose is not None:
-            if not np.all(np.isfinite(pose)):   # a frame without a pose is not remembered; a NaN pose is a bug
-                raise GlocDiffError(f"policy: a frame's pose must be finite (x, y, yaw), got {tuple(pose)}")
-            self.memory.append(agent_to_world(self.obstacle_points(), np.asarray(pose, float)))
+        if pose is not None and self._remembers():   # a frame without a pose is not remembered
+            self._remember(self.obstacle_points(), pose, "frame")
 
     def mark_contact(self, pose, backwards: bool = False, arc: float = 0.6):
         """A collision the robot felt (a bumper; the simulator's contact), at pose (map frame):
         remembered with the frames' obstacles, as an arc just outside the base in the direction
         it was driving, so that the next choices steer away from it. What the robot touches is
         often below the camera's view. Needs obstacle_memory > 0; expires with the frames."""
-        if self.config.obstacle_memory <= 0 or self.config.selection != "clearance":
+        if not self._remembers():
             return
-        if not np.all(np.isfinite(pose)):
-            raise GlocDiffError(f"policy: a contact's pose must be finite (x, y, yaw), got {tuple(pose)}")
         a = np.linspace(-arc, arc, 13) + (math.pi if backwards else 0.0)
         r = self.config.robot_radius + 0.02
-        self.memory.append(agent_to_world(np.stack([r * np.cos(a), r * np.sin(a)], axis=1), np.asarray(pose, float)))
+        self._remember(np.stack([r * np.cos(a), r * np.sin(a)], axis=1), pose, "contact")
+
+    def _remembers(self) -> bool:
+        return self.config.obstacle_memory > 0 and self.config.selection == "clearance"
+
+    def _remember(self, points_agent, pose, what: str):
+        if not np.all(np.isfinite(pose)):   # a NaN pose is a bug upstream: say so
+            raise GlocDiffError(f"policy: a {what}'s pose must be finite (x, y, yaw), got {tuple(pose)}")
+        self.memory.append(agent_to_world(points_agent, np.asarray(pose, float)))
 
     def _ensure_depth(self):
         if self.last_depth is None and self._last_input is not None and self.config.selection == "clearance":

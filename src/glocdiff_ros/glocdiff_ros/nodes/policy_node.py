@@ -140,10 +140,9 @@ class PolicyNode(Node):
                 pose_t = self.poses.latest[0]
                 return (pose_t is not None and pose_t >= t - 1e-9
                         and bool(self.guidances) and self.guidances[-1][0] >= t - 1e-9)
-            # the status is always waited for (it decides which frames enter the context); while
-            # the pose or guidance is missing altogether, do not wait for them on every frame
-            # (the queue would grow)
-            # (no navigator at all: one wait, then none until a status comes again)
+            # the status is waited for on its own (it decides which frames enter the context).
+            # While an input is missing altogether (no navigator; no pose or guidance), do not
+            # wait for it on every frame (the queue would grow): one wait, then none until it comes
             self._status_degraded = not self._cv.wait_for(
                 known, timeout=0.0 if self._status_degraded else self.sync_timeout)
             if self._status_degraded:

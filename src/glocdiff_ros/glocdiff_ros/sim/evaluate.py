@@ -63,7 +63,7 @@ class LocAStar:
     def waypoints(self, sim, pose, t):
         return path_guidance(self.planner.plan(pose[:2], self.goal).path, pose, self.guidance)
 
-    def on_collision(self):
+    def on_collision(self, pose, backwards: bool):
         pass
 
 
@@ -107,10 +107,9 @@ class GlocDiffMethod:
             self.plan, self.plan_pose, self.last_plan = out.chosen, sim.pose, t
         return world_to_agent(agent_to_world(self.plan, self.plan_pose), sim.pose)
 
-    def on_collision(self):
-        self.plan = None  # re-predict after the recovery turn
-
-    def on_contact(self, pose, backwards: bool):
+    def on_collision(self, pose, backwards: bool):
+        """After the recovery turn; pose: the method's pose when it touched."""
+        self.plan = None  # re-predict
         if self.contacts:
             self.policy.mark_contact(pose, backwards)
 
@@ -160,8 +159,6 @@ def run_episode(world, episode, method, sim: AgvSim, cfg: EvalConfig | None = No
         if estimate is not None:
             estimate = pose_source.update(sim)
         if collided:  # the paper's recovery: turn 45 degrees, then re-predict
-            if hasattr(method, "on_contact"):
-                method.on_contact(pose, v < 0)
             direction = 1.0 if rng.random() < 0.5 else -1.0
             turn_time = cfg.recovery_turn / 1.0
             t += turn_time
@@ -174,7 +171,7 @@ def run_episode(world, episode, method, sim: AgvSim, cfg: EvalConfig | None = No
                     if estimate is not None:
                         estimate = pose_source.update(sim)
             pd.reset()
-            method.on_collision()
+            method.on_collision(pose, v < 0)
         trace.append(sim.pose[:2])
     if not success and math.dist(sim.pose[:2], goal) <= cfg.goal_tolerance:
         success = True
