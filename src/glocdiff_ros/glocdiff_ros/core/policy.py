@@ -24,6 +24,7 @@ from glocdiff_ros.core.errors import GlocDiffError
 from glocdiff_ros.core.features import FloorPlanImage, pose_goal_vector
 from glocdiff_ros.core.geometry import agent_to_world, world_to_agent
 from glocdiff_ros.core.model.depth import DepthNet
+from glocdiff_ros.core.model.cpu_inference import for_cpu_inference
 from glocdiff_ros.core.model.glocdiff import GlocDiffNet, ModelConfig
 from glocdiff_ros.core.weights import load_module, read_metadata
 
@@ -60,6 +61,7 @@ class PolicyOutput:
     index: int
     clearance: np.ndarray     # (K,) metres (inf where nothing was seen)
     latency: float            # s
+    phases: dict = dataclasses.field(default_factory=dict)   # s per part of the step (bench policy prints them)
 
 
 class Policy:
@@ -71,12 +73,13 @@ class Policy:
         self.model_config: ModelConfig = net.config
         self.context = collections.deque(maxlen=self.model_config.context)
         self.last_depth = None
-        self._last_input = None   # the newest frame as a tensor: its depth is predicted only when a step needs it
+        self._last_input = None   # the newest frame (tensor, latent): its depth is predicted only when a step needs it
         self.memory = collections.deque(maxlen=max(1, cfg.obstacle_memory))   # (N, 2) map-frame points per frame
         self._fp_cache: dict = {}
         self._fp_key = None
         self.generator = torch.Generator().manual_seed(cfg.seed)
-        self._unet = self.net.unet
+        self._cond_unet = self.net.unet            # computes the U-Net's condition
+        self._unet = _SamplePath(self.net.unet)    # one denoising step
         if cfg.jit:
             self._trace()
 
@@ -95,11 +98,15 @@ class Policy:
         return cls(net, depth, cfg)
 
     def _trace(self):
+        """The fast path: the U-Net rewritten for a CPU (core/model/cpu_inference.py), its
+        per-step sample path JIT-frozen (the condition part runs once a step)."""
         k, t = self.config.num_samples, self.model_config.horizon
-        args = (torch.zeros(k, t, 2), torch.zeros(k, dtype=torch.long), torch.zeros(k, self.model_config.cond_dim),
-                torch.zeros(k, t, 2))
+        self._cond_unet = unet = for_cpu_inference(self.net.unet)
         with torch.no_grad():
-            self._unet = torch.jit.freeze(torch.jit.trace(self.net.unet.eval(), args, check_trace=False))
+            film, f2, f1 = unet.condition(torch.zeros(1, dtype=torch.long), torch.zeros(1, self.model_config.cond_dim),
+                                          torch.zeros(1, t, 2))
+            self._unet = torch.jit.freeze(torch.jit.trace(_SamplePath(unet).eval(), (torch.zeros(k, t, 2), film, f2, f1),
+                                                          check_trace=False))
 
     # -- inputs ----------------------------------------------------------------------------
     def set_floorplan(self, floorplan, key=None):
@@ -135,7 +142,7 @@ class Policy:
                 self.context.append(z)
         self.context.append(z)
         self.last_depth = depth
-        self._last_input = None if depth is not None else x
+        self._last_input = None if depth is not None else (x, z)
         if pose is not None and self._remembers():   # a frame without a pose is not remembered
             self._remember(self.obstacle_points(), pose, "frame")
 
@@ -161,7 +168,9 @@ class Policy:
     def _ensure_depth(self):
         if self.last_depth is None and self._last_input is not None and self.config.selection == "clearance":
             with torch.no_grad():
-                self.last_depth = self.depth.predict_depth(self._last_input)[0, 0].numpy()
+                x, z = self._last_input
+                from_latent = getattr(self.depth, "depth_from_latent", None)   # optional in the depth interface
+                self.last_depth = (from_latent(z) if from_latent else self.depth.predict_depth(x))[0, 0].numpy()
             self._last_input = None
 
     # -- the policy step -------------------------------------------------------------------
@@ -182,33 +191,42 @@ class Policy:
             raise GlocDiffError(f"policy: path guidance must be ({self.model_config.horizon}, 2) points "
                                 f"(planner guidance.horizon), got {guidance.shape}")
         fpi, fp_feat = self._fp_cache[self._fp_key]
+        phases = {}
         # depth cue: attention over the context's depth features, floor plan, pose and goal -> C_l
         depth_features = torch.cat(list(self.context), dim=0)[None]               # (1, N, D)
         pose_goal = torch.from_numpy(pose_goal_vector(fpi, pose, goal))[None]
         c_l = self.net.geometry_guidance(depth_features, fp_feat, pose_goal)
         # directional cue: the floor-plan path guidance C_g
         c_g = self.net.local_condition(torch.from_numpy(guidance)[None])
+        phases["condition"] = (t1 := time.perf_counter()) - t0
         # denoise K waypoint sets
         if seed is not None:
             self.generator.manual_seed(int(seed) % (2 ** 63))
         samples = self._denoise(c_l, c_g).numpy()
+        phases["denoise"] = (t2 := time.perf_counter()) - t1
         # choose: farthest from what the camera sees, or the first
         self._ensure_depth()
+        phases["depth"] = (t3 := time.perf_counter()) - t2
         clearance = self.clearance(samples, pose)
         index = self.choose(clearance)
-        return PolicyOutput(samples, samples[index], index, clearance, time.perf_counter() - t0)
+        phases["choice"] = (t4 := time.perf_counter()) - t3
+        return PolicyOutput(samples, samples[index], index, clearance, t4 - t0, phases)
 
     def _denoise(self, c_l, c_g):
+        """K samples share C_l (1, G) and C_g (1, T, 2): the U-Net's condition for every
+        timestep is computed once, in one batch, and broadcast over the samples."""
         k = self.config.num_samples
         sched = self.net.scheduler
-        c, loc = c_l.expand(k, -1), c_g.expand(k, -1, -1)
         x = torch.randn((k, self.model_config.horizon, 2), generator=self.generator)
         steps = list(reversed(range(sched.num_steps)))
         n = self.config.diffusion_steps
         if 0 < n < sched.num_steps:  # strided DDIM schedule
             steps = sorted({int(round(v)) for v in np.linspace(0, sched.num_steps - 1, n)}, reverse=True)
+        m = len(steps)
+        film, f2, f1 = self._cond_unet.condition(torch.tensor(steps, dtype=torch.long), c_l.expand(m, -1),
+                                               c_g.expand(m, -1, -1))
         for i, s in enumerate(steps):
-            eps = self._unet(x, torch.full((k,), s, dtype=torch.long), c, loc)
+            eps = self._unet(x, film[i:i + 1], f2[i:i + 1], f1[i:i + 1])
             if self.config.ddim or n:
                 nxt = steps[i + 1] if i + 1 < len(steps) else -1
                 x = _ddim_to(sched, eps, s, nxt, x)
@@ -249,6 +267,17 @@ class Policy:
         reach = max(0.5, 2 * (self.config.robot_radius + self.config.safety_margin))
         d = nearest_obstacle_distance(samples.reshape(-1, 2), obs, self.config.clearance_cell, reach)
         return d.reshape(len(samples), -1).min(axis=1)
+
+
+class _SamplePath(torch.nn.Module):
+    """The U-Net's per-denoising-step part as a module of its own, so that it can be traced."""
+
+    def __init__(self, unet):
+        super().__init__()
+        self.unet = unet
+
+    def forward(self, sample, film, f2, f1):
+        return self.unet.forward_conditioned(sample, film, f2, f1)
 
 
 def resolve_model_path(path: str) -> str:

@@ -10,6 +10,7 @@ Stronger depth models plug in through the same interface (see MODEL_CARD.md):
     feature_dim: int
     encode(rgb (B, 3, H, W) float in [0, 1]) -> (B, feature_dim)
     predict_depth(rgb) -> (B, 1, H, W) metres
+    depth_from_latent(z) -> (B, 1, H, W) metres     optional: saves a second encoder pass
 """
 from __future__ import annotations
 
@@ -62,8 +63,13 @@ class DepthNet(nn.Module):
         h = self.from_latent(z).view(-1, 4 * self.width, self.grid, self.grid)
         return self.decoder(h)
 
+    def depth_from_latent(self, z: torch.Tensor) -> torch.Tensor:
+        """(B, feature_dim) from encode -> (B, 1, H, W) metres: the policy decodes the latent
+        it already has instead of encoding the frame twice."""
+        return torch.exp(self.decode_log_depth(z)).clamp(MIN_DEPTH, MAX_DEPTH)
+
     def predict_depth(self, x: torch.Tensor) -> torch.Tensor:
-        return torch.exp(self.decode_log_depth(self.encode(x))).clamp(MIN_DEPTH, MAX_DEPTH)
+        return self.depth_from_latent(self.encode(x))
 
     def loss(self, x: torch.Tensor, depth: torch.Tensor) -> torch.Tensor:
         """L1 on log depth over valid pixels. depth: (B, 1, H, W) metres (inf = too far)."""

@@ -20,6 +20,17 @@ class DDPMScheduler:
         self.betas = torch.tensor(betas, dtype=torch.float32)
         self.alphas = 1.0 - self.betas
         self.alphas_cumprod = torch.cumprod(self.alphas, dim=0)
+        self._coef = [self._step_coefficients(k) for k in range(num_steps)]
+
+    def _step_coefficients(self, k):
+        """Python floats for step k (a reverse step is then a few kernels, not ~15 scalar
+        tensor ops): x0 = (xk - a x eps) b; mean = c x0 + d xk; sigma."""
+        ab = float(self.alphas_cumprod[k])
+        ab_prev = float(self.alphas_cumprod[k - 1]) if k > 0 else 1.0
+        beta = float(self.betas[k])
+        return (math.sqrt(1 - ab), 1 / math.sqrt(ab), math.sqrt(ab_prev) * beta / (1 - ab),
+                math.sqrt(float(self.alphas[k])) * (1 - ab_prev) / (1 - ab),
+                math.sqrt(max((1 - ab_prev) / (1 - ab) * beta, 1e-20)))
 
     def add_noise(self, x0, noise, k):
         """Forward process q(A_k | A_0): x0, noise (B, T, C), k (B,) in [0, num_steps)."""
@@ -33,16 +44,15 @@ class DDPMScheduler:
 
     def step(self, eps, k: int, xk, generator=None):
         """One DDPM reverse step A_k -> A_{k-1} (posterior mean + noise)."""
-        ab = self.alphas_cumprod[k]
-        ab_prev = self.alphas_cumprod[k - 1] if k > 0 else torch.tensor(1.0)
-        beta = self.betas[k]
-        x0 = self._x0(xk, eps, k)
-        mean = (ab_prev.sqrt() * beta / (1 - ab)) * x0 + (self.alphas[k].sqrt() * (1 - ab_prev) / (1 - ab)) * xk
+        a, b, c, d, sigma = self._coef[k]
+        x0 = (xk - a * eps) * b
+        if self.clip_sample:
+            x0 = x0.clamp_(-self.clip_sample, self.clip_sample)
+        mean = x0.mul_(c).add_(xk, alpha=d)
         if k == 0:
             return mean
-        var = (1 - ab_prev) / (1 - ab) * beta
         noise = torch.randn(xk.shape, generator=generator, dtype=xk.dtype, device=xk.device)
-        return mean + var.clamp(min=1e-20).sqrt() * noise
+        return mean.add_(noise, alpha=sigma)
 
     def ddim_step(self, eps, k: int, xk):
         """One deterministic DDIM step A_k -> A_{k-1} (eta = 0)."""

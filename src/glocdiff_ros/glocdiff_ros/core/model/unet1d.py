@@ -6,6 +6,11 @@ path guidance C_g (B, T, 2) and the timestep go through two residual blocks, giv
 first residual block of the final up module, pooled to its length). diffusion_policy's
 ConditionalUnet1D never adds its second local feature (`idx == len(up_modules)` cannot
 hold); here both injections fire, as the paper describes.
+
+At inference the K samples of one policy step share C_l and C_g, and the timesteps are
+known, so everything that does not depend on the noisy sample (timestep embedding, every
+block's FiLM, f1 and f2) is computed once for all steps (`condition`), and each denoising
+step runs only the sample's path (`forward_conditioned`); `forward` is the two in a row.
 """
 from __future__ import annotations
 
@@ -49,11 +54,19 @@ class ConditionalResidualBlock1D(nn.Module):
         self.residual = nn.Conv1d(cin, cout, 1) if cin != cout else nn.Identity()
         self.cout = cout
 
-    def forward(self, x, cond):
+    def film(self, cond):
+        """(B, cond_dim) -> (B, 2 cout): FiLM scale and bias, stacked."""
+        return self.cond(cond)
+
+    def forward_film(self, x, film):
+        """film (B or 1, 2 cout) from `film`: broadcast over samples that share a condition."""
         out = self.blocks[0](x)
-        scale, bias = self.cond(cond).unsqueeze(-1).chunk(2, dim=1)
+        scale, bias = film.unsqueeze(-1).chunk(2, dim=1)
         out = self.blocks[1](scale * out + bias)
         return out + self.residual(x)
+
+    def forward(self, x, cond):
+        return self.forward_film(x, self.film(cond))
 
 
 class ConditionalUnet1D(nn.Module):
@@ -84,29 +97,51 @@ class ConditionalUnet1D(nn.Module):
                 nn.ConvTranspose1d(cin, cin, 4, stride=2, padding=1)]))
         self.final = nn.Sequential(Conv1dBlock(d[0], d[0], kernel, groups), nn.Conv1d(d[0], input_dim, 1))
 
-    def forward(self, sample, timestep, global_cond, local_cond):
-        """sample (B, T, input_dim), timestep (B,) int, global_cond (B, G), local_cond (B, T, L)
-        -> predicted noise (B, T, input_dim)."""
-        x = sample.transpose(1, 2)                                  # (B, C, T)
+    def _sample_blocks(self):
+        """The residual blocks on the sample's path, in the order forward_conditioned runs them."""
+        blocks = [b for res1, res2, _ in self.down for b in (res1, res2)] + list(self.mid)
+        return blocks + [b for res1, res2, _ in self.up for b in (res1, res2)]
+
+    def condition(self, timestep, global_cond, local_cond):
+        """What a forward pass computes without the noisy sample, per row: timestep (B,) int,
+        global_cond (B, G), local_cond (B, T, L) -> (film (B, F): every block's FiLM, stacked;
+        f2 (B, d0, T); f1 (B, d0, T))."""
         cond = torch.cat([self.step_emb(timestep), global_cond], dim=-1)
         loc = local_cond.transpose(1, 2)
         f2 = self.local_encoder[0](loc, cond)                       # (B, d0, T)
         f1 = self.local_encoder[1](loc, cond)
+        film = torch.cat([b.film(cond) for b in self._sample_blocks()], dim=1)
+        return film, f2, f1
+
+    def forward_conditioned(self, sample, film, f2, f1):
+        """sample (B, T, input_dim); film, f2, f1 from `condition`, with B rows or 1 (shared by
+        all samples) -> predicted noise (B, T, input_dim)."""
+        x = sample.transpose(1, 2)                                  # (B, C, T)
+        offsets, o = [], 0
+        for b in self._sample_blocks():
+            offsets.append((o, o + 2 * b.cout))
+            o += 2 * b.cout
+        films = iter(film[:, a:b] for a, b in offsets)
         skips = []
         for i, (res1, res2, downsample) in enumerate(self.down):
-            x = res1(x, cond)
+            x = res1.forward_film(x, next(films))
             if i == 0:
                 x = x + f2
-            x = res2(x, cond)
+            x = res2.forward_film(x, next(films))
             skips.append(x)
             x = downsample(x)
         for res in self.mid:
-            x = res(x, cond)
+            x = res.forward_film(x, next(films))
         for i, (res1, res2, upsample) in enumerate(self.up):
             x = torch.cat([x, skips.pop()], dim=1)
-            x = res1(x, cond)
+            x = res1.forward_film(x, next(films))
             if i == len(self.up) - 1:
                 x = x + F.adaptive_avg_pool1d(f1, x.shape[-1])      # f1 at the final up module's length
-            x = res2(x, cond)
+            x = res2.forward_film(x, next(films))
             x = upsample(x)
         return self.final(x).transpose(1, 2)
+
+    def forward(self, sample, timestep, global_cond, local_cond):
+        """sample (B, T, input_dim), timestep (B,) int, global_cond (B, G), local_cond (B, T, L)
+        -> predicted noise (B, T, input_dim)."""
+        return self.forward_conditioned(sample, *self.condition(timestep, global_cond, local_cond))
