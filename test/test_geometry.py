@@ -56,3 +56,15 @@ def test_compose_with_inverse_is_identity(a, b):
 @given(yaw=angle)
 def test_quaternion_yaw_round_trip(yaw):
     assert abs(g.wrap_angle(g.yaw_from_quaternion(*g.quaternion_from_yaw(yaw)) - yaw)) < 1e-9
+
+
+def test_the_recovery_turn_goes_away_from_the_side_that_touched():
+    import math
+
+    from glocdiff_ros.core.controller import recovery_turn_direction
+
+    assert recovery_turn_direction(0.8) == -1.0       # touched on the left: turn right
+    assert recovery_turn_direction(-2.5) == 1.0       # behind on the right: turn left
+    assert recovery_turn_direction(0.0) == 1.0        # head-on: counter-clockwise
+    assert recovery_turn_direction(math.pi) == 1.0
+    assert recovery_turn_direction(math.nan) == 1.0   # a bumper that does not say where

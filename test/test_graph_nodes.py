@@ -119,3 +119,19 @@ def test_goal_in_wall_and_off_map_are_rejected_with_error_codes(ros_graph, world
     time.sleep(0.5)
     assert statuses and statuses[-1].state == statuses[-1].FAILED and not any(
         s.state == s.NAVIGATING for s in statuses)
+
+
+def test_controller_turns_the_recovery_the_way_the_navigator_says(ros_graph):
+    from glocdiff_msgs.msg import NavStatus
+
+    ros_graph.start("controller_node", executable="controller_node")
+    cmds = ros_graph.collect(Twist, "/cmd_vel")
+    pub = ros_graph.node.create_publisher(NavStatus, "/glocdiff/status", 10)
+    while pub.get_subscription_count() == 0:
+        time.sleep(0.05)
+    for direction in (-1.0, 1.0):                     # touched on the left: clockwise; then the other way
+        deadline = time.monotonic() + 10.0
+        while time.monotonic() < deadline and not (cmds and cmds[-1].angular.z * direction > 0.1):
+            pub.publish(NavStatus(state=NavStatus.RECOVERING, recovery_direction=direction))
+            time.sleep(0.05)
+        assert cmds and cmds[-1].angular.z * direction > 0.1 and cmds[-1].linear.x == 0.0

@@ -123,3 +123,16 @@ def test_episode_file_round_trip(tmp_path, generated):
     assert back.episodes == generated.episodes
     doc = json.loads((folder / "episodes.json").read_text())
     assert {"start", "goal", "geodesic", "blocked"} <= set(doc["episodes"][0])
+
+
+def test_a_blocked_move_says_where_it_touched():
+    sim = AgvSim(box_room())
+    sim.reset((5.5, 2.0, 0.0))                    # the east wall (x = 5.9) ahead
+    res = [sim.step(0.5, 0.0) for _ in range(200)]
+    hit = next(r for r in res if r.new_collision)
+    assert abs(hit.bearing) < 0.1
+    sim.reset((5.5, 2.0, math.pi / 2))            # the same wall on its right
+    res = [sim.step(0.3, -1.0) for _ in range(400)]
+    hit = next(r for r in res if r.new_collision)
+    assert -math.pi / 2 - 0.6 < hit.bearing < -0.2
+    assert all(math.isnan(r.bearing) for r in res if not r.collided)

@@ -9,3 +9,7 @@ geometry_msgs/Pose pose
 
 # Total collisions counted in this episode, including this one.
 uint32 count
+
+# Where the blocked move touched, rad in base_link (0 ahead, +left); NaN when the sensor does
+# not say (a bumper without sides).
+float32 bearing

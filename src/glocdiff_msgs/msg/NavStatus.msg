@@ -30,3 +30,7 @@ uint32 recoveries
 
 # Distance driven since the goal was accepted, metres.
 float32 distance_driven
+
+# The turn of a RECOVERING state: +1 counter-clockwise, -1 clockwise (away from the side that
+# touched; head-on or unknown: counter-clockwise). 0 from an older navigator: counter-clockwise.
+float32 recovery_direction

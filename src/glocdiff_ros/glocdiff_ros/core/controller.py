@@ -26,6 +26,15 @@ class ControllerConfig:
     goal_tolerance: float = 0.1      # m; waypoints ending closer than this: stop
 
 
+def recovery_turn_direction(bearing: float) -> float:
+    """The paper's recovery turns 45 degrees after a collision without saying which way: turn
+    away from the side that touched (bearing, rad in the base frame, +left), so that the turn
+    does not sweep the base along the obstacle; head-on or unknown (NaN): counter-clockwise."""
+    if not math.isfinite(bearing) or abs(math.sin(bearing)) <= 0.1:
+        return 1.0
+    return -math.copysign(1.0, math.sin(bearing))
+
+
 class PDController:
     def __init__(self, config: ControllerConfig | None = None):
         self.config = config or ControllerConfig()

@@ -53,6 +53,17 @@ class ObstacleGrid:
         return dataclasses.replace(self.base, grid=grid)
 
 
+def contact_points(bearing: float, robot_radius: float, arc: float = 0.6, n: int = 13) -> np.ndarray:
+    """Where a felt collision is, as obstacle points (n, 2) in the agent frame: an arc just
+    outside the base (robot_radius + 2 cm), +-arc rad around the bearing that touched (0 ahead,
+    +left; NaN, a bumper that does not say where: ahead)."""
+    if not math.isfinite(bearing):
+        bearing = 0.0
+    a = np.linspace(-arc, arc, n) + bearing
+    r = robot_radius + 0.02
+    return np.stack([r * np.cos(a), r * np.sin(a)], axis=1)
+
+
 def scan_points(ranges: np.ndarray, max_range: float) -> np.ndarray:
     """LiDAR ranges (counter-clockwise from +X, evenly over 360 degrees) -> (N, 2) agent-frame points."""
     r = np.asarray(ranges, dtype=float)

@@ -175,6 +175,54 @@ class FloorPlanPlanner:
         return (int(cand[i, 0]), int(cand[i, 1])), float(d[i])
 
 
+class ContactPlanner:
+    """The floor-plan planner, also avoiding where the robot has touched since the last reset.
+
+    A floor plan lacks the furniture; a bump (bumper, or the simulator's contact) says where
+    some is, for certain. Each contact marks an arc of obstacle cells just outside the base
+    around the bearing that touched, and the paths (so the policy's path guidance) go around
+    every marked spot: a doorway that furniture blocks closes after a few bumps, and the
+    guidance takes the next way. If the marks cut the goal off, they are cleared (the plan
+    wins over old bumps)."""
+
+    def __init__(self, floorplan: FloorPlan, config: PlannerConfig | None = None):
+        from glocdiff_ros.core.costmap import ObstacleGrid, ObstacleGridConfig
+
+        self.config = config or PlannerConfig()
+        self.base = FloorPlanPlanner(floorplan, self.config)
+        self.grid = ObstacleGrid(floorplan, ObstacleGridConfig(min_hits=1, max_range=1.0))
+        self.reset()
+
+    def reset(self):
+        self.grid.reset()
+        self.planner, self._version = self.base, self.grid.version
+
+    @property
+    def contacts(self) -> int:
+        return int((self.grid.hits > 0).sum())
+
+    def mark(self, pose, bearing: float):
+        """A contact at pose (map frame), bearing (rad, base frame; NaN: ahead)."""
+        from glocdiff_ros.core.costmap import contact_points
+
+        _finite_point(pose[:2], "contact pose")
+        if not math.isfinite(pose[2]):
+            raise PlanningError(PlanningError.INVALID_INPUT, f"contact yaw must be finite, got {pose[2]}")
+        self.grid.add_points(contact_points(bearing, self.config.robot_radius), pose)
+
+    def plan(self, start_xy, goal_xy) -> PlanResult:
+        if self.grid.version != self._version:
+            self.planner, self._version = FloorPlanPlanner(self.grid.floorplan(), self.config), self.grid.version
+        try:
+            return self.planner.plan(start_xy, goal_xy)
+        except PlanningError as e:
+            if self.planner is self.base or e.code not in (PlanningError.NO_PATH, PlanningError.START_IN_OBSTACLE,
+                                                           PlanningError.GOAL_IN_OBSTACLE):
+                raise
+            self.reset()
+            return self.base.plan(start_xy, goal_xy)
+
+
 def segment_free(a, b, traversable: np.ndarray, floorplan: FloorPlan) -> bool:
     """True when every cell under the segment a-b (sampled at half a cell) is traversable."""
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)

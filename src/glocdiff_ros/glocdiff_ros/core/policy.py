@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from glocdiff_ros.core.costmap import depth_obstacle_points, nearest_obstacle_distance
+from glocdiff_ros.core.costmap import contact_points, depth_obstacle_points, nearest_obstacle_distance
 from glocdiff_ros.core.errors import GlocDiffError
 from glocdiff_ros.core.features import FloorPlanImage, pose_goal_vector
 from glocdiff_ros.core.geometry import agent_to_world, world_to_agent
@@ -146,16 +146,15 @@ class Policy:
         if pose is not None and self._remembers():   # a frame without a pose is not remembered
             self._remember(self.obstacle_points(), pose, "frame")
 
-    def mark_contact(self, pose, backwards: bool = False, arc: float = 0.6):
-        """A collision the robot felt (a bumper; the simulator's contact), at pose (map frame):
-        remembered with the frames' obstacles, as an arc just outside the base in the direction
-        it was driving, so that the next choices steer away from it. What the robot touches is
-        often below the camera's view. Needs obstacle_memory > 0; expires with the frames."""
+    def mark_contact(self, pose, bearing: float = 0.0, arc: float = 0.6):
+        """A collision the robot felt (a bumper; the simulator's contact), at pose (map frame),
+        bearing (rad, base frame: 0 ahead, +left) where it touched: remembered with the frames'
+        obstacles, as an arc just outside the base around that bearing, so that the next
+        choices steer away from it. What the robot touches is often below or beside the
+        camera's view. Needs obstacle_memory > 0; expires with the frames."""
         if not self._remembers():
             return
-        a = np.linspace(-arc, arc, 13) + (math.pi if backwards else 0.0)
-        r = self.config.robot_radius + 0.02
-        self._remember(np.stack([r * np.cos(a), r * np.sin(a)], axis=1), pose, "contact")
+        self._remember(contact_points(bearing, self.config.robot_radius, arc), pose, "contact")
 
     def _remembers(self) -> bool:
         return self.config.obstacle_memory > 0 and self.config.selection == "clearance"

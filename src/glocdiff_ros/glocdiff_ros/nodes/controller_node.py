@@ -36,6 +36,7 @@ class ControllerNode(Node):
         self.history = PoseHistory(horizon=5.0)
         self.plan = None                 # (stamp seconds, (T, 2) waypoints)
         self.state = NavStatus.IDLE if self.require_navigating else NavStatus.NAVIGATING
+        self.recovery_direction = 1.0    # the navigator's: away from the side that touched
         self.last_time = None
         self.cmd_pub = self.create_publisher(TwistStamped if self.use_twist_stamped else Twist, "/cmd_vel", 10)
         self.diag = Diagnostics(self)
@@ -60,6 +61,7 @@ class ControllerNode(Node):
                 if msg.state == NavStatus.NAVIGATING:
                     self.plan = None     # only plans made after a recovery or a new goal
             self.state = msg.state
+            self.recovery_direction = -1.0 if msg.recovery_direction < 0 else 1.0
 
     def _publish(self, v, w):
         twist = Twist()
@@ -77,11 +79,11 @@ class ControllerNode(Node):
         dt = 1.0 / self.rate if self.last_time is None else max(0.0, now - self.last_time)
         self.last_time = now
         with self._lock:
-            plan, state = self.plan, self.state
+            plan, state, turn = self.plan, self.state, self.recovery_direction
             t_odom, pose_now = self.history.latest
             pose_then = self.history.at(plan[0]) if plan else None
         if state == NavStatus.RECOVERING:
-            self._publish(*self.pd._limit(0.0, self.recovery_speed, dt))
+            self._publish(*self.pd._limit(0.0, turn * self.recovery_speed, dt))
             return
         if state != NavStatus.NAVIGATING:
             self._stop(dt, None)

@@ -20,6 +20,7 @@ from rclpy.task import Future
 from glocdiff_msgs.action import NavigateToGoal
 from glocdiff_msgs.msg import CollisionEvent, NavStatus
 from glocdiff_msgs.srv import SetGoal
+from glocdiff_ros.core.controller import recovery_turn_direction
 from glocdiff_ros.core.geometry import wrap_angle
 from glocdiff_ros.nodes.common import Diagnostics, pose_msg_xyyaw, run_node, stamp_to_sec
 
@@ -45,6 +46,7 @@ class NavigatorNode(Node):
         self.pose = None
         self.pose_time = None
         self.collision_count = 0     # events seen since start
+        self.collision_bearing = math.nan   # of the newest event (base frame, rad)
         self.active = False
         self.status_pub = self.create_publisher(NavStatus, "/glocdiff/status", 10)
         self.goal_pub = self.create_publisher(PoseStamped, "/glocdiff/goal", LATCHED)
@@ -72,6 +74,7 @@ class NavigatorNode(Node):
 
     def _on_collision(self, msg):
         self.collision_count += 1
+        self.collision_bearing = float(msg.bearing)
 
     def _on_goal_request(self, goal_request):
         if self.active:
@@ -204,7 +207,9 @@ class NavigatorNode(Node):
                 if recovering_since is None:
                     stats["recoveries"] += 1
                     recovering_since, recovery_yaw = now, self.pose[2]
-                    self._set_state(NavStatus.RECOVERING, "collision: turning 45 degrees")
+                    self.status.recovery_direction = recovery_turn_direction(self.collision_bearing)
+                    side = "left" if self.status.recovery_direction > 0 else "right"
+                    self._set_state(NavStatus.RECOVERING, f"collision: turning 45 degrees {side}")
             if recovering_since is not None:
                 turned = abs(float(wrap_angle(self.pose[2] - recovery_yaw)))
                 if turned >= self.recovery_angle or now - recovering_since > self.recovery_timeout:

@@ -142,7 +142,7 @@ class SimAgvNode(Node):
                 result = self.sim.step(v, w)
                 t = self.t_base + self.sim.time
                 if result.new_collision:
-                    self._publish_collision(t)
+                    self._publish_collision(t, result.bearing)
                 self._publish_due(t)
             if self.rtf > 0:
                 target = wall0 + (t - sim0) / self.rtf
@@ -198,11 +198,12 @@ class SimAgvNode(Node):
         scan.ranges = self.sim.scan().tolist()
         self.scan_pub.publish(scan)
 
-    def _publish_collision(self, t):
+    def _publish_collision(self, t, bearing):
         ev = CollisionEvent()
         ev.header.stamp, ev.header.frame_id = sec_to_stamp(t), "map"
         ev.pose = xyyaw_to_pose(*self.sim.pose)
         ev.count = self.sim.collisions
+        ev.bearing = float(bearing)
         self.collision_pub.publish(ev)
 
     def destroy_node(self):

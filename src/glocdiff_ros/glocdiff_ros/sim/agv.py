@@ -61,6 +61,7 @@ class SimConfig:
 class StepResult:
     collided: bool      # this step's move was blocked
     new_collision: bool # ... and it is the first blocked step of this contact (counted)
+    bearing: float = math.nan   # where the blocked move touched, rad in the base frame (0 ahead, +left)
 
 
 class AgvSim:
@@ -141,7 +142,9 @@ class AgvSim:
         new = _unicycle(x, y, yaw, self.v, self.w, cfg.dt)
         self._set_pose(new)
         collided = self.penetrating()
+        bearing = math.nan
         if collided:
+            bearing = self._contact_bearing(new)
             self._set_pose((x, y, yaw))
             self.v = 0.0
             self.w = 0.0
@@ -153,7 +156,13 @@ class AgvSim:
             self.distance += math.hypot(new[0] - x, new[1] - y)
             self._integrate_odom(self.v, self.w)
         self.time += cfg.dt
-        return StepResult(collided, new_collision)
+        return StepResult(collided, new_collision, bearing)
+
+    def _contact_bearing(self, pose) -> float:
+        """Bearing of the mean contact point (of the collision just detected) from the base."""
+        pts = np.array([self.data.contact[i].pos[:2] for i in range(self.data.ncon)])
+        d = pts.mean(axis=0) - np.asarray(pose[:2])
+        return float(wrap_angle(math.atan2(d[1], d[0]) - pose[2]))
 
     def _integrate_odom(self, v, w):
         cfg = self.config

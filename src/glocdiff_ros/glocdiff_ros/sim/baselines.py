@@ -63,5 +63,5 @@ class ObservedMapAStar:
             path = self.planner.plan(pose[:2], self.goal).path
         return path_guidance(path, pose, self.guidance)
 
-    def on_collision(self, pose, backwards: bool):
+    def on_collision(self, pose, bearing: float):
         pass

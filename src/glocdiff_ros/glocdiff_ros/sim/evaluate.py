@@ -8,11 +8,11 @@ import math
 
 import numpy as np
 
-from glocdiff_ros.core.controller import ControllerConfig, PDController
+from glocdiff_ros.core.controller import ControllerConfig, PDController, recovery_turn_direction
 from glocdiff_ros.core.errors import PlanningError
 from glocdiff_ros.core.geometry import agent_to_world, world_to_agent
 from glocdiff_ros.core.guidance import GuidanceConfig, path_guidance
-from glocdiff_ros.core.planner import FloorPlanPlanner
+from glocdiff_ros.core.planner import ContactPlanner, FloorPlanPlanner
 from glocdiff_ros.sim.agv import AgvSim
 
 
@@ -24,7 +24,9 @@ class EvalConfig:
     frame_period: float = 0.2         # s between policy context frames
     replan_period: float = 0.4        # s between policy predictions
     recovery_turn: float = math.pi / 4
-    max_collisions: int = 60          # episodes past this stop early (they fail at every tau_c anyway)
+    recovery_direction: str = "random"   # "random" | "away": turn away from the side that touched
+    recovery_backup: float = 0.0          # m reversed before the turn (0: the paper's turn only)
+    max_collisions: int | None = None  # stop an episode past this many (None: never; SR@inf counts them all)
 
 
 @dataclasses.dataclass
@@ -63,7 +65,7 @@ class LocAStar:
     def waypoints(self, sim, pose, t):
         return path_guidance(self.planner.plan(pose[:2], self.goal).path, pose, self.guidance)
 
-    def on_collision(self, pose, backwards: bool):
+    def on_collision(self, pose, bearing: float):
         pass
 
 
@@ -74,11 +76,13 @@ class GlocDiffMethod:
     name = "GlocDiff"
 
     def __init__(self, world, policy, cfg: EvalConfig, guidance: GuidanceConfig | None = None, use_path=True,
-                 contacts: bool = False):
+                 contacts: bool = False, contact_map: bool = False):
         self.policy = policy
         self.contacts = contacts   # tell the policy where the robot touched (Policy.mark_contact)
         self.cfg = cfg
-        self.planner = FloorPlanPlanner(world.floorplan)
+        self.floor_planner = FloorPlanPlanner(world.floorplan)
+        # contact_map: the floor-plan planner also avoids where the robot touched (ContactPlanner)
+        self.contact_planner = ContactPlanner(world.floorplan) if contact_map else None
         self.guidance = guidance or GuidanceConfig()
         self.use_path = use_path
         policy.set_floorplan(world.floorplan, key=world.name)
@@ -87,6 +91,8 @@ class GlocDiffMethod:
     def reset(self, sim, goal):
         self.goal = goal
         self.policy.reset()
+        if self.contact_planner:
+            self.contact_planner.reset()
         self.plan_pose, self.plan = None, None
         self.last_frame = self.last_plan = -1e9
 
@@ -98,7 +104,8 @@ class GlocDiffMethod:
             self.policy.push_frame(rgb, pose=pose)
             self.last_frame = t
         if self.plan is None or t - self.last_plan >= self.cfg.replan_period - 1e-9:
-            path = self.planner.plan(pose[:2], self.goal).path
+            planner = self.contact_planner or self.floor_planner
+            path = planner.plan(pose[:2], self.goal).path
             guidance = path_guidance(path, pose, self.guidance)
             if not self.use_path:
                 guidance = np.zeros_like(guidance)
@@ -107,11 +114,14 @@ class GlocDiffMethod:
             self.plan, self.plan_pose, self.last_plan = out.chosen, sim.pose, t
         return world_to_agent(agent_to_world(self.plan, self.plan_pose), sim.pose)
 
-    def on_collision(self, pose, backwards: bool):
-        """After the recovery turn; pose: the method's pose when it touched."""
+    def on_collision(self, pose, bearing: float):
+        """After the recovery turn; pose: the method's pose when it touched, bearing: where
+        (base frame, rad)."""
         self.plan = None  # re-predict
         if self.contacts:
-            self.policy.mark_contact(pose, backwards)
+            self.policy.mark_contact(pose, bearing)
+        if self.contact_planner:
+            self.contact_planner.mark(pose, bearing)
 
     def reseed(self, seed: int):
         """The sampler's seed for the next episode: results then depend on the episode, not
@@ -138,7 +148,7 @@ def run_episode(world, episode, method, sim: AgvSim, cfg: EvalConfig | None = No
     t = 0.0
     success = False
     estimate = pose_source.update(sim) if not isinstance(pose_source, GroundTruthPose) else None
-    while t < cfg.max_time and sim.collisions <= cfg.max_collisions:
+    while t < cfg.max_time and (cfg.max_collisions is None or sim.collisions <= cfg.max_collisions):
         pose = sim.pose
         if math.dist(pose[:2], goal) <= cfg.goal_tolerance:
             success = True
@@ -150,28 +160,37 @@ def run_episode(world, episode, method, sim: AgvSim, cfg: EvalConfig | None = No
         except PlanningError:
             break
         v, w = pd.command(wp, cfg.control_period)
-        collided = False
+        collided, bearing = False, math.nan
         for _ in range(steps):
-            if sim.step(v, w).new_collision:
-                collided = True
+            res = sim.step(v, w)
+            if res.new_collision:
+                collided, bearing = True, res.bearing
                 break
         t += cfg.control_period
         if estimate is not None:
             estimate = pose_source.update(sim)
         if collided:  # the paper's recovery: turn 45 degrees, then re-predict
             direction = 1.0 if rng.random() < 0.5 else -1.0
-            turn_time = cfg.recovery_turn / 1.0
-            t += turn_time
-            # in control periods, so that a pose source sees every scan of the turn
-            n_full = int(turn_time / cfg.control_period)
-            for k in range(n_full + 1):
-                dur = cfg.control_period if k < n_full else turn_time - n_full * cfg.control_period
-                if dur > 1e-9:
-                    sim.run(0.0, direction * 1.0, dur)
-                    if estimate is not None:
-                        estimate = pose_source.update(sim)
+            if cfg.recovery_direction == "away":   # as navigator_node does
+                direction = recovery_turn_direction(bearing)
+
+            def drive(v_cmd, w_cmd, duration):
+                """In control periods, so that a pose source sees every scan of the motion."""
+                nonlocal estimate
+                n_full = int(duration / cfg.control_period + 1e-9)
+                for k in range(n_full + 1):
+                    dur = cfg.control_period if k < n_full else duration - n_full * cfg.control_period
+                    if dur > 1e-9:
+                        sim.run(v_cmd, w_cmd, dur)
+                        if estimate is not None:
+                            estimate = pose_source.update(sim)
+                return duration
+
+            if cfg.recovery_backup > 0 and abs(bearing) < math.pi / 2:   # touched in front: back off first
+                t += drive(-0.2, 0.0, cfg.recovery_backup / 0.2)
+            t += drive(0.0, direction * 1.0, cfg.recovery_turn / 1.0)
             pd.reset()
-            method.on_collision(pose, v < 0)
+            method.on_collision(pose, bearing)
         trace.append(sim.pose[:2])
     if not success and math.dist(sim.pose[:2], goal) <= cfg.goal_tolerance:
         success = True

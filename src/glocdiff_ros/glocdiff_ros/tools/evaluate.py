@@ -38,6 +38,7 @@ class MethodSpec:
     obstacle_memory: int = 0        # PolicyConfig.obstacle_memory (frames)
     diffusion_steps: int = 0        # PolicyConfig.diffusion_steps (0: the model's 10 DDPM steps)
     contacts: bool = False          # collisions remembered as obstacles (Policy.mark_contact)
+    contact_map: bool = False       # collisions marked on the floor plan the guidance is planned on (ContactPlanner)
 
 
 METHODS = {
@@ -51,6 +52,7 @@ METHODS = {
     "glocdiff_memory": MethodSpec("glocdiff", "GlocDiff, clearance over 5 frames (GT)", obstacle_memory=5),
     "glocdiff_contact": MethodSpec("glocdiff", "GlocDiff, clearance over 5 frames + contacts (GT)", obstacle_memory=5,
                                    contacts=True),
+    "glocdiff_contactmap": MethodSpec("glocdiff", "GlocDiff, contacts on the floor plan (GT)", contact_map=True),
     "glocdiff_ddim5": MethodSpec("glocdiff", "GlocDiff, 5 DDIM steps (GT)", diffusion_steps=5),
     "glocdiff_first": MethodSpec("glocdiff", "GlocDiff, first sample (GT)", selection="first"),
     "glocdiff_nodepth": MethodSpec("glocdiff", "w/o depth: RGB encoder (GT)", model="glocdiff_rgb.safetensors",
@@ -106,7 +108,8 @@ def _make_method(name, world, cfg, models, ablations):
                                    max_range=c.obstacle_max_range)
         return ObservedMapAStar(world, "depth" if spec.kind == "map_astar" else "lidar", cfg,
                                 depth_net=policy.depth, camera=camera)
-    return GlocDiffMethod(world, policy, cfg, use_path=spec.use_path, contacts=spec.contacts)
+    return GlocDiffMethod(world, policy, cfg, use_path=spec.use_path, contacts=spec.contacts,
+                          contact_map=spec.contact_map)
 
 
 _POLICIES: dict = {}
@@ -152,6 +155,7 @@ def run_scene(seed, method, episodes, models, out_file=None, map_yaml=None, abla
                      "path_length": round(r.path_length, 4), "collisions": r.collisions, "time": round(r.time, 2),
                      "geodesic": r.geodesic, "final_distance": round(r.final_distance, 3), "blocked": r.blocked,
                      "latency_ms": round(r.latency_ms, 2), "wall_s": round(time.perf_counter() - t0, 2),
+                     "recovery": cfg.recovery_direction,
                      "trace": np.round(r.trace[::5], 3).tolist()})
     sim.close()
     return rows
@@ -256,6 +260,9 @@ def main(argv=None) -> int:
     ap.add_argument("--ablations", default="runs/ablations", help="weights of the ablations")
     ap.add_argument("--workers", type=int, default=os.cpu_count() or 2)
     ap.add_argument("--plots", type=int, default=3, help="trajectory PNGs for this many episodes")
+    ap.add_argument("--recovery", default="random", choices=["random", "away"],
+                    help="direction of the 45 degree turn after a collision: random (the paper does not say), "
+                         "or away from the side that touched")
     ap.add_argument("--out", default="results/eval")
     args = ap.parse_args(argv)
     if args.quick:
@@ -278,14 +285,23 @@ def main(argv=None) -> int:
     t0 = time.time()
     for m in methods:
         path = out / f"{m}.jsonl"
-        done = {(r["scene"], r["episode"]) for r in load_rows(path)}
+        old = load_rows(path)
+        other = {r.get("recovery", "random") for r in old} - {args.recovery}
+        if other:
+            raise SystemExit(f"eval: {path} holds episodes run with --recovery {other.pop()}; "
+                             f"use another --out for --recovery {args.recovery}")
+        done = {(r["scene"], r["episode"]) for r in old}
         todo = {s: [i for i in range(args.episodes) if (s, i) not in done] for s in seeds}
         todo = {s: left for s, left in todo.items() if left}
         if not todo:
             continue
         with mp.get_context("spawn").Pool(min(args.workers, len(todo))) as pool, open(path, "a") as f, \
                 tqdm(total=len(todo), desc=m, unit="scene") as bar:
-            jobs = [(s, m, args.episodes, args.models, None, args.map, args.ablations, left) for s, left in todo.items()]
+            from glocdiff_ros.sim.evaluate import EvalConfig
+
+            cfg = EvalConfig(recovery_direction=args.recovery)
+            jobs = [(s, m, args.episodes, args.models, None, args.map, args.ablations, left, cfg)
+                    for s, left in todo.items()]
             for rows in pool.imap_unordered(_run_scene_args, jobs):
                 for r in rows:
                     f.write(json.dumps(r) + "\n")
