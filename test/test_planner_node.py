@@ -114,3 +114,58 @@ def test_missing_or_bad_map_exits_with_a_clear_error(ros_graph, tmp_path):
     code, out = ros_graph.run_to_exit("planner_node", executable="planner_node",
                                       parameters={"yaml_filename": str(tmp_path / "absent.yaml")})
     assert code == 2 and "map YAML not found" in out and "Traceback" not in out
+
+
+def test_collisions_are_marked_and_the_plan_goes_around_them(ros_graph, tmp_path):
+    import time
+
+    import numpy as np
+
+    from glocdiff_msgs.msg import CollisionEvent
+    from glocdiff_ros.core.floorplan import FloorPlan
+
+    occ = np.zeros((30, 40), dtype=bool)              # a wall at x = 2 m with a near and a far door
+    occ[0, :] = occ[-1, :] = occ[:, 0] = occ[:, -1] = True
+    occ[:, 20] = True
+    occ[4:9, 20] = False
+    occ[20:26, 20] = False
+    yaml_path = save_floorplan(FloorPlan(np.where(occ, 100, 0).astype(np.int8), 0.1, (0.0, 0.0, 0.0)),
+                               tmp_path / "doors.yaml")
+    ros_graph.start("planner_node", executable="planner_node",
+                    parameters={"yaml_filename": str(yaml_path), "robot_radius": 0.15, "wall_cost": 0.0,
+                                "publish_rate": 20.0})
+    pose_pub = ros_graph.node.create_publisher(PoseWithCovarianceStamped, "/localization/pose", 10)
+    bump_pub = ros_graph.node.create_publisher(CollisionEvent, "/sim/collision", 10)
+    plans = []
+    ros_graph.node.create_subscription(Path, "/plan", plans.append, 10)
+
+    def pose(x, y):
+        msg = PoseWithCovarianceStamped()
+        msg.header.frame_id = "map"
+        msg.header.stamp = ros_graph.node.get_clock().now().to_msg()
+        msg.pose.pose = xyyaw_to_pose(x, y, 0.0)
+        pose_pub.publish(msg)
+
+    def widest_y(after):
+        deadline = time.monotonic() + 10
+        while time.monotonic() < deadline:
+            pose(1.0, 0.6)
+            time.sleep(0.1)
+            if len(plans) > after:
+                return max(p.pose.position.y for p in plans[-1].poses)
+        raise AssertionError("no /plan")
+
+    assert _call(ros_graph, _goal(3.0, 0.6)).accepted
+    assert widest_y(0) < 1.0                          # through the near door
+    while bump_pub.get_subscription_count() == 0:
+        time.sleep(0.05)
+    for y in (0.45, 0.65, 0.85):                      # bumps in the near door
+        pose(1.8, y)
+        time.sleep(0.2)
+        bump_pub.publish(CollisionEvent(count=1, bearing=0.0))
+        time.sleep(0.2)
+    n = len(plans)
+    assert widest_y(n) > 2.0                          # around them, through the far door
+    assert _call(ros_graph, _goal(3.0, 0.6)).accepted # a new goal: the bumps are forgotten
+    time.sleep(0.3)
+    assert widest_y(len(plans)) < 1.0

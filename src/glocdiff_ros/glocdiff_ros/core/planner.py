@@ -210,6 +210,10 @@ class ContactPlanner:
             raise PlanningError(PlanningError.INVALID_INPUT, f"contact yaw must be finite, got {pose[2]}")
         self.grid.add_points(contact_points(bearing, self.config.robot_radius), pose)
 
+    def goal_cell(self, goal_xy):
+        """As FloorPlanPlanner.goal_cell, on the floor plan (a goal is never refused for a bump)."""
+        return self.base.goal_cell(goal_xy)
+
     def plan(self, start_xy, goal_xy) -> PlanResult:
         if self.grid.version != self._version:
             self.planner, self._version = FloorPlanPlanner(self.grid.floorplan(), self.config), self.grid.version

@@ -3,7 +3,10 @@
 Loads the map YAML (`yaml_filename`, as Nav2's map_server), latches /floorplan, takes the
 goal from /planner/set_goal (the navigator) or /goal_pose (RViz), the pose from
 /localization/pose, and publishes /plan at `publish_rate` and /glocdiff/path_guidance for
-every pose (`guidance_on_pose`, stamped with the pose's stamp) or at `publish_rate`.
+every pose (`guidance_on_pose`, stamped with the pose's stamp) or at `publish_rate`. With
+`contact_marks`, every collision (/sim/collision, or a bumper driver's) is marked on the plan
+at the current pose (core.planner.ContactPlanner; cleared for each new goal), so that the
+guidance goes around what the robot bumped into.
 """
 from __future__ import annotations
 
@@ -15,13 +18,13 @@ from nav_msgs.msg import OccupancyGrid, Path
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-from glocdiff_msgs.msg import PathGuidance
+from glocdiff_msgs.msg import CollisionEvent, PathGuidance
 from glocdiff_msgs.srv import SetGoal
 from glocdiff_ros.core.errors import FloorPlanError, PlanningError
 from glocdiff_ros.core.floorplan import load_floorplan
 from glocdiff_ros.core.geometry import world_to_agent
 from glocdiff_ros.core.guidance import GuidanceConfig, path_guidance
-from glocdiff_ros.core.planner import FloorPlanPlanner, PlannerConfig
+from glocdiff_ros.core.planner import ContactPlanner, FloorPlanPlanner, PlannerConfig
 from glocdiff_ros.nodes.common import (Diagnostics, declare_config, finite_pose, floorplan_to_msg,
                                        points_to_msg, pose_msg_xyyaw, run_node, stamp_to_sec,
                                        xyyaw_to_pose)
@@ -51,7 +54,10 @@ class PlannerNode(Node):
         if not yaml_filename:
             raise FloorPlanError("planner_node: parameter 'yaml_filename' (the map YAML) is not set")
         self.floorplan = load_floorplan(yaml_filename)
-        self.planner = FloorPlanPlanner(self.floorplan, self.planner_config)
+        self.contact_marks = bool(self.declare_parameter("contact_marks", True).value)
+        collision_topic = str(self.declare_parameter("collision_topic", "/sim/collision").value)
+        self.planner = (ContactPlanner(self.floorplan, self.planner_config) if self.contact_marks
+                        else FloorPlanPlanner(self.floorplan, self.planner_config))
         self.get_logger().info(
             f"loaded {yaml_filename}: {self.floorplan.width}x{self.floorplan.height} cells at "
             f"{self.floorplan.resolution} m")
@@ -67,6 +73,8 @@ class PlannerNode(Node):
         self.guidance_pub = self.create_publisher(PathGuidance, "/glocdiff/path_guidance", 10)
         self.create_subscription(PoseWithCovarianceStamped, "/localization/pose", self._on_pose, 10)
         self.create_subscription(PoseStamped, "/goal_pose", self._on_goal_pose, 10)
+        if self.contact_marks:
+            self.create_subscription(CollisionEvent, collision_topic, self._on_collision, 10)
         self.create_service(SetGoal, "/planner/set_goal", self._on_set_goal)
         self.create_timer(1.0 / rate, self._tick)
         self.diag.set(Diagnostics.OK, "no goal")
@@ -81,6 +89,15 @@ class PlannerNode(Node):
             self.pose, self.pose_stamp = pose, msg.header.stamp
         if self.guidance_on_pose:
             self._publish(guidance_only=True)
+
+    def _on_collision(self, msg: CollisionEvent):
+        with self._lock:
+            pose = self.pose
+            if pose is None or self.goal is None:
+                return
+            self.planner.mark(pose, float(msg.bearing))
+            marked = self.planner.contacts
+        self.get_logger().info(f"collision at ({pose[0]:.2f}, {pose[1]:.2f}): {marked} cells marked on the plan")
 
     def _set_goal(self, goal_msg: PoseStamped):
         """Validate and store a goal -> (error_code, message, goal_used, path_length)."""
@@ -100,6 +117,8 @@ class PlannerNode(Node):
             return _CODES.get(e.code, SetGoal.Response.NO_PATH), e.message, None, 0.0
         with self._lock:
             self.goal = np.asarray(goal_used, dtype=float)
+            if self.contact_marks:
+                self.planner.reset()          # bumps belong to the drive they happened on
         note = f"goal moved {snap:.2f} m to free space" if snap > 0 else ""
         return SetGoal.Response.NONE, note, goal_used, length
 
@@ -144,7 +163,8 @@ class PlannerNode(Node):
             self.get_logger().warn(f"pose is {age:.1f} s old; not planning", throttle_duration_sec=2.0)
             return
         try:
-            result = self.planner.plan(pose[:2], goal)
+            with self._lock:                  # marks change the planner (collision callback)
+                result = self.planner.plan(pose[:2], goal)
         except PlanningError as e:
             self.diag.set(Diagnostics.ERROR, e.message)
             self.get_logger().error(f"planning failed: {e.message}", throttle_duration_sec=2.0)

@@ -24,7 +24,7 @@ class EvalConfig:
     frame_period: float = 0.2         # s between policy context frames
     replan_period: float = 0.4        # s between policy predictions
     recovery_turn: float = math.pi / 4
-    recovery_direction: str = "random"   # "random" | "away": turn away from the side that touched
+    recovery_direction: str = "away"     # "away" from the side that touched (as navigator_node) | "random"
     recovery_backup: float = 0.0          # m reversed before the turn (0: the paper's turn only)
     max_collisions: int | None = None  # stop an episode past this many (None: never; SR@inf counts them all)
 
@@ -76,8 +76,9 @@ class GlocDiffMethod:
     name = "GlocDiff"
 
     def __init__(self, world, policy, cfg: EvalConfig, guidance: GuidanceConfig | None = None, use_path=True,
-                 contacts: bool = False, contact_map: bool = False):
+                 contacts: bool = False, contact_map: bool = False, oracle_depth: bool = False):
         self.policy = policy
+        self.oracle_depth = oracle_depth   # a diagnostic: choose by the simulator's true depth (RGB-D style)
         self.contacts = contacts   # tell the policy where the robot touched (Policy.mark_contact)
         self.cfg = cfg
         self.floor_planner = FloorPlanPlanner(world.floorplan)
@@ -100,8 +101,8 @@ class GlocDiffMethod:
         """pose: the pose source's estimate (what the policy is given); the plan is carried
         forward by the true motion since it was made (the controller's wheel odometry)."""
         if t - self.last_frame >= self.cfg.frame_period - 1e-9:
-            rgb, _ = sim.render()
-            self.policy.push_frame(rgb, pose=pose)
+            rgb, depth = sim.render()
+            self.policy.push_frame(rgb, depth if self.oracle_depth else None, pose=pose)
             self.last_frame = t
         if self.plan is None or t - self.last_plan >= self.cfg.replan_period - 1e-9:
             planner = self.contact_planner or self.floor_planner

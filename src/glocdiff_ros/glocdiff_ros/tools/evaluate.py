@@ -39,6 +39,7 @@ class MethodSpec:
     diffusion_steps: int = 0        # PolicyConfig.diffusion_steps (0: the model's 10 DDPM steps)
     contacts: bool = False          # collisions remembered as obstacles (Policy.mark_contact)
     contact_map: bool = False       # collisions marked on the floor plan the guidance is planned on (ContactPlanner)
+    oracle_depth: bool = False      # diagnostic: the choice by clearance uses the simulator's true depth
 
 
 METHODS = {
@@ -53,6 +54,7 @@ METHODS = {
     "glocdiff_contact": MethodSpec("glocdiff", "GlocDiff, clearance over 5 frames + contacts (GT)", obstacle_memory=5,
                                    contacts=True),
     "glocdiff_contactmap": MethodSpec("glocdiff", "GlocDiff, contacts on the floor plan (GT)", contact_map=True),
+    "glocdiff_oracle_depth": MethodSpec("glocdiff", "diagnostic: choice by true depth (GT)", oracle_depth=True),
     "glocdiff_ddim5": MethodSpec("glocdiff", "GlocDiff, 5 DDIM steps (GT)", diffusion_steps=5),
     "glocdiff_first": MethodSpec("glocdiff", "GlocDiff, first sample (GT)", selection="first"),
     "glocdiff_nodepth": MethodSpec("glocdiff", "w/o depth: RGB encoder (GT)", model="glocdiff_rgb.safetensors",
@@ -109,7 +111,7 @@ def _make_method(name, world, cfg, models, ablations):
         return ObservedMapAStar(world, "depth" if spec.kind == "map_astar" else "lidar", cfg,
                                 depth_net=policy.depth, camera=camera)
     return GlocDiffMethod(world, policy, cfg, use_path=spec.use_path, contacts=spec.contacts,
-                          contact_map=spec.contact_map)
+                          contact_map=spec.contact_map, oracle_depth=spec.oracle_depth)
 
 
 _POLICIES: dict = {}
@@ -260,9 +262,9 @@ def main(argv=None) -> int:
     ap.add_argument("--ablations", default="runs/ablations", help="weights of the ablations")
     ap.add_argument("--workers", type=int, default=os.cpu_count() or 2)
     ap.add_argument("--plots", type=int, default=3, help="trajectory PNGs for this many episodes")
-    ap.add_argument("--recovery", default="random", choices=["random", "away"],
-                    help="direction of the 45 degree turn after a collision: random (the paper does not say), "
-                         "or away from the side that touched")
+    ap.add_argument("--recovery", default="away", choices=["away", "random"],
+                    help="direction of the 45 degree turn after a collision (the paper does not say): away from "
+                         "the side that touched, as navigator_node turns (default), or random (sessions 1-3)")
     ap.add_argument("--out", default="results/eval")
     args = ap.parse_args(argv)
     if args.quick:
@@ -286,7 +288,7 @@ def main(argv=None) -> int:
     for m in methods:
         path = out / f"{m}.jsonl"
         old = load_rows(path)
-        other = {r.get("recovery", "random") for r in old} - {args.recovery}
+        other = {r.get("recovery", "random") for r in old} - {args.recovery}   # rows before --recovery: random
         if other:
             raise SystemExit(f"eval: {path} holds episodes run with --recovery {other.pop()}; "
                              f"use another --out for --recovery {args.recovery}")

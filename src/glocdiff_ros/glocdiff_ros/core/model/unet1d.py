@@ -62,7 +62,7 @@ class ConditionalResidualBlock1D(nn.Module):
         """film (B or 1, 2 cout) from `film`: broadcast over samples that share a condition."""
         out = self.blocks[0](x)
         scale, bias = film.unsqueeze(-1).chunk(2, dim=1)
-        out = self.blocks[1](scale * out + bias)
+        out = self.blocks[1](torch.addcmul(bias, scale, out))
         return out + self.residual(x)
 
     def forward(self, x, cond):
