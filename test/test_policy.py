@@ -169,7 +169,7 @@ def test_a_contact_is_remembered_ahead_of_the_base_and_expires_with_the_frames()
     left = np.stack([np.zeros(32), np.arange(1, 33) * 0.045], axis=1)
     p.mark_contact(pose, bearing=math.pi / 2)            # touched on its left side
     c = p.clearance(np.stack([ahead, left]), pose)
-    assert c[1] < cfg.robot_radius < c[0]                # turning left runs into it, going ahead does not
+    assert c[1] < 0.05 and c[0] > 0.15                   # turning left runs into it, going ahead passes its edge
     off = Policy.load(dataclasses.replace(cfg, obstacle_memory=0))
     off.mark_contact(pose)                               # no memory: nothing to remember it in
     assert len(off.memory) == 0

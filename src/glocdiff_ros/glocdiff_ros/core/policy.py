@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import collections
 import dataclasses
+import gc
 import json
 import math
 import time
@@ -173,11 +174,22 @@ class Policy:
             self._last_input = None
 
     # -- the policy step -------------------------------------------------------------------
-    @torch.no_grad()
     def step(self, pose, goal, guidance: np.ndarray, seed: int | None = None) -> PolicyOutput:
         """pose (x, y, yaw) map frame, goal (x, y) map frame, guidance (m, 2) agent frame.
         seed: reseed the sampler first, so that this step's samples depend on its inputs only
-        (policy_node passes one derived from the image stamp: a replayed bag reproduces them)."""
+        (policy_node passes one derived from the image stamp: a replayed bag reproduces them).
+        Python's garbage collector waits until the step is done (a collection would add its
+        time to this step; the step makes no reference cycles worth collecting early)."""
+        enabled = gc.isenabled()
+        gc.disable()
+        try:
+            return self._step(pose, goal, guidance, seed)
+        finally:
+            if enabled:
+                gc.enable()
+
+    @torch.no_grad()
+    def _step(self, pose, goal, guidance: np.ndarray, seed: int | None = None) -> PolicyOutput:
         t0 = time.perf_counter()
         if self._fp_key is None:
             raise GlocDiffError("policy: set_floorplan() first")
