@@ -133,7 +133,7 @@ def test_collisions_are_marked_and_the_plan_goes_around_them(ros_graph, tmp_path
                                tmp_path / "doors.yaml")
     ros_graph.start("planner_node", executable="planner_node",
                     parameters={"yaml_filename": str(yaml_path), "robot_radius": 0.15, "wall_cost": 0.0,
-                                "publish_rate": 20.0})
+                                "publish_rate": 20.0, "contact_marks": True})
     pose_pub = ros_graph.node.create_publisher(PoseWithCovarianceStamped, "/localization/pose", 10)
     bump_pub = ros_graph.node.create_publisher(CollisionEvent, "/sim/collision", 10)
     plans = []

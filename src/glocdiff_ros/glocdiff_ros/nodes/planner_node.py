@@ -54,7 +54,7 @@ class PlannerNode(Node):
         if not yaml_filename:
             raise FloorPlanError("planner_node: parameter 'yaml_filename' (the map YAML) is not set")
         self.floorplan = load_floorplan(yaml_filename)
-        self.contact_marks = bool(self.declare_parameter("contact_marks", True).value)
+        self.contact_marks = bool(self.declare_parameter("contact_marks", False).value)
         collision_topic = str(self.declare_parameter("collision_topic", "/sim/collision").value)
         self.planner = (ContactPlanner(self.floorplan, self.planner_config) if self.contact_marks
                         else FloorPlanPlanner(self.floorplan, self.planner_config))
