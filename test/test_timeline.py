@@ -47,3 +47,29 @@ def test_status_timeline_gives_the_epoch_and_goal_in_force_at_a_stamp():
     s.add(0.5, True, (1.0, 1.0))           # time went backwards (a sim reset): a new generation
     assert s.epoch_at(5.0) != before and s.goal_at(0.6) == (1.0, 1.0) and s.latest_stamp == 0.5
     assert StatusTimeline(always_navigating=True).epoch_at(0.0) == 0
+
+
+def test_policy_inputs_are_chosen_by_stamp_and_re_expressed():
+    import math
+
+    import numpy as np
+
+    from glocdiff_ros.core.timeline import PoseHistory, policy_inputs_at
+
+    poses = PoseHistory(horizon=10.0)
+    for k in range(11):                                   # driving +x at 1 m/s, poses at 10 Hz
+        poses.add(k * 0.1, (k * 0.1, 0.0, 0.0))
+    ahead = np.array([[1.0, 0.0], [2.0, 0.0]])
+    guidances = [(0.0, ahead), (0.5, ahead)]
+    pose, g, why, used = policy_inputs_at(0.5, poses, guidances, 0.5, 1.0)
+    assert why == "" and used == (0.5, 0.5) and np.allclose(pose, (0.5, 0.0, 0.0)) and np.allclose(g, ahead)
+    pose, g, why, used = policy_inputs_at(0.3, poses, guidances, 0.5, 1.0)   # guidance made at 0.0, 0.3 m back
+    assert why == "" and used == (0.3, 0.0) and np.allclose(g, ahead - [0.3, 0.0])
+    _, g, why, used = policy_inputs_at(0.3, poses, guidances, 0.5, 0.2)      # ... but too old
+    assert g is None and "older than the image" in why and used == (0.3, 0.0)
+    _, _, why, used = policy_inputs_at(-0.5, poses, guidances, 2.0, 1.0)     # before any guidance
+    assert "no path guidance at or before" in why and used is None
+    _, _, why, _ = policy_inputs_at(3.0, poses, guidances, 0.5, 5.0)         # poses end at 1.0 s
+    assert "no /localization/pose near" in why
+    pose, _, why, used = policy_inputs_at(1.3, poses, guidances, 0.5, 5.0)   # the newest pose, 0.3 s off
+    assert why == "" and used[0] == 1.0 and math.isclose(pose[0], 1.0)

@@ -6,7 +6,9 @@ import bisect
 import collections
 import math
 
-from glocdiff_ros.core.geometry import wrap_angle
+import numpy as np
+
+from glocdiff_ros.core.geometry import agent_to_world, world_to_agent, wrap_angle
 
 
 class PoseHistory:
@@ -80,3 +82,32 @@ class StatusTimeline:
     def goal_at(self, t: float):
         i = bisect.bisect_right(self.times, t) - 1
         return self.goals[i] if i >= 0 and self.navigating[i] else None
+
+
+def policy_inputs_at(t: float, poses: PoseHistory, guidances, pose_timeout: float, guidance_timeout: float):
+    """The pose and path guidance a policy step for an image stamped t uses, by stamp: the pose
+    at t (else the newest, if within pose_timeout of t), the newest guidance made at or before
+    t (within guidance_timeout), re-expressed from the pose it was made at into that pose's
+    frame. guidances: (stamp, (m, 2) agent-frame points) in stamp order.
+    -> (pose array or None, guidance or None, reason to hold ("" if none), (pose stamp,
+    guidance stamp) used, or None before a guidance was found)."""
+    pose, pose_t = poses.at(t), t
+    if pose is None:
+        latest_t, latest = poses.latest
+        if latest_t is None or abs(latest_t - t) > pose_timeout:
+            return None, None, "no /localization/pose near the image's stamp", None
+        pose, pose_t = latest, latest_t
+    older = [g for g in guidances if g[0] <= t + 1e-9]
+    if not older:
+        have = f"{guidances[0][0]:.2f}..{guidances[-1][0]:.2f} s" if guidances else "none"
+        return None, None, f"no path guidance at or before the image's stamp {t:.2f} s (have {have})", None
+    tg, points = older[-1]
+    used = (pose_t, tg)
+    if t - tg > guidance_timeout:
+        return None, None, f"path guidance {t - tg:.2f} s older than the image", used
+    if abs(tg - t) > 1e-9:
+        made_at = poses.at(tg)
+        if made_at is None:
+            return None, None, "no pose at the guidance's stamp", used
+        points = world_to_agent(agent_to_world(points, made_at), pose)
+    return np.asarray(pose, dtype=float), points, "", used

@@ -29,9 +29,8 @@ from sensor_msgs.msg import Image
 
 from glocdiff_msgs.msg import NavStatus, PathGuidance, WaypointPlan
 from glocdiff_ros.core.errors import GlocDiffError
-from glocdiff_ros.core.geometry import agent_to_world, world_to_agent
 from glocdiff_ros.core.policy import Policy, PolicyConfig
-from glocdiff_ros.core.timeline import PoseHistory, StatusTimeline
+from glocdiff_ros.core.timeline import PoseHistory, StatusTimeline, policy_inputs_at
 from glocdiff_ros.nodes.common import (Diagnostics, declare_config, msg_to_floorplan, msg_to_image, msg_to_points,
                                        points_to_msg, pose_msg_xyyaw, run_node, sec_to_stamp, stamp_to_sec)
 
@@ -152,28 +151,12 @@ class PolicyNode(Node):
             return self.images.popleft()
 
     def _inputs_at(self, t):
-        """(pose, guidance re-expressed in that pose's frame, reason to hold) at time t; the
-        stamps used go to self.used (pose_stamp, guidance_stamp)."""
-        pose, pose_t = self.poses.at(t), t
-        if pose is None:
-            latest_t, latest = self.poses.latest
-            if latest_t is None or abs(latest_t - t) > self.pose_timeout:
-                return None, None, "no /localization/pose near the image's stamp"
-            pose, pose_t = latest, latest_t
-        older = [g for g in self.guidances if g[0] <= t + 1e-9]
-        if not older:
-            have = f"{self.guidances[0][0]:.2f}..{self.guidances[-1][0]:.2f} s" if self.guidances else "none"
-            return None, None, f"no path guidance at or before the image's stamp {t:.2f} s (have {have})"
-        tg, points = older[-1]
-        self.used = (pose_t, tg)
-        if t - tg > self.guidance_timeout:
-            return None, None, f"path guidance {t - tg:.2f} s older than the image"
-        if abs(tg - t) > 1e-9:
-            made_at = self.poses.at(tg)
-            if made_at is None:
-                return None, None, "no pose at the guidance's stamp"
-            points = world_to_agent(agent_to_world(points, made_at), pose)
-        return np.asarray(pose, dtype=float), points, ""
+        """core.timeline.policy_inputs_at on this node's histories; the stamps used go to self.used."""
+        pose, guidance, why, used = policy_inputs_at(t, self.poses, self.guidances, self.pose_timeout,
+                                                     self.guidance_timeout)
+        if used is not None:
+            self.used = used
+        return pose, guidance, why
 
     def _work(self):
         fp_key = None
