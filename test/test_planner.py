@@ -131,7 +131,7 @@ def test_goal_fields_are_cached_per_goal():
 
 
 def test_contacts_close_a_door_and_the_path_takes_the_other_one():
-    from glocdiff_ros.core.planner import ContactPlanner
+    from glocdiff_ros.core.planner import MarkedPlanner
 
     occ = np.zeros((30, 40), dtype=bool)              # 4 m x 3 m, a wall at x = 2 m with two doors
     occ[0, :] = occ[-1, :] = occ[:, 0] = occ[:, -1] = True
@@ -140,12 +140,12 @@ def test_contacts_close_a_door_and_the_path_takes_the_other_one():
     occ[20:26, 20] = False                            # the far door, y 2.0-2.6 m
     plan = FloorPlan(np.where(occ, 100, 0).astype(np.int8), 0.1, (0.0, 0.0, 0.0))
     cfg = PlannerConfig(robot_radius=0.15, wall_cost=0.0)
-    planner = ContactPlanner(plan, cfg)
+    planner = MarkedPlanner(plan, cfg)
     start, goal = (1.0, 0.6), (3.0, 0.6)
     first = planner.plan(start, goal)
     assert first.path[:, 1].max() < 1.0               # through the near door
     for y in (0.45, 0.65, 0.85):                      # bumped into what blocks it (not on the plan)
-        planner.mark((1.8, y, 0.0), 0.0)
+        planner.mark_contact((1.8, y, 0.0), 0.0)
     assert planner.contacts > 0
     around = planner.plan(start, goal)
     assert around.path[:, 1].max() > 2.0              # the far door
@@ -153,15 +153,15 @@ def test_contacts_close_a_door_and_the_path_takes_the_other_one():
     planner.reset()
     assert planner.plan(start, goal).length == pytest.approx(first.length)
     with pytest.raises(PlanningError, match="finite"):
-        planner.mark((1.0, math.nan, 0.0), 0.0)
+        planner.mark_contact((1.0, math.nan, 0.0), 0.0)
 
 
 def test_contacts_that_cut_the_goal_off_are_forgotten():
-    from glocdiff_ros.core.planner import ContactPlanner
+    from glocdiff_ros.core.planner import MarkedPlanner
 
-    planner = ContactPlanner(open_plan(40, 10), PlannerConfig(robot_radius=0.1, wall_cost=0.0))
+    planner = MarkedPlanner(open_plan(40, 10), PlannerConfig(robot_radius=0.1, wall_cost=0.0))
     for y in np.arange(0.05, 1.0, 0.1):               # a line of bumps across the whole corridor
-        planner.mark((2.0, y, 0.0), 0.0)
+        planner.mark_contact((2.0, y, 0.0), 0.0)
     r = planner.plan((0.5, 0.5), (3.5, 0.5))          # no way past them: the floor plan's path
     assert r.length == pytest.approx(3.0, abs=0.05)
     assert planner.contacts == 0

@@ -175,22 +175,24 @@ class FloorPlanPlanner:
         return (int(cand[i, 0]), int(cand[i, 1])), float(d[i])
 
 
-class ContactPlanner:
-    """The floor-plan planner, also avoiding where the robot has touched since the last reset.
+class MarkedPlanner:
+    """The floor-plan planner, also avoiding obstacles marked since the last reset: what a
+    sensor saw (`mark_points`: Map-A*, the LiDAR costmap A*) or where the robot bumped
+    (`mark_contact`: planner_node's `contact_marks`).
 
     A floor plan lacks the furniture; a bump (bumper, or the simulator's contact) says where
-    some is, for certain. Each contact marks an arc of obstacle cells just outside the base
-    around the bearing that touched, and the paths (so the policy's path guidance) go around
-    every marked spot: a doorway that furniture blocks closes after a few bumps, and the
-    guidance takes the next way. If the marks cut the goal off, they are cleared (the plan
-    wins over old bumps)."""
+    some is, for certain: it marks an arc of obstacle cells just outside the base around the
+    bearing that touched, so that a doorway furniture blocks closes after a few bumps and the
+    guidance takes the next way. When the marks cut the start or the goal off, they are
+    cleared and the plan is the floor plan's (Nav2's clear-costmap recovery)."""
 
-    def __init__(self, floorplan: FloorPlan, config: PlannerConfig | None = None):
+    def __init__(self, floorplan: FloorPlan, config: PlannerConfig | None = None, grid=None):
+        """grid: an ObstacleGridConfig (default: one point marks a cell, 1 m range: bumps)."""
         from glocdiff_ros.core.costmap import ObstacleGrid, ObstacleGridConfig
 
         self.config = config or PlannerConfig()
         self.base = FloorPlanPlanner(floorplan, self.config)
-        self.grid = ObstacleGrid(floorplan, ObstacleGridConfig(min_hits=1, max_range=1.0))
+        self.grid = ObstacleGrid(floorplan, grid or ObstacleGridConfig(min_hits=1, max_range=1.0))
         self.reset()
 
     def reset(self):
@@ -199,19 +201,24 @@ class ContactPlanner:
 
     @property
     def contacts(self) -> int:
+        """Cells marked (seen at least once)."""
         return int((self.grid.hits > 0).sum())
 
-    def mark(self, pose, bearing: float):
+    def mark_points(self, points_agent, pose) -> int:
+        """Obstacle points (N, 2) in the agent frame at pose (map frame); -> new obstacle cells."""
+        return self.grid.add_points(points_agent, pose)
+
+    def mark_contact(self, pose, bearing: float):
         """A contact at pose (map frame), bearing (rad, base frame; NaN: ahead)."""
         from glocdiff_ros.core.costmap import contact_points
 
         _finite_point(pose[:2], "contact pose")
         if not math.isfinite(pose[2]):
             raise PlanningError(PlanningError.INVALID_INPUT, f"contact yaw must be finite, got {pose[2]}")
-        self.grid.add_points(contact_points(bearing, self.config.robot_radius), pose)
+        self.mark_points(contact_points(bearing, self.config.robot_radius), pose)
 
     def goal_cell(self, goal_xy):
-        """As FloorPlanPlanner.goal_cell, on the floor plan (a goal is never refused for a bump)."""
+        """As FloorPlanPlanner.goal_cell, on the floor plan (a goal is never refused for a mark)."""
         return self.base.goal_cell(goal_xy)
 
     def plan(self, start_xy, goal_xy) -> PlanResult:
@@ -219,9 +226,8 @@ class ContactPlanner:
             self.planner, self._version = FloorPlanPlanner(self.grid.floorplan(), self.config), self.grid.version
         try:
             return self.planner.plan(start_xy, goal_xy)
-        except PlanningError as e:
-            if self.planner is self.base or e.code not in (PlanningError.NO_PATH, PlanningError.START_IN_OBSTACLE,
-                                                           PlanningError.GOAL_IN_OBSTACLE):
+        except PlanningError:
+            if self.planner is self.base:
                 raise
             self.reset()
             return self.base.plan(start_xy, goal_xy)

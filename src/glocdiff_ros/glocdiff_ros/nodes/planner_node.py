@@ -5,7 +5,7 @@ goal from /planner/set_goal (the navigator) or /goal_pose (RViz), the pose from
 /localization/pose, and publishes /plan at `publish_rate` and /glocdiff/path_guidance for
 every pose (`guidance_on_pose`, stamped with the pose's stamp) or at `publish_rate`. With
 `contact_marks`, every collision (/sim/collision, or a bumper driver's) is marked on the plan
-at the current pose (core.planner.ContactPlanner; cleared for each new goal), so that the
+at the current pose (core.planner.MarkedPlanner; cleared for each new goal), so that the
 guidance goes around what the robot bumped into.
 """
 from __future__ import annotations
@@ -24,7 +24,7 @@ from glocdiff_ros.core.errors import FloorPlanError, PlanningError
 from glocdiff_ros.core.floorplan import load_floorplan
 from glocdiff_ros.core.geometry import world_to_agent
 from glocdiff_ros.core.guidance import GuidanceConfig, path_guidance
-from glocdiff_ros.core.planner import ContactPlanner, FloorPlanPlanner, PlannerConfig
+from glocdiff_ros.core.planner import FloorPlanPlanner, MarkedPlanner, PlannerConfig
 from glocdiff_ros.nodes.common import (Diagnostics, declare_config, finite_pose, floorplan_to_msg,
                                        points_to_msg, pose_msg_xyyaw, run_node, stamp_to_sec,
                                        xyyaw_to_pose)
@@ -56,7 +56,7 @@ class PlannerNode(Node):
         self.floorplan = load_floorplan(yaml_filename)
         self.contact_marks = bool(self.declare_parameter("contact_marks", False).value)
         collision_topic = str(self.declare_parameter("collision_topic", "/sim/collision").value)
-        self.planner = (ContactPlanner(self.floorplan, self.planner_config) if self.contact_marks
+        self.planner = (MarkedPlanner(self.floorplan, self.planner_config) if self.contact_marks
                         else FloorPlanPlanner(self.floorplan, self.planner_config))
         self.get_logger().info(
             f"loaded {yaml_filename}: {self.floorplan.width}x{self.floorplan.height} cells at "
@@ -95,7 +95,7 @@ class PlannerNode(Node):
             pose = self.pose
             if pose is None or self.goal is None:
                 return
-            self.planner.mark(pose, float(msg.bearing))
+            self.planner.mark_contact(pose, float(msg.bearing))
             marked = self.planner.contacts
         self.get_logger().info(f"collision at ({pose[0]:.2f}, {pose[1]:.2f}): {marked} cells marked on the plan")
 

@@ -5,17 +5,16 @@
   costmap A*   the floor plan plus obstacles from the 2-D LiDAR, A* replanned: what a user
                would build with Nav2 instead (static layer + obstacle layer, no decay).
 
-When the marks leave no path (noise closing a door), the marks are cleared and the plan
-falls back to the floor plan, as Nav2's clear-costmap recovery would."""
+Both plan on core.planner.MarkedPlanner: when the marks leave no path (noise closing a door),
+they are cleared and the plan falls back to the floor plan, as Nav2's clear-costmap recovery."""
 from __future__ import annotations
 
 import numpy as np
 import torch
 
-from glocdiff_ros.core.costmap import ObstacleGrid, ObstacleGridConfig, scan_points
-from glocdiff_ros.core.errors import PlanningError
+from glocdiff_ros.core.costmap import ObstacleGridConfig, scan_points
 from glocdiff_ros.core.guidance import GuidanceConfig, path_guidance
-from glocdiff_ros.core.planner import FloorPlanPlanner
+from glocdiff_ros.core.planner import MarkedPlanner
 
 
 class ObservedMapAStar:
@@ -28,40 +27,31 @@ class ObservedMapAStar:
         self.name = "Map-A*" if sensor == "depth" else "costmap A*"
         self.world, self.sensor, self.cfg = world, sensor, cfg
         self.depth_net, self.camera = depth_net, camera
-        self.grid = ObstacleGrid(world.floorplan, grid or ObstacleGridConfig(max_range=2.5 if sensor == "depth" else 4.0))
-        self.floor_planner = FloorPlanPlanner(world.floorplan)
+        self.planner = MarkedPlanner(world.floorplan,
+                                     grid=grid or ObstacleGridConfig(max_range=2.5 if sensor == "depth" else 4.0))
         self.guidance = guidance or GuidanceConfig()
 
     def reset(self, sim, goal):
         self.goal = goal
-        self.grid.reset()
-        self.planner, self.planned_version = self.floor_planner, self.grid.version
+        self.planner.reset()
         self.last_obs = -1e9
 
     def _observe(self, sim, pose):
         if self.sensor == "lidar":
-            pts = scan_points(sim.scan(), self.grid.config.max_range)
+            pts = scan_points(sim.scan(), self.planner.grid.config.max_range)
         else:
             rgb, _ = sim.render()
             x = torch.from_numpy(np.ascontiguousarray(rgb)).permute(2, 0, 1)[None].float().div(255)
             with torch.no_grad():
                 depth = self.depth_net.predict_depth(x)[0, 0].numpy()
             pts = self.camera(depth)
-        self.grid.add_points(pts, pose)
+        self.planner.mark_points(pts, pose)
 
     def waypoints(self, sim, pose, t):
         if t - self.last_obs >= self.cfg.frame_period - 1e-9:
             self._observe(sim, pose)
             self.last_obs = t
-        if self.grid.version != self.planned_version:
-            self.planner, self.planned_version = FloorPlanPlanner(self.grid.floorplan()), self.grid.version
-        try:
-            path = self.planner.plan(pose[:2], self.goal).path
-        except PlanningError:
-            self.grid.reset()                                 # clear the marks, plan on the floor plan
-            self.planner, self.planned_version = self.floor_planner, self.grid.version
-            path = self.planner.plan(pose[:2], self.goal).path
-        return path_guidance(path, pose, self.guidance)
+        return path_guidance(self.planner.plan(pose[:2], self.goal).path, pose, self.guidance)
 
     def on_collision(self, pose, bearing: float):
         pass

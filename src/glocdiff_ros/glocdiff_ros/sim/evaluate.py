@@ -12,7 +12,7 @@ from glocdiff_ros.core.controller import ControllerConfig, PDController, recover
 from glocdiff_ros.core.errors import PlanningError
 from glocdiff_ros.core.geometry import agent_to_world, world_to_agent
 from glocdiff_ros.core.guidance import GuidanceConfig, path_guidance
-from glocdiff_ros.core.planner import ContactPlanner, FloorPlanPlanner
+from glocdiff_ros.core.planner import FloorPlanPlanner, MarkedPlanner
 from glocdiff_ros.sim.agv import AgvSim
 
 
@@ -82,8 +82,8 @@ class GlocDiffMethod:
         self.contacts = contacts   # tell the policy where the robot touched (Policy.mark_contact)
         self.cfg = cfg
         self.floor_planner = FloorPlanPlanner(world.floorplan)
-        # contact_map: the floor-plan planner also avoids where the robot touched (ContactPlanner)
-        self.contact_planner = ContactPlanner(world.floorplan) if contact_map else None
+        # contact_map: the floor-plan planner also avoids where the robot touched (MarkedPlanner)
+        self.contact_planner = MarkedPlanner(world.floorplan) if contact_map else None
         self.guidance = guidance or GuidanceConfig()
         self.use_path = use_path
         policy.set_floorplan(world.floorplan, key=world.name)
@@ -122,7 +122,7 @@ class GlocDiffMethod:
         if self.contacts:
             self.policy.mark_contact(pose, bearing)
         if self.contact_planner:
-            self.contact_planner.mark(pose, bearing)
+            self.contact_planner.mark_contact(pose, bearing)
 
     def reseed(self, seed: int):
         """The sampler's seed for the next episode: results then depend on the episode, not

@@ -38,7 +38,7 @@ class MethodSpec:
     obstacle_memory: int = 0        # PolicyConfig.obstacle_memory (frames)
     diffusion_steps: int = 0        # PolicyConfig.diffusion_steps (0: the model's 10 DDPM steps)
     contacts: bool = False          # collisions remembered as obstacles (Policy.mark_contact)
-    contact_map: bool = False       # collisions marked on the floor plan the guidance is planned on (ContactPlanner)
+    contact_map: bool = False       # collisions marked on the floor plan the guidance is planned on (MarkedPlanner)
     oracle_depth: bool = False      # diagnostic: the choice by clearance uses the simulator's true depth
 
 
