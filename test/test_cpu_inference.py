@@ -83,3 +83,55 @@ def test_fast_and_eager_policies_sample_the_same_waypoints():
         outs.append(policy.step((1.0, 1.5, 0.0), (5.0, 1.5), guidance, seed=11))
     assert np.allclose(outs[0].samples, outs[1].samples, atol=1e-3)
     assert outs[0].index == outs[1].index
+
+
+def _session3_forward(unet, sample, timestep, global_cond, local_cond):
+    """ConditionalUnet1D.forward as it was when the shipped weights were trained (commit
+    9f98c16): every block computing its own FiLM from the condition. The split forward must
+    stay this function."""
+    def block(b, x, cond):
+        out = b.blocks[0](x)
+        scale, bias = b.cond(cond).unsqueeze(-1).chunk(2, dim=1)
+        return b.blocks[1](scale * out + bias) + b.residual(x)
+
+    x = sample.transpose(1, 2)
+    cond = torch.cat([unet.step_emb(timestep), global_cond], dim=-1)
+    loc = local_cond.transpose(1, 2)
+    f2, f1 = block(unet.local_encoder[0], loc, cond), block(unet.local_encoder[1], loc, cond)
+    skips = []
+    for i, (res1, res2, downsample) in enumerate(unet.down):
+        x = block(res1, x, cond)
+        if i == 0:
+            x = x + f2
+        x = block(res2, x, cond)
+        skips.append(x)
+        x = downsample(x)
+    for res in unet.mid:
+        x = block(res, x, cond)
+    for i, (res1, res2, upsample) in enumerate(unet.up):
+        x = torch.cat([x, skips.pop()], dim=1)
+        x = block(res1, x, cond)
+        if i == len(unet.up) - 1:
+            x = x + torch.nn.functional.adaptive_avg_pool1d(f1, x.shape[-1])
+        x = block(res2, x, cond)
+        x = upsample(x)
+    return unet.final(x).transpose(1, 2)
+
+
+def test_the_split_unet_is_the_function_the_weights_were_trained_as():
+    from pathlib import Path
+
+    from glocdiff_ros.core.policy import Policy, PolicyConfig
+
+    models = Path(__file__).resolve().parents[1] / "models"
+    unet = Policy.load(PolicyConfig(model_path=str(models / "glocdiff.safetensors"),
+                                    depth_path=str(models / "depth_rgb.safetensors"), jit=False)).net.unet
+    torch.manual_seed(4)
+    k, t = 8, 32
+    x, steps = torch.randn(k, t, 2), torch.tensor([9, 8, 7, 5, 3, 2, 1, 0])
+    g = torch.randn(k, unet.local_encoder[0].cond[1].in_features - unet.step_emb[-1].out_features)
+    loc = torch.randn(k, t, 2)
+    with torch.no_grad():
+        ref = _session3_forward(unet, x, steps, g, loc)
+        assert torch.allclose(unet(x, steps, g, loc), ref, atol=1e-5)
+        assert torch.allclose(for_cpu_inference(unet)(x, steps, g, loc), ref, atol=1e-4)

@@ -11,5 +11,5 @@ geometry_msgs/Pose pose
 uint32 count
 
 # Where the blocked move touched, rad in base_link (0 ahead, +left); NaN when the sensor does
-# not say (a bumper without sides).
+# not say (a bumper without sides): consumers read NaN, and an unset 0, as "ahead".
 float32 bearing

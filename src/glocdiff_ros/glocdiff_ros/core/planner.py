@@ -229,8 +229,9 @@ class MarkedPlanner:
         except PlanningError:
             if self.planner is self.base:
                 raise
+            result = self.base.plan(start_xy, goal_xy)   # a bad start (not the marks) raises here, marks kept
             self.reset()
-            return self.base.plan(start_xy, goal_xy)
+            return result
 
 
 def segment_free(a, b, traversable: np.ndarray, floorplan: FloorPlan) -> bool:

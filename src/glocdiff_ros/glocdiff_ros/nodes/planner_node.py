@@ -111,8 +111,9 @@ class PlannerNode(Node):
             length = 0.0
             with self._lock:
                 pose = self.pose
-            if pose is not None:
-                length = self.planner.plan(pose[:2], goal_used).length
+            if pose is not None:   # a new goal starts without the last drive's bumps
+                base = self.planner.base if self.contact_marks else self.planner
+                length = base.plan(pose[:2], goal_used).length
         except PlanningError as e:
             return _CODES.get(e.code, SetGoal.Response.NO_PATH), e.message, None, 0.0
         with self._lock:

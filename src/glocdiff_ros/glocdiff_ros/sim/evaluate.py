@@ -171,6 +171,7 @@ def run_episode(world, episode, method, sim: AgvSim, cfg: EvalConfig | None = No
         if estimate is not None:
             estimate = pose_source.update(sim)
         if collided:  # the paper's recovery: turn 45 degrees, then re-predict
+            touched_at = sim.pose if estimate is None else estimate   # the method's pose where it touched
             direction = 1.0 if rng.random() < 0.5 else -1.0
             if cfg.recovery_direction == "away":   # as navigator_node does
                 direction = recovery_turn_direction(bearing)
@@ -191,7 +192,7 @@ def run_episode(world, episode, method, sim: AgvSim, cfg: EvalConfig | None = No
                 t += drive(-0.2, 0.0, cfg.recovery_backup / 0.2)
             t += drive(0.0, direction * 1.0, cfg.recovery_turn / 1.0)
             pd.reset()
-            method.on_collision(pose, bearing)
+            method.on_collision(touched_at, bearing)
         trace.append(sim.pose[:2])
     if not success and math.dist(sim.pose[:2], goal) <= cfg.goal_tolerance:
         success = True

@@ -1,6 +1,7 @@
 """`glocdiff bench policy`: one full policy step (a new frame -> depth feature -> attention ->
 denoising of K=8 samples -> clearance choice) on 2 CPU threads, p50 and p95, next to an
-eager run of the same model without caching (no JIT, floor plan re-encoded every step), in
+eager run of the same model (no JIT, no GEMM convolutions, floor plan re-encoded every step;
+both share the U-Net's condition over the K samples and 10 steps, `Policy._denoise`), in
 the same process, on the same frames (rendered before the timing). Uses the shipped weights when present (else an untrained model of the same
 shape: the cost does not depend on the weights). Last line: JSON."""
 from __future__ import annotations

@@ -70,6 +70,10 @@ TRAIN_HINT = {"glocdiff_rgb.safetensors": "rgb-encoder", "rgb_encoder.safetensor
               "glocdiff_nopath.safetensors": "no-path", "glocdiff_noperturb.safetensors": "no-perturbation"}
 
 
+# rows written before --recovery existed: random turns, and episodes stopped at 60 collisions
+SESSION3_PROTOCOL = "random (sessions 1-3: episodes stopped at 60 collisions)"
+
+
 def weights_for(spec: MethodSpec, models, ablations):
     """(policy weights, depth/RGB encoder weights) of a method; a missing file says how to make it."""
     model = Path(ablations if spec.ablation else models) / spec.model
@@ -264,7 +268,8 @@ def main(argv=None) -> int:
     ap.add_argument("--plots", type=int, default=3, help="trajectory PNGs for this many episodes")
     ap.add_argument("--recovery", default="away", choices=["away", "random"],
                     help="direction of the 45 degree turn after a collision (the paper does not say): away from "
-                         "the side that touched, as navigator_node turns (default), or random (sessions 1-3)")
+                         "the side that touched, as navigator_node turns (default), or random (as sessions 1-3, "
+                         "which also stopped episodes at 60 collisions)")
     ap.add_argument("--out", default="results/eval")
     args = ap.parse_args(argv)
     if args.quick:
@@ -288,7 +293,7 @@ def main(argv=None) -> int:
     for m in methods:
         path = out / f"{m}.jsonl"
         old = load_rows(path)
-        other = {r.get("recovery", "random") for r in old} - {args.recovery}   # rows before --recovery: random
+        other = {r.get("recovery", SESSION3_PROTOCOL) for r in old} - {args.recovery}
         if other:
             raise SystemExit(f"eval: {path} holds episodes run with --recovery {other.pop()}; "
                              f"use another --out for --recovery {args.recovery}")
