@@ -8,7 +8,7 @@ planner_node:
     guidance_on_pose: true   # guidance for every /localization/pose, stamped with it
     pose_timeout: 1.0        # s; an older /localization/pose is not planned from
     contact_marks: false     # true: collisions are marked on the plan (cleared per goal), guidance goes around
-                             # them (eval row glocdiff_contactmap: a third fewer collisions, same SR)
+                             # them (eval row glocdiff_contactmap: a quarter fewer collisions, SR within noise)
     collision_topic: /sim/collision
     # PlannerConfig
     robot_radius: 0.18
