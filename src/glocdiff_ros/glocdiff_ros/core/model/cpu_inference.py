@@ -2,7 +2,7 @@
 
 At the U-Net's inference sizes (8 samples, 2-256 channels, 8-32 steps) oneDNN's convolution
 costs 90-180 us a call, mostly fixed overhead (a 1x1 conv of 32 -> 2 channels took as long
-as a 128 -> 128 one); unfolding the input and calling one GEMM costs 20-110 us at the same
+as a 128 -> 128 one); unfolding the input and calling one GEMM costs 20-150 us at the same
 sizes, and ATen's mish kernel costs twice x * tanh(softplus(x)). Measured on this project's
 2-core machine: one denoising step 5.6 -> 3.5 ms (`glocdiff bench policy` measures the whole
 step). Same weights, same function (to float rounding); training keeps the nn modules.
