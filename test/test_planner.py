@@ -146,10 +146,10 @@ def test_contacts_close_a_door_and_the_path_takes_the_other_one():
     assert first.path[:, 1].max() < 1.0               # through the near door
     for y in (0.45, 0.65, 0.85):                      # bumped into what blocks it (not on the plan)
         planner.mark_contact((1.8, y, 0.0), 0.0)
-    assert planner.contacts > 0
+    assert planner.marked_cells > 0
     with pytest.raises(PlanningError):                # a start off the map: an error, and the bumps stay
         planner.plan((-5.0, -5.0), goal)
-    assert planner.contacts > 0
+    assert planner.marked_cells > 0
     around = planner.plan(start, goal)
     assert around.path[:, 1].max() > 2.0              # the far door
     assert around.length > first.length + 2.0
@@ -167,4 +167,4 @@ def test_contacts_that_cut_the_goal_off_are_forgotten():
         planner.mark_contact((2.0, y, 0.0), 0.0)
     r = planner.plan((0.5, 0.5), (3.5, 0.5))          # no way past them: the floor plan's path
     assert r.length == pytest.approx(3.0, abs=0.05)
-    assert planner.contacts == 0
+    assert planner.marked_cells == 0

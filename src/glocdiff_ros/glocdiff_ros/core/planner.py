@@ -16,6 +16,7 @@ import cv2
 import numpy as np
 import tcod.path
 
+from glocdiff_ros.core.costmap import ObstacleGrid, ObstacleGridConfig, contact_points
 from glocdiff_ros.core.errors import PlanningError
 from glocdiff_ros.core.floorplan import FloorPlan
 from glocdiff_ros.core.geometry import polyline_length
@@ -188,8 +189,6 @@ class MarkedPlanner:
 
     def __init__(self, floorplan: FloorPlan, config: PlannerConfig | None = None, grid=None):
         """grid: an ObstacleGridConfig (default: one point marks a cell, 1 m range: bumps)."""
-        from glocdiff_ros.core.costmap import ObstacleGrid, ObstacleGridConfig
-
         self.config = config or PlannerConfig()
         self.base = FloorPlanPlanner(floorplan, self.config)
         self.grid = ObstacleGrid(floorplan, grid or ObstacleGridConfig(min_hits=1, max_range=1.0))
@@ -200,7 +199,7 @@ class MarkedPlanner:
         self.planner, self._version = self.base, self.grid.version
 
     @property
-    def contacts(self) -> int:
+    def marked_cells(self) -> int:
         """Cells marked (seen at least once)."""
         return int((self.grid.hits > 0).sum())
 
@@ -210,8 +209,6 @@ class MarkedPlanner:
 
     def mark_contact(self, pose, bearing: float):
         """A contact at pose (map frame), bearing (rad, base frame; NaN: ahead)."""
-        from glocdiff_ros.core.costmap import contact_points
-
         _finite_point(pose[:2], "contact pose")
         if not math.isfinite(pose[2]):
             raise PlanningError(PlanningError.INVALID_INPUT, f"contact yaw must be finite, got {pose[2]}")

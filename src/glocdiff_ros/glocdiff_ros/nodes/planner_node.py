@@ -24,7 +24,7 @@ from glocdiff_ros.core.errors import FloorPlanError, PlanningError
 from glocdiff_ros.core.floorplan import load_floorplan
 from glocdiff_ros.core.geometry import world_to_agent
 from glocdiff_ros.core.guidance import GuidanceConfig, path_guidance
-from glocdiff_ros.core.planner import FloorPlanPlanner, MarkedPlanner, PlannerConfig
+from glocdiff_ros.core.planner import MarkedPlanner, PlannerConfig
 from glocdiff_ros.nodes.common import (Diagnostics, declare_config, finite_pose, floorplan_to_msg,
                                        points_to_msg, pose_msg_xyyaw, run_node, stamp_to_sec,
                                        xyyaw_to_pose)
@@ -56,8 +56,7 @@ class PlannerNode(Node):
         self.floorplan = load_floorplan(yaml_filename)
         self.contact_marks = bool(self.declare_parameter("contact_marks", False).value)
         collision_topic = str(self.declare_parameter("collision_topic", "/sim/collision").value)
-        self.planner = (MarkedPlanner(self.floorplan, self.planner_config) if self.contact_marks
-                        else FloorPlanPlanner(self.floorplan, self.planner_config))
+        self.planner = MarkedPlanner(self.floorplan, self.planner_config)   # marked only with contact_marks
         self.get_logger().info(
             f"loaded {yaml_filename}: {self.floorplan.width}x{self.floorplan.height} cells at "
             f"{self.floorplan.resolution} m")
@@ -96,7 +95,7 @@ class PlannerNode(Node):
             if pose is None or self.goal is None:
                 return
             self.planner.mark_contact(pose, float(msg.bearing))
-            marked = self.planner.contacts
+            marked = self.planner.marked_cells
         self.get_logger().info(f"collision at ({pose[0]:.2f}, {pose[1]:.2f}): {marked} cells marked on the plan")
 
     def _set_goal(self, goal_msg: PoseStamped):
@@ -112,14 +111,12 @@ class PlannerNode(Node):
             with self._lock:
                 pose = self.pose
             if pose is not None:   # a new goal starts without the last drive's bumps
-                base = self.planner.base if self.contact_marks else self.planner
-                length = base.plan(pose[:2], goal_used).length
+                length = self.planner.base.plan(pose[:2], goal_used).length
         except PlanningError as e:
             return _CODES.get(e.code, SetGoal.Response.NO_PATH), e.message, None, 0.0
         with self._lock:
             self.goal = np.asarray(goal_used, dtype=float)
-            if self.contact_marks:
-                self.planner.reset()          # bumps belong to the drive they happened on
+            self.planner.reset()              # bumps belong to the drive they happened on
         note = f"goal moved {snap:.2f} m to free space" if snap > 0 else ""
         return SetGoal.Response.NONE, note, goal_used, length
 

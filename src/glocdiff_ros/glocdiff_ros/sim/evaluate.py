@@ -25,7 +25,6 @@ class EvalConfig:
     replan_period: float = 0.4        # s between policy predictions
     recovery_turn: float = math.pi / 4
     recovery_direction: str = "away"     # "away" from the side that touched (as navigator_node) | "random"
-    recovery_backup: float = 0.0          # m reversed before the turn (0: the paper's turn only)
     max_collisions: int | None = None  # stop an episode past this many (None: never; SR@inf counts them all)
 
 
@@ -81,9 +80,8 @@ class GlocDiffMethod:
         self.oracle_depth = oracle_depth   # a diagnostic: choose by the simulator's true depth (RGB-D style)
         self.contacts = contacts   # tell the policy where the robot touched (Policy.mark_contact)
         self.cfg = cfg
-        self.floor_planner = FloorPlanPlanner(world.floorplan)
-        # contact_map: the floor-plan planner also avoids where the robot touched (MarkedPlanner)
-        self.contact_planner = MarkedPlanner(world.floorplan) if contact_map else None
+        self.contact_map = contact_map   # the floor-plan planner also avoids where the robot touched
+        self.planner = MarkedPlanner(world.floorplan)   # without marks: the floor plan's paths
         self.guidance = guidance or GuidanceConfig()
         self.use_path = use_path
         policy.set_floorplan(world.floorplan, key=world.name)
@@ -92,8 +90,7 @@ class GlocDiffMethod:
     def reset(self, sim, goal):
         self.goal = goal
         self.policy.reset()
-        if self.contact_planner:
-            self.contact_planner.reset()
+        self.planner.reset()
         self.plan_pose, self.plan = None, None
         self.last_frame = self.last_plan = -1e9
 
@@ -105,8 +102,7 @@ class GlocDiffMethod:
             self.policy.push_frame(rgb, depth if self.oracle_depth else None, pose=pose)
             self.last_frame = t
         if self.plan is None or t - self.last_plan >= self.cfg.replan_period - 1e-9:
-            planner = self.contact_planner or self.floor_planner
-            path = planner.plan(pose[:2], self.goal).path
+            path = self.planner.plan(pose[:2], self.goal).path
             guidance = path_guidance(path, pose, self.guidance)
             if not self.use_path:
                 guidance = np.zeros_like(guidance)
@@ -121,8 +117,8 @@ class GlocDiffMethod:
         self.plan = None  # re-predict
         if self.contacts:
             self.policy.mark_contact(pose, bearing)
-        if self.contact_planner:
-            self.contact_planner.mark_contact(pose, bearing)
+        if self.contact_map:
+            self.planner.mark_contact(pose, bearing)
 
     def reseed(self, seed: int):
         """The sampler's seed for the next episode: results then depend on the episode, not
@@ -175,22 +171,16 @@ def run_episode(world, episode, method, sim: AgvSim, cfg: EvalConfig | None = No
             direction = 1.0 if rng.random() < 0.5 else -1.0
             if cfg.recovery_direction == "away":   # as navigator_node does
                 direction = recovery_turn_direction(bearing)
-
-            def drive(v_cmd, w_cmd, duration):
-                """In control periods, so that a pose source sees every scan of the motion."""
-                nonlocal estimate
-                n_full = int(duration / cfg.control_period + 1e-9)
-                for k in range(n_full + 1):
-                    dur = cfg.control_period if k < n_full else duration - n_full * cfg.control_period
-                    if dur > 1e-9:
-                        sim.run(v_cmd, w_cmd, dur)
-                        if estimate is not None:
-                            estimate = pose_source.update(sim)
-                return duration
-
-            if cfg.recovery_backup > 0 and abs(bearing) < math.pi / 2:   # touched in front: back off first
-                t += drive(-0.2, 0.0, cfg.recovery_backup / 0.2)
-            t += drive(0.0, direction * 1.0, cfg.recovery_turn / 1.0)
+            turn_time = cfg.recovery_turn / 1.0
+            t += turn_time
+            # in control periods, so that a pose source sees every scan of the turn
+            n_full = int(turn_time / cfg.control_period)
+            for k in range(n_full + 1):
+                dur = cfg.control_period if k < n_full else turn_time - n_full * cfg.control_period
+                if dur > 1e-9:
+                    sim.run(0.0, direction * 1.0, dur)
+                    if estimate is not None:
+                        estimate = pose_source.update(sim)
             pd.reset()
             method.on_collision(touched_at, bearing)
         trace.append(sim.pose[:2])
