@@ -5,6 +5,7 @@ navigator_node:
     timeout: 180.0              # s
     recovery_angle: 0.785398    # 45 degrees
     recovery_timeout: 3.0
+    recovery_stuck_distance: 0.1   # m; a collision this close to the last turn's start turns the same way again
     pose_timeout: 2.0
     feedback_rate: 2.0
     status_period: 0.05         # s between status heartbeats (policy_node syncs plans on them)

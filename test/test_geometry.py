@@ -68,3 +68,20 @@ def test_the_recovery_turn_goes_away_from_the_side_that_touched():
     assert recovery_turn_direction(0.0) == 1.0        # head-on: counter-clockwise
     assert recovery_turn_direction(math.pi) == 1.0
     assert recovery_turn_direction(math.nan) == 1.0   # a bumper that does not say where
+
+
+def test_a_wedged_robot_keeps_turning_the_same_way():
+    import math
+
+    from glocdiff_ros.core.controller import RecoveryTurns
+
+    turns = RecoveryTurns(stuck_distance=0.1)
+    assert turns.direction(0.8, (1.0, 1.0)) == -1.0   # left touched: right
+    assert turns.direction(-0.8, (1.02, 1.0)) == -1.0  # right touched, but it has not moved: right again
+    assert turns.direction(-0.8, (1.02, 1.01)) == -1.0
+    assert turns.direction(-0.8, (1.5, 1.0)) == 1.0   # moved on: away from the right side
+    assert turns.direction(0.8, (1.5, 1.0)) == 1.0    # wedged again: the same way as the last turn
+    assert turns.direction(0.8, (math.nan, 1.0)) == -1.0   # no pose: never counted as stuck
+    assert turns.direction(-0.8, (math.nan, 1.0)) == 1.0
+    turns.reset()
+    assert turns.direction(0.8, (1.5, 1.0)) == -1.0   # a new drive

@@ -159,6 +159,34 @@ def test_contacts_close_a_door_and_the_path_takes_the_other_one():
         planner.mark_contact((1.0, math.nan, 0.0), 0.0)
 
 
+def test_a_deep_contact_mark_stands_for_an_obstacle_beyond_the_touched_arc():
+    from glocdiff_ros.core.costmap import contact_points
+    from glocdiff_ros.core.planner import MarkedPlanner
+
+    thin, deep = contact_points(0.0, 0.18), contact_points(0.0, 0.18, depth=0.3)
+    assert np.linalg.norm(thin, axis=1) == pytest.approx(np.full(len(thin), 0.2))
+    r = np.linalg.norm(deep, axis=1)
+    assert r.min() == pytest.approx(0.2) and r.max() == pytest.approx(0.5)
+    assert np.all(deep[:, 0] > 0)                      # all ahead (bearing 0)
+    # a 1 m wide gap between two walls, bumped once in its middle: a thin mark leaves room on
+    # either side, a 0.3 m deep one closes it and the path goes the long way round
+    occ = np.zeros((30, 40), dtype=bool)
+    occ[0, :] = occ[-1, :] = occ[:, 0] = occ[:, -1] = True
+    occ[:, 20] = True
+    occ[10:20, 20] = False                             # the gap, y 1.0-2.0 m
+    occ[26:29, 20] = False                             # a far way round, y 2.6-2.9 m
+    plan = FloorPlan(np.where(occ, 100, 0).astype(np.int8), 0.1, (0.0, 0.0, 0.0))
+    cfg = PlannerConfig(robot_radius=0.12, wall_cost=0.0)
+    start, goal = (1.0, 1.5), (3.0, 1.5)
+    highest = {}
+    for depth in (0.0, 0.3):
+        planner = MarkedPlanner(plan, cfg, contact_depth=depth)
+        planner.mark_contact((1.7, 1.5, 0.0), 0.0)
+        highest[depth] = planner.plan(start, goal).path[:, 1].max()
+    assert highest[0.0] < 2.0                          # through the gap, beside the mark
+    assert highest[0.3] > 2.5                          # the far way
+
+
 def test_contacts_that_cut_the_goal_off_are_forgotten():
     from glocdiff_ros.core.planner import MarkedPlanner
 

@@ -35,6 +35,33 @@ def recovery_turn_direction(bearing: float) -> float:
     return -math.copysign(1.0, math.sin(bearing))
 
 
+class RecoveryTurns:
+    """Which way each recovery turn goes, over one drive: away from the side that touched
+    (`recovery_turn_direction`), except when the robot touches again before it has moved
+    `stuck_distance` from where the last turn began. Wedged between two obstacles (a table
+    and a wall, a door frame), the touched side alternates, and turning away from it rocks
+    the robot +-45 degrees on the spot until the time runs out; turning the same way again
+    adds the turns up until it faces a way out."""
+
+    def __init__(self, stuck_distance: float = 0.1):
+        self.stuck_distance = stuck_distance
+        self.reset()
+
+    def reset(self):
+        self._last_xy, self._last_direction = None, 0.0
+
+    def direction(self, bearing: float, xy) -> float:
+        """+1 (counter-clockwise) or -1 for a turn starting at xy (map frame, m); bearing as
+        in recovery_turn_direction. A non-finite xy (no pose) never counts as stuck."""
+        x, y = float(xy[0]), float(xy[1])
+        stuck = (self._last_xy is not None and math.isfinite(x) and math.isfinite(y)
+                 and math.hypot(x - self._last_xy[0], y - self._last_xy[1]) < self.stuck_distance)
+        d = self._last_direction if stuck else recovery_turn_direction(bearing)
+        self._last_xy = (x, y) if math.isfinite(x) and math.isfinite(y) else None
+        self._last_direction = d
+        return d
+
+
 class PDController:
     def __init__(self, config: ControllerConfig | None = None):
         self.config = config or ControllerConfig()

@@ -53,15 +53,16 @@ class ObstacleGrid:
         return dataclasses.replace(self.base, grid=grid)
 
 
-def contact_points(bearing: float, robot_radius: float, arc: float = 0.6, n: int = 13) -> np.ndarray:
-    """Where a felt collision is, as obstacle points (n, 2) in the agent frame: an arc just
-    outside the base (robot_radius + 2 cm), +-arc rad around the bearing that touched (0 ahead,
-    +left; NaN, a bumper that does not say where: ahead)."""
+def contact_points(bearing: float, robot_radius: float, arc: float = 0.6, n: int = 13, depth: float = 0.0) -> np.ndarray:
+    """Where a felt collision is, as obstacle points in the agent frame: an arc just outside
+    the base (robot_radius + 2 cm), +-arc rad around the bearing that touched (0 ahead, +left;
+    NaN, a bumper that does not say where: ahead), n points; with depth > 0, arcs every 5 cm
+    out to that much farther too (what touched has some size: furniture is tens of cm deep)."""
     if not math.isfinite(bearing):
         bearing = 0.0
     a = np.linspace(-arc, arc, n) + bearing
-    r = robot_radius + 0.02
-    return np.stack([r * np.cos(a), r * np.sin(a)], axis=1)
+    r = robot_radius + 0.02 + np.arange(0.0, depth + 1e-9, 0.05)
+    return np.stack([np.outer(r, np.cos(a)).ravel(), np.outer(r, np.sin(a)).ravel()], axis=1)
 
 
 def scan_points(ranges: np.ndarray, max_range: float) -> np.ndarray:

@@ -187,9 +187,12 @@ class MarkedPlanner:
     guidance takes the next way. When the marks cut the start or the goal off, they are
     cleared and the plan is the floor plan's (Nav2's clear-costmap recovery)."""
 
-    def __init__(self, floorplan: FloorPlan, config: PlannerConfig | None = None, grid=None):
-        """grid: an ObstacleGridConfig (default: one point marks a cell, 1 m range: bumps)."""
+    def __init__(self, floorplan: FloorPlan, config: PlannerConfig | None = None, grid=None,
+                 contact_depth: float = 0.0):
+        """grid: an ObstacleGridConfig (default: one point marks a cell, 1 m range: bumps);
+        contact_depth: how far beyond the touched arc a bump marks obstacle (m)."""
         self.config = config or PlannerConfig()
+        self.contact_depth = contact_depth
         self.base = FloorPlanPlanner(floorplan, self.config)
         self.grid = ObstacleGrid(floorplan, grid or ObstacleGridConfig(min_hits=1, max_range=1.0))
         self.reset()
@@ -212,7 +215,7 @@ class MarkedPlanner:
         _finite_point(pose[:2], "contact pose")
         if not math.isfinite(pose[2]):
             raise PlanningError(PlanningError.INVALID_INPUT, f"contact yaw must be finite, got {pose[2]}")
-        self.mark_points(contact_points(bearing, self.config.robot_radius), pose)
+        self.mark_points(contact_points(bearing, self.config.robot_radius, depth=self.contact_depth), pose)
 
     def goal_cell(self, goal_xy):
         """As FloorPlanPlanner.goal_cell, on the floor plan (a goal is never refused for a mark)."""

@@ -20,7 +20,7 @@ from rclpy.task import Future
 from glocdiff_msgs.action import NavigateToGoal
 from glocdiff_msgs.msg import CollisionEvent, NavStatus
 from glocdiff_msgs.srv import SetGoal
-from glocdiff_ros.core.controller import recovery_turn_direction
+from glocdiff_ros.core.controller import RecoveryTurns
 from glocdiff_ros.core.geometry import wrap_angle
 from glocdiff_ros.nodes.common import Diagnostics, pose_msg_xyyaw, run_node, stamp_to_sec
 
@@ -39,6 +39,8 @@ class NavigatorNode(Node):
         self.default_timeout = float(p("timeout", 180.0).value)
         self.recovery_angle = float(p("recovery_angle", math.pi / 4).value)
         self.recovery_timeout = float(p("recovery_timeout", 3.0).value)
+        # which way each recovery turns: away from the touched side, the same way again while wedged
+        self.turns = RecoveryTurns(float(p("recovery_stuck_distance", 0.1).value))
         self.pose_timeout = float(p("pose_timeout", 2.0).value)
         self.feedback_period = 1.0 / float(p("feedback_rate", 2.0).value)
         self.frame_id = str(p("frame_id", "map").value)
@@ -179,6 +181,7 @@ class NavigatorNode(Node):
         seen_collisions = self.collision_count
         last_pose, last_feedback = self.pose, -1e9
         recovering_since, recovery_yaw = None, 0.0
+        self.turns.reset()
         while True:
             await self._sleep(0.05)
             now = self._now()
@@ -207,7 +210,7 @@ class NavigatorNode(Node):
                 if recovering_since is None:
                     stats["recoveries"] += 1
                     recovering_since, recovery_yaw = now, self.pose[2]
-                    self.status.recovery_direction = recovery_turn_direction(self.collision_bearing)
+                    self.status.recovery_direction = self.turns.direction(self.collision_bearing, self.pose[:2])
                     side = "left" if self.status.recovery_direction > 0 else "right"
                     self._set_state(NavStatus.RECOVERING, f"collision: turning 45 degrees {side}")
             if recovering_since is not None:

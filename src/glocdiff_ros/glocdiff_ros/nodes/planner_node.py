@@ -55,8 +55,12 @@ class PlannerNode(Node):
             raise FloorPlanError("planner_node: parameter 'yaml_filename' (the map YAML) is not set")
         self.floorplan = load_floorplan(yaml_filename)
         self.contact_marks = bool(self.declare_parameter("contact_marks", False).value)
+        contact_depth = float(self.declare_parameter("contact_depth", 0.0).value)
+        if not contact_depth >= 0.0:
+            raise ValueError(f"planner_node: contact_depth must be >= 0 m, got {contact_depth}")
         collision_topic = str(self.declare_parameter("collision_topic", "/sim/collision").value)
-        self.planner = MarkedPlanner(self.floorplan, self.planner_config)   # marked only with contact_marks
+        self.planner = MarkedPlanner(self.floorplan, self.planner_config,   # marked only with contact_marks
+                                     contact_depth=contact_depth)
         self.get_logger().info(
             f"loaded {yaml_filename}: {self.floorplan.width}x{self.floorplan.height} cells at "
             f"{self.floorplan.resolution} m")

@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 
-from glocdiff_ros.core.controller import ControllerConfig, PDController, recovery_turn_direction
+from glocdiff_ros.core.controller import ControllerConfig, PDController, RecoveryTurns, recovery_turn_direction
 from glocdiff_ros.core.errors import PlanningError
 from glocdiff_ros.core.geometry import agent_to_world, world_to_agent
 from glocdiff_ros.core.guidance import GuidanceConfig, path_guidance
@@ -24,7 +24,9 @@ class EvalConfig:
     frame_period: float = 0.2         # s between policy context frames
     replan_period: float = 0.4        # s between policy predictions
     recovery_turn: float = math.pi / 4
-    recovery_direction: str = "away"     # "away" from the side that touched (as navigator_node) | "random"
+    # "escape": away from the side that touched, the same way again while wedged (core.controller.RecoveryTurns,
+    # as navigator_node turns) | "away": always away (session 4) | "random" (sessions 1-3)
+    recovery_direction: str = "escape"
     max_collisions: int | None = None  # stop an episode past this many (None: never; SR@inf counts them all)
 
 
@@ -75,13 +77,14 @@ class GlocDiffMethod:
     name = "GlocDiff"
 
     def __init__(self, world, policy, cfg: EvalConfig, guidance: GuidanceConfig | None = None, use_path=True,
-                 contacts: bool = False, contact_map: bool = False, oracle_depth: bool = False):
+                 contacts: bool = False, contact_map: bool = False, oracle_depth: bool = False,
+                 contact_depth: float = 0.0):
         self.policy = policy
         self.oracle_depth = oracle_depth   # a diagnostic: choose by the simulator's true depth (RGB-D style)
         self.contacts = contacts   # tell the policy where the robot touched (Policy.mark_contact)
         self.cfg = cfg
         self.contact_map = contact_map   # the floor-plan planner also avoids where the robot touched
-        self.planner = MarkedPlanner(world.floorplan)   # without marks: the floor plan's paths
+        self.planner = MarkedPlanner(world.floorplan, contact_depth=contact_depth)   # without marks: the floor plan's paths
         self.guidance = guidance or GuidanceConfig()
         self.use_path = use_path
         policy.set_floorplan(world.floorplan, key=world.name)
@@ -140,6 +143,7 @@ def run_episode(world, episode, method, sim: AgvSim, cfg: EvalConfig | None = No
     pose_source.reset(sim, episode.start, np.random.default_rng(rng.integers(0, 2 ** 31)))
     method.reset(sim, goal)
     pd = PDController(controller or ControllerConfig())
+    turns = RecoveryTurns()
     steps = max(1, round(cfg.control_period / sim.config.dt))
     trace = [sim.pose[:2]]
     t = 0.0
@@ -169,7 +173,11 @@ def run_episode(world, episode, method, sim: AgvSim, cfg: EvalConfig | None = No
         if collided:  # the paper's recovery: turn 45 degrees, then re-predict
             touched_at = sim.pose if estimate is None else estimate   # the method's pose where it touched
             direction = 1.0 if rng.random() < 0.5 else -1.0
-            if cfg.recovery_direction == "away":   # as navigator_node does
+            if cfg.recovery_direction == "escape":   # as navigator_node does
+                direction = turns.direction(bearing, touched_at[:2])
+            elif cfg.recovery_direction == "clockwise":   # the paper's words
+                direction = -1.0
+            elif cfg.recovery_direction == "away":
                 direction = recovery_turn_direction(bearing)
             turn_time = cfg.recovery_turn / 1.0
             t += turn_time

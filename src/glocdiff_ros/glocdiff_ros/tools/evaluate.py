@@ -39,6 +39,7 @@ class MethodSpec:
     diffusion_steps: int = 0        # PolicyConfig.diffusion_steps (0: the model's 10 DDPM steps)
     contacts: bool = False          # collisions remembered as obstacles (Policy.mark_contact)
     contact_map: bool = False       # collisions marked on the floor plan the guidance is planned on (MarkedPlanner)
+    contact_depth: float = 0.0      # how deep (m) beyond the touched arc a contact marks the floor plan
     oracle_depth: bool = False      # diagnostic: the choice by clearance uses the simulator's true depth
 
 
@@ -54,6 +55,10 @@ METHODS = {
     "glocdiff_contact": MethodSpec("glocdiff", "GlocDiff, clearance over 5 frames + contacts (GT)", obstacle_memory=5,
                                    contacts=True),
     "glocdiff_contactmap": MethodSpec("glocdiff", "GlocDiff, contacts on the floor plan (GT)", contact_map=True),
+    "glocdiff_contactmap_deep": MethodSpec("glocdiff", "GlocDiff, contacts 0.3 m deep on the floor plan (GT)",
+                                           contact_map=True, contact_depth=0.3),
+    "glocdiff_contactmap_deep5": MethodSpec("glocdiff", "GlocDiff, contacts 0.5 m deep on the floor plan (GT)",
+                                            contact_map=True, contact_depth=0.5),
     "glocdiff_oracle_depth": MethodSpec("glocdiff", "diagnostic: choice by true depth (GT)", oracle_depth=True),
     "glocdiff_ddim5": MethodSpec("glocdiff", "GlocDiff, 5 DDIM steps (GT)", diffusion_steps=5),
     "glocdiff_first": MethodSpec("glocdiff", "GlocDiff, first sample (GT)", selection="first"),
@@ -115,7 +120,7 @@ def _make_method(name, world, cfg, models, ablations):
         return ObservedMapAStar(world, "depth" if spec.kind == "map_astar" else "lidar", cfg,
                                 depth_net=policy.depth, camera=camera)
     return GlocDiffMethod(world, policy, cfg, use_path=spec.use_path, contacts=spec.contacts,
-                          contact_map=spec.contact_map, oracle_depth=spec.oracle_depth)
+                          contact_map=spec.contact_map, oracle_depth=spec.oracle_depth, contact_depth=spec.contact_depth)
 
 
 _POLICIES: dict = {}
@@ -266,10 +271,11 @@ def main(argv=None) -> int:
     ap.add_argument("--ablations", default="runs/ablations", help="weights of the ablations")
     ap.add_argument("--workers", type=int, default=os.cpu_count() or 2)
     ap.add_argument("--plots", type=int, default=3, help="trajectory PNGs for this many episodes")
-    ap.add_argument("--recovery", default="away", choices=["away", "random"],
+    ap.add_argument("--recovery", default="escape", choices=["escape", "away", "clockwise", "random"],
                     help="direction of the 45 degree turn after a collision (the paper does not say): away from "
-                         "the side that touched, as navigator_node turns (default), or random (as sessions 1-3, "
-                         "which also stopped episodes at 60 collisions)")
+                         "the side that touched and the same way again while the robot is wedged, as "
+                         "navigator_node turns (escape, default); always away (away: session 4); random (as "
+                         "sessions 1-3, which also stopped episodes at 60 collisions)")
     ap.add_argument("--out", default="results/eval")
     args = ap.parse_args(argv)
     if args.quick:
