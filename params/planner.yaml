@@ -7,8 +7,8 @@ planner_node:
     publish_rate: 10.0       # Hz (/plan; and guidance when guidance_on_pose is false)
     guidance_on_pose: true   # guidance for every /localization/pose, stamped with it
     pose_timeout: 1.0        # s; an older /localization/pose is not planned from
-    contact_marks: false     # true: collisions are marked on the plan (cleared per goal), guidance goes around
-                             # them (eval row glocdiff_contactmap: a quarter fewer collisions, SR within noise)
+    contact_marks: true      # collisions are marked on the plan (cleared per goal), guidance goes around them
+    contact_depth: 0.5       # m beyond the touched arc that a collision marks (furniture has depth)
     collision_topic: /sim/collision
     # PlannerConfig
     robot_radius: 0.18

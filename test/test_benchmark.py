@@ -174,8 +174,8 @@ def test_table_and_trajectory_pngs_from_episode_logs(tmp_path):
     assert bench.main(["--map", str(folder / "floorplan.yaml"), "--scenes", "1", "--episodes", "1",
                        "--methods", "loc_astar", "--out", str(tmp_path / "out"), "--plots", "0"]) == 0
     assert len((tmp_path / "out" / "loc_astar.jsonl").read_text().splitlines()) == 1
-    assert rows[0]["recovery"] == "away"
+    assert rows[0]["recovery"] == "escape"
     # episodes of another recovery protocol never mix into one table
-    with pytest.raises(SystemExit, match="--recovery away; use another --out"):
+    with pytest.raises(SystemExit, match="--recovery escape; use another --out"):
         bench.main(["--map", str(folder / "floorplan.yaml"), "--scenes", "1", "--episodes", "1",
                     "--methods", "loc_astar", "--out", str(tmp_path / "out"), "--plots", "0", "--recovery", "random"])

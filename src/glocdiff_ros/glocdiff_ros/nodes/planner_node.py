@@ -4,9 +4,11 @@ Loads the map YAML (`yaml_filename`, as Nav2's map_server), latches /floorplan, 
 goal from /planner/set_goal (the navigator) or /goal_pose (RViz), the pose from
 /localization/pose, and publishes /plan at `publish_rate` and /glocdiff/path_guidance for
 every pose (`guidance_on_pose`, stamped with the pose's stamp) or at `publish_rate`. With
-`contact_marks`, every collision (/sim/collision, or a bumper driver's) is marked on the plan
-at the current pose (core.planner.MarkedPlanner; cleared for each new goal), so that the
-guidance goes around what the robot bumped into.
+`contact_marks` (default on), every collision (/sim/collision, or a bumper driver's) is marked
+on the plan at the current pose, `contact_depth` deep beyond the touched arc
+(core.planner.MarkedPlanner; cleared for each new goal), so that the guidance goes around what
+the robot bumped into: the camera does not see furniture it touches (too low and too near for
+its view) and the floor plan does not have it.
 """
 from __future__ import annotations
 
@@ -54,8 +56,8 @@ class PlannerNode(Node):
         if not yaml_filename:
             raise FloorPlanError("planner_node: parameter 'yaml_filename' (the map YAML) is not set")
         self.floorplan = load_floorplan(yaml_filename)
-        self.contact_marks = bool(self.declare_parameter("contact_marks", False).value)
-        contact_depth = float(self.declare_parameter("contact_depth", 0.0).value)
+        self.contact_marks = bool(self.declare_parameter("contact_marks", True).value)
+        contact_depth = float(self.declare_parameter("contact_depth", 0.5).value)
         if not contact_depth >= 0.0:
             raise ValueError(f"planner_node: contact_depth must be >= 0 m, got {contact_depth}")
         collision_topic = str(self.declare_parameter("collision_topic", "/sim/collision").value)

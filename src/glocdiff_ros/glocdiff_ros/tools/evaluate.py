@@ -38,8 +38,8 @@ class MethodSpec:
     obstacle_memory: int = 0        # PolicyConfig.obstacle_memory (frames)
     diffusion_steps: int = 0        # PolicyConfig.diffusion_steps (0: the model's 10 DDPM steps)
     contacts: bool = False          # collisions remembered as obstacles (Policy.mark_contact)
-    contact_map: bool = False       # collisions marked on the floor plan the guidance is planned on (MarkedPlanner)
-    contact_depth: float = 0.0      # how deep (m) beyond the touched arc a contact marks the floor plan
+    contact_map: bool = True        # collisions marked on the floor plan the guidance is planned on (MarkedPlanner;
+    contact_depth: float = 0.5      # this deep beyond the touched arc): planner_node's contact_marks, contact_depth
     oracle_depth: bool = False      # diagnostic: the choice by clearance uses the simulator's true depth
 
 
@@ -48,17 +48,14 @@ METHODS = {
     "map_astar": MethodSpec("map_astar", "Map-A* (GT)"),
     "costmap_astar": MethodSpec("costmap_astar", "Floor plan + LiDAR costmap A* (GT)"),
     "glocdiff": MethodSpec("glocdiff", "GlocDiff (GT)"),
+    "glocdiff_nocontacts": MethodSpec("glocdiff", "GlocDiff w/o contact marks: the paper's pipeline (GT)",
+                                      contact_map=False),
     "glocdiff_lidar": MethodSpec("glocdiff", "GlocDiff (LiDAR odometry)", pose="lidar"),
     "glocdiff_noise05": MethodSpec("glocdiff", "GlocDiff (GT + U(0, 0.5) m)", pose="noise:0.5"),
     "glocdiff_noise10": MethodSpec("glocdiff", "GlocDiff (GT + U(0, 1.0) m)", pose="noise:1.0"),
     "glocdiff_memory": MethodSpec("glocdiff", "GlocDiff, clearance over 5 frames (GT)", obstacle_memory=5),
     "glocdiff_contact": MethodSpec("glocdiff", "GlocDiff, clearance over 5 frames + contacts (GT)", obstacle_memory=5,
                                    contacts=True),
-    "glocdiff_contactmap": MethodSpec("glocdiff", "GlocDiff, contacts on the floor plan (GT)", contact_map=True),
-    "glocdiff_contactmap_deep": MethodSpec("glocdiff", "GlocDiff, contacts 0.3 m deep on the floor plan (GT)",
-                                           contact_map=True, contact_depth=0.3),
-    "glocdiff_contactmap_deep5": MethodSpec("glocdiff", "GlocDiff, contacts 0.5 m deep on the floor plan (GT)",
-                                            contact_map=True, contact_depth=0.5),
     "glocdiff_oracle_depth": MethodSpec("glocdiff", "diagnostic: choice by true depth (GT)", oracle_depth=True),
     "glocdiff_ddim5": MethodSpec("glocdiff", "GlocDiff, 5 DDIM steps (GT)", diffusion_steps=5),
     "glocdiff_first": MethodSpec("glocdiff", "GlocDiff, first sample (GT)", selection="first"),
