@@ -175,8 +175,8 @@ def _run_with_status(ros_graph, name, order):
 def test_plans_follow_the_navigators_epochs_by_stamp_even_when_the_status_comes_late(ros_graph):
     late = _run_with_status(ros_graph, "policy_late_status", "late status")
     early = _run_with_status(ros_graph, "policy_early_status", "status first")
-    # context frames 0.2 s apart within each navigating epoch; the recovery (0.5-0.7 s) makes
-    # none, and the new epoch's chain starts at its first frame
+    # context frames 0.2 s apart; the recovery turn (0.5-0.7 s) puts none in the context (which
+    # it keeps), and the first frame after it is the next one
     expected = [round(T0 + dt, 3) for dt in (0.0, 0.2, 0.4, 0.7, 0.9, 1.1)]
     assert sorted(late) == expected
     assert sorted(early) == expected

@@ -49,6 +49,27 @@ def test_status_timeline_gives_the_epoch_and_goal_in_force_at_a_stamp():
     assert StatusTimeline(always_navigating=True).epoch_at(0.0) == 0
 
 
+def test_a_drive_spans_the_recovery_turns_of_one_goal():
+    from glocdiff_ros.core.timeline import StatusTimeline
+
+    s = StatusTimeline(always_navigating=False)
+    s.add(1.0, True, (4.0, 1.0))
+    s.add(2.0, False, recovering=True)      # a recovery turn
+    s.add(2.8, True, (4.0, 1.0))
+    s.add(3.0, False, recovering=True)      # another
+    s.add(3.8, True, (4.0, 1.0))
+    assert s.epoch_at(1.5) != s.epoch_at(3.9)
+    assert s.drive_at(1.5) == s.drive_at(2.9) == s.drive_at(3.9) is not None
+    assert s.drive_at(2.5) is None
+    s.add(4.0, False, recovering=True)      # a recovery, then the goal ends (idle)
+    s.add(4.3, False)
+    s.add(5.0, True, (4.0, 1.0))            # the same goal sent again: a new drive
+    assert s.drive_at(5.1) != s.drive_at(3.9)
+    s.add(6.0, False, recovering=True)
+    s.add(6.5, True, (1.0, 1.0))            # another goal after a turn: a new drive
+    assert s.drive_at(6.6) != s.drive_at(5.1)
+
+
 def test_policy_inputs_are_chosen_by_stamp_and_re_expressed():
     import math
 

@@ -27,9 +27,10 @@ class ControllerConfig:
 
 
 def recovery_turn_direction(bearing: float) -> float:
-    """The paper's recovery turns 45 degrees after a collision without saying which way: turn
-    away from the side that touched (bearing, rad in the base frame, +left), so that the turn
-    does not sweep the base along the obstacle; head-on or unknown (NaN): counter-clockwise."""
+    """The paper's recovery turns 45 degrees clockwise after a collision, whatever touched;
+    a robot that knows where it touched can do better: turn away from that side (bearing,
+    rad in the base frame, +left), so that it faces away from the obstacle; head-on or
+    unknown (NaN): counter-clockwise."""
     if not math.isfinite(bearing) or abs(math.sin(bearing)) <= 0.1:
         return 1.0
     return -math.copysign(1.0, math.sin(bearing))

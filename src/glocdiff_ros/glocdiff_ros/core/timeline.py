@@ -53,17 +53,20 @@ class PoseHistory:
 class StatusTimeline:
     """The navigator's NAVIGATING epochs by stamp: which epoch (or none) a time falls in, and
     its goal (the one its status carried: /glocdiff/goal is cleared when a goal ends, which a
-    lagging replay must not see early)."""
+    lagging replay must not see early). A drive is the epochs of one goal joined across
+    recovery turns: the policy keeps its context through a recovery turn, as the evaluator
+    does, and starts afresh for a new goal."""
 
     def __init__(self, always_navigating: bool):
         self.always = always_navigating
-        self.times, self.navigating, self.goals = [], [], []
+        self.times, self.navigating, self.goals, self.recovering = [], [], [], []
         self.latest_stamp = -1e18
         self.generation = 0
 
-    def add(self, t: float, navigating: bool, goal=None):
+    def add(self, t: float, navigating: bool, goal=None, recovering: bool = False):
+        """recovering: a non-navigating status that is a recovery turn (NavStatus.RECOVERING)."""
         if self.times and t < self.times[-1]:       # time went backwards (a sim reset): start over
-            self.times, self.navigating, self.goals = [], [], []
+            self.times, self.navigating, self.goals, self.recovering = [], [], [], []
             self.generation += 1
             self.latest_stamp = -1e18
         self.latest_stamp = max(self.latest_stamp, t)
@@ -71,6 +74,9 @@ class StatusTimeline:
             self.times.append(t)
             self.navigating.append(navigating)
             self.goals.append(goal)
+            self.recovering.append(bool(recovering) and not navigating)
+        elif not navigating and not recovering:
+            self.recovering[-1] = False             # the pause was more than a recovery turn
 
     def epoch_at(self, t: float):
         """The index of the NAVIGATING transition in force at t, or None when not navigating."""
@@ -78,6 +84,17 @@ class StatusTimeline:
             return 0
         i = bisect.bisect_right(self.times, t) - 1
         return (self.generation, i) if i >= 0 and self.navigating[i] else None
+
+    def drive_at(self, t: float):
+        """The epoch that began the drive in force at t (its first epoch: earlier epochs of the
+        same goal that only a recovery turn separates count as one drive), or None."""
+        epoch = self.epoch_at(t)
+        if epoch is None or self.always:
+            return epoch
+        i = epoch[1]
+        while i >= 2 and self.recovering[i - 1] and self.navigating[i - 2] and self.goals[i - 2] == self.goals[i]:
+            i -= 2
+        return (self.generation, i)
 
     def goal_at(self, t: float):
         i = bisect.bisect_right(self.times, t) - 1

@@ -9,7 +9,8 @@ that a bag replayed into this node gives the live run's waypoints exactly:
   - the guidance is the newest one stamped at or before the image, re-expressed in the frame of
     that pose (planner_node stamps guidance with the pose it was made from);
   - navigating or not, and the goal, are the navigator's status as of the image's stamp; a
-    new NAVIGATING epoch (a goal, the end of a recovery turn) starts a fresh context;
+    new goal starts a fresh context, a recovery turn keeps it (as the evaluator does) and
+    puts no frame in it;
   - the sampler is reseeded per plan from `seed` and the image stamp.
 Inference runs in a worker thread (the executor only stores messages) and publishes
 /glocdiff/waypoints with the image's stamp; it holds (publishes nothing) while an input is
@@ -62,7 +63,7 @@ class PolicyNode(Node):
         self.guidances = collections.deque(maxlen=1500)    # (stamp, points in the agent frame then): 30 s at 50 Hz
         self.status = StatusTimeline(always_navigating=not self.require_status)
         self.goal = self.floorplan = None
-        self.epoch = None            # the NAVIGATING epoch the context belongs to
+        self.drive = None            # the drive (StatusTimeline.drive_at) the context belongs to
         self.last_pushed = -1e9
         self._degraded = False
         self._status_degraded = False
@@ -115,7 +116,8 @@ class PolicyNode(Node):
     def _on_status(self, msg):
         with self._cv:
             goal = (msg.goal.pose.position.x, msg.goal.pose.position.y) if msg.goal.header.frame_id else None
-            self.status.add(stamp_to_sec(msg.header.stamp), msg.state == NavStatus.NAVIGATING, goal)
+            self.status.add(stamp_to_sec(msg.header.stamp), msg.state == NavStatus.NAVIGATING, goal,
+                            recovering=msg.state == NavStatus.RECOVERING)
             self._cv.notify_all()
 
     # -- the worker ------------------------------------------------------------------------
@@ -130,7 +132,7 @@ class PolicyNode(Node):
             def known():
                 # the navigator's status as of t is known once one stamped at or after t came
                 # (it beats at 20 Hz): a live run and its replay then see the same epochs, and so
-                # the same context frames (a new epoch restarts the frame chain)
+                # the same context frames (a new drive restarts the frame chain)
                 return not self._running or self.status.always or self.status.latest_stamp >= t - 1e-9
 
             def ready():
@@ -166,7 +168,7 @@ class PolicyNode(Node):
                 continue
             t_img = stamp_to_sec(image.header.stamp)
             with self._cv:
-                epoch, floorplan = self.status.epoch_at(t_img), self.floorplan
+                epoch, drive, floorplan = self.status.epoch_at(t_img), self.status.drive_at(t_img), self.floorplan
                 goal = self.goal if self.status.always else (self.status.goal_at(t_img) or self.goal)
                 newest = self.images[-1] if self.images else None
                 pose, guidance, why = self._inputs_at(t_img) if epoch is not None else (None, None, "")
@@ -176,9 +178,9 @@ class PolicyNode(Node):
                 self.diag.set(Diagnostics.OK, "holding: not navigating")
                 continue
             try:
-                if epoch != self.epoch:            # a new goal, or after a recovery turn: fresh context
+                if drive != self.drive:            # a new goal: a fresh context (a recovery turn keeps it)
                     self.policy.reset()
-                    self.epoch, self.last_pushed = epoch, -1e9
+                    self.drive, self.last_pushed = drive, -1e9
                 if not self._is_context_frame(t_img):
                     continue                       # between context frames
                 # every context frame enters the context, whatever else is missing (a replay
