@@ -34,3 +34,27 @@ def test_collision_triggers_the_45_degree_recovery_turn():
                  blocked=True)
     r = run_episode(world, ep, LocAStar(world), AgvSim(world), EvalConfig(max_time=40.0, max_collisions=5))
     assert not r.success and r.collisions >= 3     # the plan goes through the block: it keeps hitting it
+
+
+def test_glocdiff_marks_each_collision_on_the_plan_it_is_guided_by():
+    from pathlib import Path
+
+    from glocdiff_ros.core.policy import Policy, PolicyConfig
+    from glocdiff_ros.sim.evaluate import GlocDiffMethod
+
+    root = Path(__file__).resolve().parents[1]
+    world = generate_world(77, WorldConfig(size=(8.0, 9.0), episodes=1))
+    policy = Policy.load(PolicyConfig(model_path=str(root / "models" / "glocdiff.safetensors"),
+                                      depth_path=str(root / "models" / "depth_rgb.safetensors"), threads=1, jit=False))
+    sim = AgvSim(world)
+    start = world.episodes[0].start
+    marked = {}
+    for name, kw in {"off": {}, "thin": {"contact_map": True}, "deep": {"contact_map": True, "contact_depth": 0.5}}.items():
+        m = GlocDiffMethod(world, policy, EvalConfig(), **kw)
+        m.reset(sim, np.asarray(world.episodes[0].goal))
+        m.on_collision(start, 0.0)
+        marked[name] = m.planner.marked_cells
+        m.reset(sim, np.asarray(world.episodes[0].goal))          # a new episode forgets them
+        assert m.planner.marked_cells == 0
+    sim.close()
+    assert marked["off"] == 0 < marked["thin"] < marked["deep"]
