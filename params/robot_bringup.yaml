@@ -14,6 +14,7 @@ nodes:
   - name: planner_node
     executable: planner_node
     params: [planner.yaml]
+    parameters: {collision_topic: /bumper/collision}
   - name: policy_node
     executable: policy_node
     params: [policy.yaml]

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from glocdiff_ros.tools.bringup import GraphError, load_graph
+from glocdiff_ros.tools.bringup import GraphError, graph_nodes, load_graph
 
 HELPERS = Path(__file__).resolve().parent / "helpers"
 
@@ -118,3 +118,20 @@ def test_params_and_inline_parameters_become_ros_args(tmp_path):
     assert "yaml_filename:=/x/map.yaml" in args and "robot_radius:=0.2" in args
     assert "publish_rate:=2.0" in args and "use_sim_time:=true" in args
     assert "__node:=planner_node" in args
+
+
+@pytest.mark.parametrize("graph", ["sim_bringup.yaml", "robot_bringup.yaml"])
+def test_every_node_of_a_shipped_graph_hears_the_same_collisions(graph):
+    """navigator_node counts collisions and planner_node marks them: both on one topic."""
+    root = Path(__file__).resolve().parents[1] / "params"
+    entries, _ = graph_nodes(root / graph)
+    topics = {}
+    for e in entries:
+        topic = e["parameters"].get("collision_topic")
+        for f in e["params"]:
+            node_params = (yaml.safe_load(Path(f).read_text()) or {}).get(e["name"], {}).get("ros__parameters", {})
+            topic = e["parameters"].get("collision_topic", node_params.get("collision_topic", topic))
+        if topic is not None:
+            topics[e["name"]] = topic
+    assert {"navigator_node", "planner_node"} <= set(topics), topics
+    assert len(set(topics.values())) == 1, topics

@@ -36,6 +36,40 @@ def test_collision_triggers_the_45_degree_recovery_turn():
     assert not r.success and r.collisions >= 3     # the plan goes through the block: it keeps hitting it
 
 
+def test_the_recovery_turns_the_way_the_protocol_says():
+    import math
+
+    import pytest
+
+    from glocdiff_ros.core.geometry import wrap_angle
+    from glocdiff_ros.sim.world import Episode, Furniture
+
+    w, h, t = 8.0, 3.0, 0.1
+    walls = [(0, 0, w, t), (0, h - t, w, h), (0, 0, t, h), (w - t, 0, w, h)]
+    block = Furniture("cabinet", "box", 4.0, 1.5, 0.0, (0.3, 1.45), 1.0, (0.5, 0.5, 0.5, 1.0))  # wall to wall
+    world = World.from_walls(walls, w, h, furniture=[block])
+    ep = Episode(start=(1.0, 1.5, 0.0), goal=(7.0, 1.5), geodesic=6.0, euclidean=6.0, floorplan_length=6.0,
+                 blocked=True)
+
+    class Recorder(LocAStar):
+        def on_collision(self, pose, bearing):
+            self.turns.append(float(wrap_angle(self.sim.pose[2] - pose[2])))   # after the turn
+
+    turned = {}
+    for protocol in ("clockwise", "escape"):
+        method, sim = Recorder(world), AgvSim(world)
+        method.turns, method.sim = [], sim
+        run_episode(world, ep, method, sim, EvalConfig(max_time=20.0, recovery_direction=protocol))
+        turned[protocol] = method.turns
+    assert len(turned["clockwise"]) >= 3 and len(turned["escape"]) >= 3
+    # pi/4 s at 1 rad/s commanded: the AGV's acceleration limit makes it 38 degrees, not 45
+    assert all(-math.pi / 4 - 0.05 < a < -math.pi / 6 for a in turned["clockwise"]), turned
+    # escape: head-on, counter-clockwise; wedged at the block, the same way again and again
+    assert all(math.pi / 6 < a < math.pi / 4 + 0.05 for a in turned["escape"]), turned
+    with pytest.raises(ValueError, match="recovery_direction"):
+        run_episode(world, ep, LocAStar(world), AgvSim(world), EvalConfig(recovery_direction="left"))
+
+
 def test_glocdiff_marks_each_collision_on_the_plan_it_is_guided_by():
     from pathlib import Path
 

@@ -83,5 +83,7 @@ def test_a_wedged_robot_keeps_turning_the_same_way():
     assert turns.direction(0.8, (1.5, 1.0)) == 1.0    # wedged again: the same way as the last turn
     assert turns.direction(0.8, (math.nan, 1.0)) == -1.0   # no pose: never counted as stuck
     assert turns.direction(-0.8, (math.nan, 1.0)) == 1.0
+    assert turns.direction(0.8, (1.5, 1.0)) == -1.0   # (after a pose again: away)
+    assert turns.direction(-0.8, (1.5, 1.0)) == -1.0  # wedged: the same way
     turns.reset()
-    assert turns.direction(0.8, (1.5, 1.0)) == -1.0   # a new drive
+    assert turns.direction(-0.8, (1.5, 1.0)) == 1.0   # a new drive: away, whatever came before

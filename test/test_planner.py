@@ -168,6 +168,12 @@ def test_a_deep_contact_mark_stands_for_an_obstacle_beyond_the_touched_arc():
     r = np.linalg.norm(deep, axis=1)
     assert r.min() == pytest.approx(0.2) and r.max() == pytest.approx(0.5)
     assert np.all(deep[:, 0] > 0)                      # all ahead (bearing 0)
+    assert np.linalg.norm(contact_points(0.0, 0.18, depth=0.33), axis=1).max() == pytest.approx(0.53)
+    with pytest.raises(ValueError, match="contact depth"):
+        contact_points(0.0, 0.18, depth=-0.1)
+    for bad in (-0.1, math.nan):
+        with pytest.raises(PlanningError, match="contact_depth"):
+            MarkedPlanner(open_plan(40, 10), contact_depth=bad)
     # a 1 m wide gap between two walls, bumped once in its middle: a thin mark leaves room on
     # either side, a 0.3 m deep one closes it and the path goes the long way round
     occ = np.zeros((30, 40), dtype=bool)

@@ -106,14 +106,15 @@ def test_plans_depend_on_stamps_and_contents_not_on_arrival_order(ros_graph):
     assert not np.array_equal(a, b)
 
 
-def _status_stream():
-    """The navigator's 20 Hz status: navigating, a recovery turn at T0+0.5..0.7, navigating."""
+def _status_stream(pause=None):
+    """The navigator's 20 Hz status: navigating, a recovery turn (or `pause`) at T0+0.5..0.7, navigating."""
     from glocdiff_msgs.msg import NavStatus
 
+    pause = NavStatus.RECOVERING if pause is None else pause
     out = []
     for k in range(26):
         t = T0 + 0.05 * k
-        s = NavStatus(state=NavStatus.RECOVERING if T0 + 0.5 - 1e-9 <= t < T0 + 0.7 - 1e-9 else NavStatus.NAVIGATING)
+        s = NavStatus(state=pause if T0 + 0.5 - 1e-9 <= t < T0 + 0.7 - 1e-9 else NavStatus.NAVIGATING)
         s.header.stamp, s.header.frame_id = sec_to_stamp(t), "map"
         s.goal.header.frame_id = "map"
         s.goal.pose.position.x, s.goal.pose.position.y = 4.5, -0.5
@@ -121,7 +122,7 @@ def _status_stream():
     return out
 
 
-def _run_with_status(ros_graph, name, order):
+def _run_with_status(ros_graph, name, order, pause=None):
     from glocdiff_msgs.msg import NavStatus
 
     ros_graph.start(name, executable="policy_node", timeout=60, parameters={
@@ -140,7 +141,7 @@ def _run_with_status(ros_graph, name, order):
         time.sleep(0.05)
     time.sleep(0.5)
     poses, guidance, images = _stream()
-    status = _status_stream()
+    status = _status_stream(pause)
     if order == "late status":           # each status reaches the node after the next frame does
         sent = 0
         for k, (p, g) in enumerate(zip(poses, guidance)):
@@ -182,3 +183,12 @@ def test_plans_follow_the_navigators_epochs_by_stamp_even_when_the_status_comes_
     assert sorted(early) == expected
     for t in expected:
         assert np.array_equal(msg_to_points(late[t].samples), msg_to_points(early[t].samples))
+    # the context outlives the recovery turn: a pause that is not one (the goal ended and
+    # was sent again) starts a fresh one, and the plans after it differ
+    from glocdiff_msgs.msg import NavStatus
+
+    restarted = _run_with_status(ros_graph, "policy_restarted", "status first", pause=NavStatus.IDLE)
+    assert sorted(restarted) == expected
+    for t in expected[:3]:
+        assert np.array_equal(msg_to_points(restarted[t].samples), msg_to_points(early[t].samples))
+    assert not np.array_equal(msg_to_points(restarted[expected[3]].samples), msg_to_points(early[expected[3]].samples))

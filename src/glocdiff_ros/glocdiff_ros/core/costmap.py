@@ -60,8 +60,13 @@ def contact_points(bearing: float, robot_radius: float, arc: float = 0.6, n: int
     out to that much farther too (what touched has some size: furniture is tens of cm deep)."""
     if not math.isfinite(bearing):
         bearing = 0.0
+    if not depth >= 0.0:
+        raise ValueError(f"contact depth must be >= 0 m, got {depth}")
     a = np.linspace(-arc, arc, n) + bearing
-    r = robot_radius + 0.02 + np.arange(0.0, depth + 1e-9, 0.05)
+    steps = np.arange(0.0, depth + 1e-9, 0.05)
+    if depth - steps[-1] > 1e-9:
+        steps = np.append(steps, depth)
+    r = robot_radius + 0.02 + steps
     return np.stack([np.outer(r, np.cos(a)).ravel(), np.outer(r, np.sin(a)).ravel()], axis=1)
 
 

@@ -192,9 +192,12 @@ class MarkedPlanner:
         """grid: an ObstacleGridConfig (default: one point marks a cell, 1 m range: bumps);
         contact_depth: how far beyond the touched arc a bump marks obstacle (m)."""
         self.config = config or PlannerConfig()
+        if not 0.0 <= contact_depth < 5.0:
+            raise PlanningError(PlanningError.INVALID_INPUT, f"contact_depth must be in [0, 5) m, got {contact_depth}")
         self.contact_depth = contact_depth
         self.base = FloorPlanPlanner(floorplan, self.config)
-        self.grid = ObstacleGrid(floorplan, grid or ObstacleGridConfig(min_hits=1, max_range=1.0))
+        reach = max(1.0, self.config.robot_radius + 0.05 + contact_depth)   # a bump's marks all within range
+        self.grid = ObstacleGrid(floorplan, grid or ObstacleGridConfig(min_hits=1, max_range=reach))
         self.reset()
 
     def reset(self):

@@ -16,6 +16,9 @@ from glocdiff_ros.core.planner import FloorPlanPlanner, MarkedPlanner
 from glocdiff_ros.sim.agv import AgvSim
 
 
+RECOVERY_DIRECTIONS = ("escape", "away", "clockwise", "random")
+
+
 @dataclasses.dataclass
 class EvalConfig:
     goal_tolerance: float = 0.25      # tau_d, m
@@ -27,6 +30,7 @@ class EvalConfig:
     # "escape": away from the side that touched, the same way again while wedged (core.controller.RecoveryTurns,
     # as navigator_node turns) | "away": always away (session 4) | "random" (sessions 1-3)
     recovery_direction: str = "escape"
+    recovery_stuck_distance: float = 0.1   # m (escape): a collision this near the last one turns the same way
     max_collisions: int | None = None  # stop an episode past this many (None: never; SR@inf counts them all)
 
 
@@ -136,6 +140,9 @@ def run_episode(world, episode, method, sim: AgvSim, cfg: EvalConfig | None = No
     from glocdiff_ros.sim.pose_sources import GroundTruthPose
 
     cfg = cfg or EvalConfig()
+    if cfg.recovery_direction not in RECOVERY_DIRECTIONS:
+        raise ValueError(f"recovery_direction must be one of {', '.join(RECOVERY_DIRECTIONS)}, "
+                         f"got {cfg.recovery_direction!r}")
     rng = rng or np.random.default_rng(0)
     pose_source = pose_source or GroundTruthPose()
     sim.reset(episode.start)
@@ -143,7 +150,7 @@ def run_episode(world, episode, method, sim: AgvSim, cfg: EvalConfig | None = No
     pose_source.reset(sim, episode.start, np.random.default_rng(rng.integers(0, 2 ** 31)))
     method.reset(sim, goal)
     pd = PDController(controller or ControllerConfig())
-    turns = RecoveryTurns()
+    turns = RecoveryTurns(cfg.recovery_stuck_distance)
     steps = max(1, round(cfg.control_period / sim.config.dt))
     trace = [sim.pose[:2]]
     t = 0.0
