@@ -179,3 +179,29 @@ def test_table_and_trajectory_pngs_from_episode_logs(tmp_path):
     with pytest.raises(SystemExit, match="--recovery escape; use another --out"):
         bench.main(["--map", str(folder / "floorplan.yaml"), "--scenes", "1", "--episodes", "1",
                     "--methods", "loc_astar", "--out", str(tmp_path / "out"), "--plots", "0", "--recovery", "random"])
+
+
+def test_episodes_without_contact_marks_never_mix_into_a_row_with_them(tmp_path):
+    """GlocDiff rows mark collisions on the plan since session 5; a folder of older GlocDiff
+    episodes (no marks) is refused before any work, and so is one of another depth."""
+    assert bench.contact_marks(bench.METHODS["glocdiff"]) == 0.5
+    assert bench.contact_marks(bench.METHODS["glocdiff_nocontacts"]) is None
+    assert bench.contact_marks(bench.METHODS["loc_astar"]) is None
+    out = tmp_path / "out"
+    out.mkdir()
+    old = {"scene": 900000, "episode": 0, "method": "glocdiff", "success": True, "recovery": "escape"}
+    (out / "glocdiff.jsonl").write_text(json.dumps(old) + "\n")
+    with pytest.raises(SystemExit, match="contact marks None"):
+        bench.main(["--scenes", "1", "--episodes", "1", "--methods", "glocdiff", "--out", str(out), "--plots", "0"])
+    (out / "glocdiff.jsonl").write_text(json.dumps({**old, "contact_marks": 0.3}) + "\n")
+    with pytest.raises(SystemExit, match="contact marks 0.3"):
+        bench.main(["--scenes", "1", "--episodes", "1", "--methods", "glocdiff", "--out", str(out), "--plots", "0"])
+
+
+def test_the_validation_split_is_its_own_worlds(tmp_path):
+    assert bench.main(["--split", "validation", "--scenes", "1", "--episodes", "1", "--methods", "loc_astar",
+                       "--out", str(tmp_path / "val"), "--plots", "0"]) == 0
+    (row,) = bench.load_rows(tmp_path / "val" / "loc_astar.jsonl")
+    assert row["scene"] == bench.VALIDATION_FIRST_SEED
+    with pytest.raises(SystemExit):                   # procedural-test never reaches into validation
+        bench.main(["--first-scene", "90", "--scenes", "20", "--methods", "loc_astar", "--out", str(tmp_path / "t")])

@@ -2,6 +2,7 @@
 
     glocdiff eval                                      # procedural-test, 50 scenes x 10 episodes, every method
     glocdiff eval --quick                              # 3 scenes x 1 episode (CI size)
+    glocdiff eval --split validation --scenes 25 --episodes 2   # where settings are tuned
     glocdiff eval --map my_map.yaml --scenes 5         # any Nav2 map, furnished with seeds 0..4
     glocdiff eval --methods loc_astar,glocdiff         # a subset
 
@@ -22,6 +23,10 @@ from pathlib import Path
 import numpy as np
 
 from glocdiff_ros.tools.dataset import TEST_FIRST_SEED
+
+# procedural-test: scenes 900000-900099 (the paper's size is the first 50); validation (what
+# settings are tuned on, never reported as the benchmark): 900100-900199
+VALIDATION_FIRST_SEED = TEST_FIRST_SEED + 100
 
 
 @dataclasses.dataclass(frozen=True)
@@ -74,6 +79,12 @@ TRAIN_HINT = {"glocdiff_rgb.safetensors": "rgb-encoder", "rgb_encoder.safetensor
 
 # rows written before --recovery existed: random turns, and episodes stopped at 60 collisions
 SESSION3_PROTOCOL = "random (sessions 1-3: episodes stopped at 60 collisions)"
+
+
+def contact_marks(spec: MethodSpec):
+    """How a row marks collisions on its plan, as its episode logs record it: the depth (m),
+    or None (no marks: the baselines, and every row logged before the marks existed)."""
+    return spec.contact_depth if spec.kind == "glocdiff" and spec.contact_map else None
 
 
 def weights_for(spec: MethodSpec, models, ablations):
@@ -163,7 +174,7 @@ def run_scene(seed, method, episodes, models, out_file=None, map_yaml=None, abla
                      "path_length": round(r.path_length, 4), "collisions": r.collisions, "time": round(r.time, 2),
                      "geodesic": r.geodesic, "final_distance": round(r.final_distance, 3), "blocked": r.blocked,
                      "latency_ms": round(r.latency_ms, 2), "wall_s": round(time.perf_counter() - t0, 2),
-                     "recovery": cfg.recovery_direction,
+                     "recovery": cfg.recovery_direction, "contact_marks": contact_marks(METHODS[method]),
                      "trace": np.round(r.trace[::5], 3).tolist()})
     sim.close()
     return rows
@@ -257,7 +268,9 @@ def plot_episodes(out_dir, methods, seeds, episodes, map_yaml=None, count=3):
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="glocdiff eval", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--split", default="procedural-test", choices=["procedural-test"])
+    ap.add_argument("--split", default="procedural-test", choices=["procedural-test", "validation"],
+                    help="held-out worlds: procedural-test (generator seeds 900000-900099) or validation "
+                         "(900100-900199: tune settings here, report procedural-test)")
     ap.add_argument("--map", help="a Nav2 map YAML: furnished with seeds 0..scenes-1 (out of distribution)")
     ap.add_argument("--quick", action="store_true", help="3 scenes x 1 episode (CI size)")
     ap.add_argument("--scenes", type=int, default=50)
@@ -281,6 +294,9 @@ def main(argv=None) -> int:
     for m in methods:
         if m not in METHODS:
             ap.error(f"unknown method {m!r}; choose from {', '.join(METHODS)}")
+    if not args.map and args.first_scene + args.scenes > VALIDATION_FIRST_SEED - TEST_FIRST_SEED:
+        ap.error(f"--split {args.split} has {VALIDATION_FIRST_SEED - TEST_FIRST_SEED} scenes; "
+                 f"--first-scene {args.first_scene} --scenes {args.scenes} goes past them")
     if args.map and not Path(args.map).is_file():
         ap.error(f"--map {args.map}: no such file")
     for m in methods:                   # fail before any work when weights are missing
@@ -290,7 +306,7 @@ def main(argv=None) -> int:
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    first = 0 if args.map else TEST_FIRST_SEED
+    first = 0 if args.map else TEST_FIRST_SEED if args.split == "procedural-test" else VALIDATION_FIRST_SEED
     seeds = [first + args.first_scene + i for i in range(args.scenes)]
     t0 = time.time()
     for m in methods:
@@ -300,6 +316,10 @@ def main(argv=None) -> int:
         if other:
             raise SystemExit(f"eval: {path} holds episodes run with --recovery {other.pop()}; "
                              f"use another --out for --recovery {args.recovery}")
+        marks = {r.get("contact_marks") for r in old} - {contact_marks(METHODS[m])}
+        if marks:
+            raise SystemExit(f"eval: {path} holds episodes run with contact marks {marks.pop()} (this row now: "
+                             f"{contact_marks(METHODS[m])}); use another --out")
         done = {(r["scene"], r["episode"]) for r in old}
         todo = {s: [i for i in range(args.episodes) if (s, i) not in done] for s in seeds}
         todo = {s: left for s, left in todo.items() if left}
