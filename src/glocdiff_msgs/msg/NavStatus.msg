@@ -32,5 +32,6 @@ uint32 recoveries
 float32 distance_driven
 
 # The turn of a RECOVERING state: +1 counter-clockwise, -1 clockwise (away from the side that
-# touched; head-on or unknown: counter-clockwise). 0 from an older navigator: counter-clockwise.
+# touched, the same way again while the robot is wedged; head-on or unknown: counter-clockwise).
+# 0 from an older navigator: counter-clockwise.
 float32 recovery_direction

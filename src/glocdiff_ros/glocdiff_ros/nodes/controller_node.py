@@ -36,7 +36,7 @@ class ControllerNode(Node):
         self.history = PoseHistory(horizon=5.0)
         self.plan = None                 # (stamp seconds, (T, 2) waypoints)
         self.state = NavStatus.IDLE if self.require_navigating else NavStatus.NAVIGATING
-        self.recovery_direction = 1.0    # the navigator's: away from the side that touched
+        self.recovery_direction = 1.0    # the navigator's (core.controller.RecoveryTurns)
         self.last_time = None
         self.cmd_pub = self.create_publisher(TwistStamped if self.use_twist_stamped else Twist, "/cmd_vel", 10)
         self.diag = Diagnostics(self)

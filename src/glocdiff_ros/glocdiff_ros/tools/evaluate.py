@@ -73,6 +73,10 @@ METHODS = {
     "glocdiff_noperturb_noise05": MethodSpec("glocdiff", "w/o perturbation (GT + U(0, 0.5) m)", pose="noise:0.5",
                                              model="glocdiff_noperturb.safetensors", ablation=True),
 }
+# the paper's pipeline (no contact marks) for the ablations too: the marks narrow their gaps
+for _name in ("glocdiff_nodepth", "glocdiff_noperturb", "glocdiff_noise05", "glocdiff_noperturb_noise05"):
+    METHODS[f"{_name}_nocontacts"] = dataclasses.replace(METHODS[_name], contact_map=False,
+                                                         label=METHODS[_name].label + ", w/o contact marks")
 TRAIN_HINT = {"glocdiff_rgb.safetensors": "rgb-encoder", "rgb_encoder.safetensors": "rgb-encoder",
               "glocdiff_nopath.safetensors": "no-path", "glocdiff_noperturb.safetensors": "no-perturbation"}
 
