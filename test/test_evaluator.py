@@ -21,17 +21,21 @@ def test_loc_astar_reaches_goals_without_furniture_and_is_deterministic():
     assert all(r.spl_at(10) > 0.8 for r in a)
 
 
-def test_collision_triggers_the_45_degree_recovery_turn():
-    from glocdiff_ros.sim.world import Furniture
+def _blocked_corridor():
+    """An 8 m x 3 m corridor, a cabinet from wall to wall across it, and an episode through it."""
+    from glocdiff_ros.sim.world import Episode, Furniture
 
     w, h, t = 8.0, 3.0, 0.1
     walls = [(0, 0, w, t), (0, h - t, w, h), (0, 0, t, h), (w - t, 0, w, h)]
-    block = Furniture("cabinet", "box", 4.0, 1.5, 0.0, (0.3, 1.45), 1.0, (0.5, 0.5, 0.5, 1.0))  # wall to wall
+    block = Furniture("cabinet", "box", 4.0, 1.5, 0.0, (0.3, 1.45), 1.0, (0.5, 0.5, 0.5, 1.0))
     world = World.from_walls(walls, w, h, furniture=[block])
-    from glocdiff_ros.sim.world import Episode
-
     ep = Episode(start=(1.0, 1.5, 0.0), goal=(7.0, 1.5), geodesic=6.0, euclidean=6.0, floorplan_length=6.0,
                  blocked=True)
+    return world, ep
+
+
+def test_collision_triggers_the_45_degree_recovery_turn():
+    world, ep = _blocked_corridor()
     r = run_episode(world, ep, LocAStar(world), AgvSim(world), EvalConfig(max_time=40.0, max_collisions=5))
     assert not r.success and r.collisions >= 3     # the plan goes through the block: it keeps hitting it
 
@@ -42,14 +46,8 @@ def test_the_recovery_turns_the_way_the_protocol_says():
     import pytest
 
     from glocdiff_ros.core.geometry import wrap_angle
-    from glocdiff_ros.sim.world import Episode, Furniture
 
-    w, h, t = 8.0, 3.0, 0.1
-    walls = [(0, 0, w, t), (0, h - t, w, h), (0, 0, t, h), (w - t, 0, w, h)]
-    block = Furniture("cabinet", "box", 4.0, 1.5, 0.0, (0.3, 1.45), 1.0, (0.5, 0.5, 0.5, 1.0))  # wall to wall
-    world = World.from_walls(walls, w, h, furniture=[block])
-    ep = Episode(start=(1.0, 1.5, 0.0), goal=(7.0, 1.5), geodesic=6.0, euclidean=6.0, floorplan_length=6.0,
-                 blocked=True)
+    world, ep = _blocked_corridor()
 
     class Recorder(LocAStar):
         def on_collision(self, pose, bearing):

@@ -55,10 +55,11 @@ class RecoveryTurns:
         """+1 (counter-clockwise) or -1 for a turn starting at xy (map frame, m); bearing as
         in recovery_turn_direction. A non-finite xy (no pose) never counts as stuck."""
         x, y = float(xy[0]), float(xy[1])
-        stuck = (self._last_xy is not None and math.isfinite(x) and math.isfinite(y)
-                 and math.hypot(x - self._last_xy[0], y - self._last_xy[1]) < self.stuck_distance)
+        here = (x, y) if math.isfinite(x) and math.isfinite(y) else None
+        stuck = (here is not None and self._last_xy is not None
+                 and math.dist(here, self._last_xy) < self.stuck_distance)
         d = self._last_direction if stuck else recovery_turn_direction(bearing)
-        self._last_xy = (x, y) if math.isfinite(x) and math.isfinite(y) else None
+        self._last_xy = here
         self._last_direction = d
         return d
 

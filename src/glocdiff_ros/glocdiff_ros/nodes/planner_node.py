@@ -57,9 +57,7 @@ class PlannerNode(Node):
             raise FloorPlanError("planner_node: parameter 'yaml_filename' (the map YAML) is not set")
         self.floorplan = load_floorplan(yaml_filename)
         self.contact_marks = bool(self.declare_parameter("contact_marks", True).value)
-        contact_depth = float(self.declare_parameter("contact_depth", 0.5).value)
-        if not contact_depth >= 0.0:
-            raise ValueError(f"planner_node: contact_depth must be >= 0 m, got {contact_depth}")
+        contact_depth = float(self.declare_parameter("contact_depth", 0.5).value)   # MarkedPlanner checks it
         collision_topic = str(self.declare_parameter("collision_topic", "/sim/collision").value)
         self.planner = MarkedPlanner(self.floorplan, self.planner_config,   # marked only with contact_marks
                                      contact_depth=contact_depth)
