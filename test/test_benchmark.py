@@ -174,7 +174,7 @@ def test_table_and_trajectory_pngs_from_episode_logs(tmp_path):
     assert bench.main(["--map", str(folder / "floorplan.yaml"), "--scenes", "1", "--episodes", "1",
                        "--methods", "loc_astar", "--out", str(tmp_path / "out"), "--plots", "0"]) == 0
     assert len((tmp_path / "out" / "loc_astar.jsonl").read_text().splitlines()) == 1
-    assert rows[0]["recovery"] == "escape"
+    assert rows[0]["recovery"] == "escape" and rows[0]["turn"] == bench.RECOVERY_TURN
     # episodes of another recovery protocol never mix into one table
     with pytest.raises(SystemExit, match="--recovery escape; use another --out"):
         bench.main(["--map", str(folder / "floorplan.yaml"), "--scenes", "1", "--episodes", "1",
@@ -189,13 +189,24 @@ def test_episodes_without_contact_marks_never_mix_into_a_row_with_them(tmp_path)
     assert bench.contact_marks(bench.METHODS["loc_astar"]) is None
     out = tmp_path / "out"
     out.mkdir()
-    old = {"scene": 900000, "episode": 0, "method": "glocdiff", "success": True, "recovery": "escape"}
+    old = {"scene": 900000, "episode": 0, "method": "glocdiff", "success": True, "recovery": "escape",
+           "turn": bench.RECOVERY_TURN}
     (out / "glocdiff.jsonl").write_text(json.dumps(old) + "\n")
     with pytest.raises(SystemExit, match="contact marks None"):
         bench.main(["--scenes", "1", "--episodes", "1", "--methods", "glocdiff", "--out", str(out), "--plots", "0"])
     (out / "glocdiff.jsonl").write_text(json.dumps({**old, "contact_marks": 0.3}) + "\n")
     with pytest.raises(SystemExit, match="contact marks 0.3"):
         bench.main(["--scenes", "1", "--episodes", "1", "--methods", "glocdiff", "--out", str(out), "--plots", "0"])
+
+
+def test_episodes_of_the_timed_38_degree_turn_never_mix_into_a_row(tmp_path):
+    """Rows logged before session 6 turned pi/4 s, not 45 degrees: refused before any work."""
+    out = tmp_path / "out"
+    out.mkdir()
+    old = {"scene": 900000, "episode": 0, "method": "loc_astar", "success": True, "recovery": "escape"}
+    (out / "loc_astar.jsonl").write_text(json.dumps(old) + "\n")
+    with pytest.raises(SystemExit, match="38 degrees"):
+        bench.main(["--scenes", "1", "--episodes", "1", "--methods", "loc_astar", "--out", str(out), "--plots", "0"])
 
 
 def test_the_validation_split_is_its_own_worlds(tmp_path):

@@ -60,10 +60,11 @@ def test_the_recovery_turns_the_way_the_protocol_says():
         run_episode(world, ep, method, sim, EvalConfig(max_time=20.0, recovery_direction=protocol))
         turned[protocol] = method.turns
     assert len(turned["clockwise"]) >= 3 and len(turned["escape"]) >= 3
-    # pi/4 s at 1 rad/s commanded: the AGV's acceleration limit makes it 38 degrees, not 45
-    assert all(-math.pi / 4 - 0.05 < a < -math.pi / 6 for a in turned["clockwise"]), turned
+    # until 45 degrees, as navigator_node turns (a timed pi/4 s at 1 rad/s made 38 under the
+    # AGV's acceleration limit); within a physics step of it
+    assert all(-math.pi / 4 - 0.02 < a <= -math.pi / 4 for a in turned["clockwise"]), turned
     # escape: head-on, counter-clockwise; wedged at the block, the same way again and again
-    assert all(math.pi / 6 < a < math.pi / 4 + 0.05 for a in turned["escape"]), turned
+    assert all(math.pi / 4 <= a < math.pi / 4 + 0.02 for a in turned["escape"]), turned
     with pytest.raises(ValueError, match="recovery_direction"):
         run_episode(world, ep, LocAStar(world), AgvSim(world), EvalConfig(recovery_direction="left"))
 

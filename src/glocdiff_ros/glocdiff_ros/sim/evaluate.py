@@ -10,7 +10,7 @@ import numpy as np
 
 from glocdiff_ros.core.controller import ControllerConfig, PDController, RecoveryTurns, recovery_turn_direction
 from glocdiff_ros.core.errors import PlanningError
-from glocdiff_ros.core.geometry import agent_to_world, world_to_agent
+from glocdiff_ros.core.geometry import agent_to_world, world_to_agent, wrap_angle
 from glocdiff_ros.core.guidance import GuidanceConfig, path_guidance
 from glocdiff_ros.core.planner import FloorPlanPlanner, MarkedPlanner
 from glocdiff_ros.sim.agv import AgvSim
@@ -26,7 +26,9 @@ class EvalConfig:
     control_period: float = 0.1       # s (10 Hz controller)
     frame_period: float = 0.2         # s between policy context frames
     replan_period: float = 0.4        # s between policy predictions
-    recovery_turn: float = math.pi / 4
+    recovery_turn: float = math.pi / 4    # rad, turned on the spot after a collision
+    recovery_speed: float = 1.0           # rad/s commanded (controller_node's recovery_angular_speed)
+    recovery_timeout: float = 3.0         # s, the turn ends here even if short (navigator_node's)
     # "escape": away from the side that touched, the same way again while wedged (core.controller.RecoveryTurns,
     # as navigator_node turns) | "away": always away (session 4) | "random" (sessions 1-3)
     recovery_direction: str = "escape"
@@ -186,16 +188,19 @@ def run_episode(world, episode, method, sim: AgvSim, cfg: EvalConfig | None = No
                 direction = -1.0
             elif cfg.recovery_direction == "away":
                 direction = recovery_turn_direction(bearing)
-            turn_time = cfg.recovery_turn / 1.0
-            t += turn_time
-            # in control periods, so that a pose source sees every scan of the turn
-            n_full = int(turn_time / cfg.control_period)
-            for k in range(n_full + 1):
-                dur = cfg.control_period if k < n_full else turn_time - n_full * cfg.control_period
-                if dur > 1e-9:
-                    sim.run(0.0, direction * 1.0, dur)
-                    if estimate is not None:
-                        estimate = pose_source.update(sim)
+            # turn until the yaw has changed by recovery_turn (as navigator_node does), checked each
+            # physics step, a pose source updated each control period (it sees every scan of the turn)
+            start_yaw, elapsed, k = sim.pose[2], 0.0, 0
+            while (abs(float(wrap_angle(sim.pose[2] - start_yaw))) < cfg.recovery_turn
+                   and elapsed < cfg.recovery_timeout):
+                sim.step(0.0, direction * cfg.recovery_speed)
+                elapsed += sim.config.dt
+                k += 1
+                if estimate is not None and k % steps == 0:
+                    estimate = pose_source.update(sim)
+            if estimate is not None and k % steps:
+                estimate = pose_source.update(sim)
+            t += elapsed
             pd.reset()
             method.on_collision(touched_at, bearing)
         trace.append(sim.pose[:2])

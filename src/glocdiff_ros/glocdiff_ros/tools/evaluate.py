@@ -83,6 +83,10 @@ TRAIN_HINT = {"glocdiff_rgb.safetensors": "rgb-encoder", "rgb_encoder.safetensor
 
 # rows written before --recovery existed: random turns, and episodes stopped at 60 collisions
 SESSION3_PROTOCOL = "random (sessions 1-3: episodes stopped at 60 collisions)"
+# how far the recovery turns: rows written before session 6 turned for pi/4 s at 1 rad/s, which
+# the AGV's acceleration limit made 38 degrees; since, until 45 degrees as navigator_node turns
+TIMED_TURN = "timed pi/4 s (38 degrees)"
+RECOVERY_TURN = "until 45 degrees"
 
 
 def contact_marks(spec: MethodSpec):
@@ -178,7 +182,7 @@ def run_scene(seed, method, episodes, models, out_file=None, map_yaml=None, abla
                      "path_length": round(r.path_length, 4), "collisions": r.collisions, "time": round(r.time, 2),
                      "geodesic": r.geodesic, "final_distance": round(r.final_distance, 3), "blocked": r.blocked,
                      "latency_ms": round(r.latency_ms, 2), "wall_s": round(time.perf_counter() - t0, 2),
-                     "recovery": cfg.recovery_direction, "contact_marks": contact_marks(METHODS[method]),
+                     "recovery": cfg.recovery_direction, "turn": RECOVERY_TURN, "contact_marks": contact_marks(METHODS[method]),
                      "trace": np.round(r.trace[::5], 3).tolist()})
     sim.close()
     return rows
@@ -320,6 +324,10 @@ def main(argv=None) -> int:
         if other:
             raise SystemExit(f"eval: {path} holds episodes run with --recovery {other.pop()}; "
                              f"use another --out for --recovery {args.recovery}")
+        turns = {r.get("turn", TIMED_TURN) for r in old} - {RECOVERY_TURN}
+        if turns:
+            raise SystemExit(f"eval: {path} holds episodes whose recovery turned {turns.pop()} (now: "
+                             f"{RECOVERY_TURN}); use another --out")
         marks = {r.get("contact_marks") for r in old} - {contact_marks(METHODS[m])}
         if marks:
             raise SystemExit(f"eval: {path} holds episodes run with contact marks {marks.pop()} (this row now: "
