@@ -9,7 +9,7 @@ controller_node:
     recovery_angular_speed: 1.0 # rad/s while the navigator recovers from a collision
     odom_topic: /odom
     lookahead: 0.35
-    kp_linear: 1.2
+    kp_linear: 1.6
     kp_angular: 2.5
     kd_angular: 0.15
     max_linear: 0.5

@@ -87,3 +87,21 @@ def test_a_wedged_robot_keeps_turning_the_same_way():
     assert turns.direction(-0.8, (1.5, 1.0)) == -1.0  # wedged: the same way
     turns.reset()
     assert turns.direction(-0.8, (1.5, 1.0)) == 1.0   # a new drive: away, whatever came before
+
+
+def test_the_pd_controller_reaches_top_speed_on_a_straight():
+    """kp_linear x look-ahead must reach max_linear (session 5's 1.2 x 0.35 m topped at
+    0.42 m/s: long episodes ran out of time); the expert data keeps the controller it was
+    driven with."""
+    import pytest
+
+    from glocdiff_ros.core.controller import ControllerConfig, PDController
+    from glocdiff_ros.sim.expert import ExpertConfig
+
+    cfg = ControllerConfig()
+    pd = PDController(cfg)
+    straight = np.stack([np.arange(1, 33) * 0.045, np.zeros(32)], axis=1)   # the policy's 32 waypoints
+    v = [pd.command(straight, 0.1)[0] for _ in range(20)]
+    assert v[-1] == pytest.approx(cfg.max_linear)
+    assert max(np.diff(v)) <= cfg.max_linear_accel * 0.1 + 1e-9              # acceleration-limited on the way
+    assert ExpertConfig().expert_kp_linear == 1.2

@@ -15,7 +15,7 @@ import numpy as np
 @dataclasses.dataclass
 class ControllerConfig:
     lookahead: float = 0.35          # m along the waypoints
-    kp_linear: float = 1.2           # 1/s on the look-ahead distance
+    kp_linear: float = 1.6           # 1/s on the look-ahead distance: 0.5 m/s reachable at 0.35 m (1.2 tops at 0.42)
     kp_angular: float = 2.5          # 1/s on the bearing
     kd_angular: float = 0.15         # s, damping on the bearing rate
     max_linear: float = 0.5          # m/s

@@ -35,6 +35,7 @@ class ExpertConfig:
     expert_wall_cost: float = 1.0
     expert_wall_distance: float = 0.3
     expert_lookahead: float = 0.25
+    expert_kp_linear: float = 1.2    # the shipped data's (the deployed controller's is 1.6 since session 6)
     label_smoothing: int = 5         # cells of moving average on the expert path
 
 
@@ -59,7 +60,7 @@ def record_episode(sim: AgvSim, world: World, episode, rng, cfg: ExpertConfig, f
     """Drive one episode; returns dict of per-frame arrays (rgb, depth, pose, guidance_w, waypoints_w)."""
     sim.reset(episode.start)
     goal = np.asarray(episode.goal, dtype=float)
-    controller = PDController(ControllerConfig(lookahead=cfg.expert_lookahead))
+    controller = PDController(ControllerConfig(lookahead=cfg.expert_lookahead, kp_linear=cfg.expert_kp_linear))
     frames = {k: [] for k in ("rgb", "depth", "pose", "guidance_w", "waypoints_w", "excursion")}
     recovery = rng.random() < cfg.recovery_prob
     excursion_left, excursion_cmd = 0.0, (0.0, 0.0)
