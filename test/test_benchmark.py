@@ -190,7 +190,7 @@ def test_episodes_without_contact_marks_never_mix_into_a_row_with_them(tmp_path)
     out = tmp_path / "out"
     out.mkdir()
     old = {"scene": 900000, "episode": 0, "method": "glocdiff", "success": True, "recovery": "escape",
-           "turn": bench.RECOVERY_TURN}
+           "turn": bench.RECOVERY_TURN, "kp_linear": bench.ControllerConfig().kp_linear}
     (out / "glocdiff.jsonl").write_text(json.dumps(old) + "\n")
     with pytest.raises(SystemExit, match="contact marks None"):
         bench.main(["--scenes", "1", "--episodes", "1", "--methods", "glocdiff", "--out", str(out), "--plots", "0"])
@@ -199,14 +199,17 @@ def test_episodes_without_contact_marks_never_mix_into_a_row_with_them(tmp_path)
         bench.main(["--scenes", "1", "--episodes", "1", "--methods", "glocdiff", "--out", str(out), "--plots", "0"])
 
 
-def test_episodes_of_the_timed_38_degree_turn_never_mix_into_a_row(tmp_path):
-    """Rows logged before session 6 turned pi/4 s, not 45 degrees: refused before any work."""
+def test_episodes_of_session_5s_turn_or_controller_never_mix_into_a_row(tmp_path):
+    """Rows logged before session 6 turned pi/4 s, not 45 degrees, and drove kp_linear 1.2:
+    refused before any work."""
     out = tmp_path / "out"
     out.mkdir()
     old = {"scene": 900000, "episode": 0, "method": "loc_astar", "success": True, "recovery": "escape"}
-    (out / "loc_astar.jsonl").write_text(json.dumps(old) + "\n")
-    with pytest.raises(SystemExit, match="38 degrees"):
-        bench.main(["--scenes", "1", "--episodes", "1", "--methods", "loc_astar", "--out", str(out), "--plots", "0"])
+    for row, error in (({}, "38 degrees"), ({"turn": bench.RECOVERY_TURN}, "kp_linear 1.2")):
+        (out / "loc_astar.jsonl").write_text(json.dumps({**old, **row}) + "\n")
+        with pytest.raises(SystemExit, match=error):
+            bench.main(["--scenes", "1", "--episodes", "1", "--methods", "loc_astar", "--out", str(out),
+                        "--plots", "0"])
 
 
 def test_the_validation_split_is_its_own_worlds(tmp_path):

@@ -193,6 +193,35 @@ def test_a_deep_contact_mark_stands_for_an_obstacle_beyond_the_touched_arc():
     assert highest[0.3] > 2.5                          # the far way
 
 
+def test_deep_marks_that_close_the_only_door_are_re_marked_as_felt():
+    """A bump beside a doorway, marked 0.5 m deep, closes it; the planner keeps the bump as the
+    arc it felt (no longer forgetting every mark) and the path passes beside it."""
+    from glocdiff_ros.core.costmap import contact_points
+    from glocdiff_ros.core.planner import MarkedPlanner
+
+    occ = np.zeros((30, 40), dtype=bool)               # 4 m x 3 m, one 0.8 m door at x = 2 m
+    occ[0, :] = occ[-1, :] = occ[:, 0] = occ[:, -1] = True
+    occ[:, 20] = True
+    occ[10:18, 20] = False                             # the door, y 1.0-1.8 m
+    plan = FloorPlan(np.where(occ, 100, 0).astype(np.int8), 0.1, (0.0, 0.0, 0.0))
+    cfg = PlannerConfig(robot_radius=0.12, wall_cost=0.0)
+    start, goal, touch = (1.0, 1.4), (3.0, 1.4), (1.7, 1.4, 0.0)
+    deep = MarkedPlanner(plan, cfg, contact_depth=0.5)
+    deep.mark_contact(touch, 0.0)
+    with pytest.raises(PlanningError):                 # marked 0.5 m deep, the door is closed
+        FloorPlanPlanner(deep.grid.floorplan(), cfg).plan(start, goal)
+    r = deep.plan(start, goal)
+    assert deep.depth == 0.0 and deep.marked_cells > 0
+    felt = touch[:2] + contact_points(0.0, cfg.robot_radius)
+    gap = np.linalg.norm(r.path[:, None, :] - felt[None, :, :], axis=2).min()
+    assert gap > cfg.robot_radius                      # beside the felt arc, through the door
+    assert r.length > 2.0 + 0.05
+    deep.mark_contact((1.7, 1.2, 0.0), 0.0)            # after that, bumps are marked as felt
+    assert deep.marked_cells < 2.5 * len(felt)
+    deep.reset()
+    assert deep.depth == 0.5 and deep.marked_cells == 0
+
+
 def test_contacts_that_cut_the_goal_off_are_forgotten():
     from glocdiff_ros.core.planner import MarkedPlanner
 

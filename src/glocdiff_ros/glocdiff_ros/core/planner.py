@@ -183,9 +183,12 @@ class MarkedPlanner:
 
     A floor plan lacks the furniture; a bump (bumper, or the simulator's contact) says where
     some is, for certain: it marks an arc of obstacle cells just outside the base around the
-    bearing that touched, so that a doorway furniture blocks closes after a few bumps and the
-    guidance takes the next way. When the marks cut the start or the goal off, they are
-    cleared and the plan is the floor plan's (Nav2's clear-costmap recovery)."""
+    bearing that touched (and `contact_depth` beyond it: furniture has depth), so that a
+    doorway furniture blocks closes after a few bumps and the guidance takes the next way.
+    When the marks cut the start or the goal off, the deep bumps are re-marked as only what
+    was felt (the arcs; a bump beside a doorway marked deep can close the doorway it is
+    beside), and when those still cut it off, all marks are cleared and the plan is the floor
+    plan's (Nav2's clear-costmap recovery)."""
 
     def __init__(self, floorplan: FloorPlan, config: PlannerConfig | None = None, grid=None,
                  contact_depth: float = 0.0):
@@ -203,6 +206,9 @@ class MarkedPlanner:
     def reset(self):
         self.grid.reset()
         self.planner, self._version = self.base, self.grid.version
+        self._contacts: list[tuple[np.ndarray, float]] = []   # (pose, bearing) of each bump since the reset
+        self._sensed = False                                  # mark_points used: the marks are not all bumps
+        self.depth = self.contact_depth                       # how deep bumps are marked now
 
     @property
     def marked_cells(self) -> int:
@@ -211,6 +217,7 @@ class MarkedPlanner:
 
     def mark_points(self, points_agent, pose) -> int:
         """Obstacle points (N, 2) in the agent frame at pose (map frame); -> new obstacle cells."""
+        self._sensed = True
         return self.grid.add_points(points_agent, pose)
 
     def mark_contact(self, pose, bearing: float):
@@ -218,23 +225,37 @@ class MarkedPlanner:
         _finite_point(pose[:2], "contact pose")
         if not math.isfinite(pose[2]):
             raise PlanningError(PlanningError.INVALID_INPUT, f"contact yaw must be finite, got {pose[2]}")
-        self.mark_points(contact_points(bearing, self.config.robot_radius, depth=self.contact_depth), pose)
+        pose = np.asarray(pose[:3], dtype=float)
+        self._contacts.append((pose, float(bearing)))
+        self.grid.add_points(contact_points(bearing, self.config.robot_radius, depth=self.depth), pose)
 
     def goal_cell(self, goal_xy):
         """As FloorPlanPlanner.goal_cell, on the floor plan (a goal is never refused for a mark)."""
         return self.base.goal_cell(goal_xy)
 
     def plan(self, start_xy, goal_xy) -> PlanResult:
-        if self.grid.version != self._version:
-            self.planner, self._version = FloorPlanPlanner(self.grid.floorplan(), self.config), self.grid.version
         try:
-            return self.planner.plan(start_xy, goal_xy)
+            return self._marked().plan(start_xy, goal_xy)
         except PlanningError:
             if self.planner is self.base:
                 raise
-            result = self.base.plan(start_xy, goal_xy)   # a bad start (not the marks) raises here, marks kept
-            self.reset()
-            return result
+        if self.depth > 0.0 and self._contacts and not self._sensed:
+            self.depth = 0.0          # until the next reset: bumps here are marked as felt
+            self.grid.reset()
+            for pose, bearing in self._contacts:
+                self.grid.add_points(contact_points(bearing, self.config.robot_radius), pose)
+            try:
+                return self._marked().plan(start_xy, goal_xy)
+            except PlanningError:
+                pass
+        result = self.base.plan(start_xy, goal_xy)   # a bad start (not the marks) raises here, marks kept
+        self.reset()
+        return result
+
+    def _marked(self) -> FloorPlanPlanner:
+        if self.grid.version != self._version:
+            self.planner, self._version = FloorPlanPlanner(self.grid.floorplan(), self.config), self.grid.version
+        return self.planner
 
 
 def segment_free(a, b, traversable: np.ndarray, floorplan: FloorPlan) -> bool:

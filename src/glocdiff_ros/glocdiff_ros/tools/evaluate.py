@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from glocdiff_ros.core.controller import ControllerConfig
 from glocdiff_ros.tools.dataset import TEST_FIRST_SEED
 
 # procedural-test: scenes 900000-900099 (the paper's size is the first 50); validation (what
@@ -83,7 +84,8 @@ TRAIN_HINT = {"glocdiff_rgb.safetensors": "rgb-encoder", "rgb_encoder.safetensor
 
 # rows written before --recovery existed: random turns, and episodes stopped at 60 collisions
 SESSION3_PROTOCOL = "random (sessions 1-3: episodes stopped at 60 collisions)"
-# how far the recovery turns: rows written before session 6 turned for pi/4 s at 1 rad/s, which
+# rows written before session 6 drove the PD controller with kp_linear 1.2 (a row records its
+# own since). How far the recovery turns: rows written before session 6 turned for pi/4 s at 1 rad/s, which
 # the AGV's acceleration limit made 38 degrees; since, until 45 degrees as navigator_node turns
 TIMED_TURN = "timed pi/4 s (38 degrees)"
 RECOVERY_TURN = "until 45 degrees"
@@ -182,7 +184,8 @@ def run_scene(seed, method, episodes, models, out_file=None, map_yaml=None, abla
                      "path_length": round(r.path_length, 4), "collisions": r.collisions, "time": round(r.time, 2),
                      "geodesic": r.geodesic, "final_distance": round(r.final_distance, 3), "blocked": r.blocked,
                      "latency_ms": round(r.latency_ms, 2), "wall_s": round(time.perf_counter() - t0, 2),
-                     "recovery": cfg.recovery_direction, "turn": RECOVERY_TURN, "contact_marks": contact_marks(METHODS[method]),
+                     "recovery": cfg.recovery_direction, "turn": RECOVERY_TURN,
+                     "kp_linear": ControllerConfig().kp_linear, "contact_marks": contact_marks(METHODS[method]),
                      "trace": np.round(r.trace[::5], 3).tolist()})
     sim.close()
     return rows
@@ -328,6 +331,10 @@ def main(argv=None) -> int:
         if turns:
             raise SystemExit(f"eval: {path} holds episodes whose recovery turned {turns.pop()} (now: "
                              f"{RECOVERY_TURN}); use another --out")
+        kp = {r.get("kp_linear", 1.2) for r in old} - {ControllerConfig().kp_linear}
+        if kp:
+            raise SystemExit(f"eval: {path} holds episodes driven with kp_linear {kp.pop()} (now: "
+                             f"{ControllerConfig().kp_linear}); use another --out")
         marks = {r.get("contact_marks") for r in old} - {contact_marks(METHODS[m])}
         if marks:
             raise SystemExit(f"eval: {path} holds episodes run with contact marks {marks.pop()} (this row now: "
