@@ -50,16 +50,26 @@ def test_the_recovery_turns_the_way_the_protocol_says():
     world, ep = _blocked_corridor()
 
     class Recorder(LocAStar):
-        def on_collision(self, pose, bearing):
-            self.turns.append(float(wrap_angle(self.sim.pose[2] - pose[2])))   # after the turn
+        def on_collision(self, pose, bearing):   # before the turn
+            self.touched = pose
+
+        def waypoints(self, sim, pose, t):       # the first call after a turn: what it turned
+            if getattr(self, "touched", None) is not None:
+                self.turns.append(float(wrap_angle(sim.pose[2] - self.touched[2])))
+                self.touched = None
+            return super().waypoints(sim, pose, t)
+
+        def path_bearing(self, pose):            # "guided": the plan leads off to the right
+            return -1.0
 
     turned = {}
-    for protocol in ("clockwise", "escape"):
+    for protocol in ("clockwise", "escape", "guided"):
         method, sim = Recorder(world), AgvSim(world)
         method.turns, method.sim = [], sim
         run_episode(world, ep, method, sim, EvalConfig(max_time=20.0, recovery_direction=protocol))
         turned[protocol] = method.turns
-    assert len(turned["clockwise"]) >= 3 and len(turned["escape"]) >= 3
+    assert all(len(turns) >= 3 for turns in turned.values()), turned
+    assert all(a < 0 for a in turned["guided"]), turned   # toward the plan, not escape's way
     # until 45 degrees, as navigator_node turns (a timed pi/4 s at 1 rad/s made 38 under the
     # AGV's acceleration limit); within a physics step of it
     assert all(-math.pi / 4 - 0.02 < a <= -math.pi / 4 for a in turned["clockwise"]), turned

@@ -70,6 +70,15 @@ def test_the_recovery_turn_goes_away_from_the_side_that_touched():
     assert recovery_turn_direction(math.nan) == 1.0   # a bumper that does not say where
 
 
+def test_the_guided_recovery_turns_toward_the_plan_unless_it_leads_ahead():
+    from glocdiff_ros.core.controller import guided_turn_direction
+
+    assert guided_turn_direction(-2.0, 0.8) == -1.0   # plan behind on the right: right, whatever touched
+    assert guided_turn_direction(1.0, 0.8) == 1.0
+    assert guided_turn_direction(0.1, 0.8) == -1.0    # plan ahead: away from the touched side (left)
+    assert guided_turn_direction(math.nan, -0.8) == 1.0
+
+
 def test_a_wedged_robot_keeps_turning_the_same_way():
     import math
 

@@ -36,6 +36,16 @@ def recovery_turn_direction(bearing: float) -> float:
     return -math.copysign(1.0, math.sin(bearing))
 
 
+def guided_turn_direction(path_bearing: float, bearing: float, ahead: float = 0.2) -> float:
+    """Turn toward where the plan leads (path_bearing: rad in the base frame of the path
+    ~0.5 m on, planned with the contact marked), so that the re-prediction starts facing the
+    way around; with the path ahead (within `ahead` rad) or unknown (NaN), away from the
+    touched side as recovery_turn_direction."""
+    if math.isfinite(path_bearing) and abs(path_bearing) > ahead:
+        return math.copysign(1.0, path_bearing)
+    return recovery_turn_direction(bearing)
+
+
 class RecoveryTurns:
     """Which way each recovery turn goes, over one drive: away from the side that touched
     (`recovery_turn_direction`), except when the robot touches again before it has moved

@@ -8,7 +8,8 @@ import math
 
 import numpy as np
 
-from glocdiff_ros.core.controller import ControllerConfig, PDController, RecoveryTurns, recovery_turn_direction
+from glocdiff_ros.core.controller import (ControllerConfig, PDController, RecoveryTurns, guided_turn_direction,
+                                          recovery_turn_direction)
 from glocdiff_ros.core.errors import PlanningError
 from glocdiff_ros.core.geometry import agent_to_world, world_to_agent, wrap_angle
 from glocdiff_ros.core.guidance import GuidanceConfig, path_guidance
@@ -16,7 +17,7 @@ from glocdiff_ros.core.planner import FloorPlanPlanner, MarkedPlanner
 from glocdiff_ros.sim.agv import AgvSim
 
 
-RECOVERY_DIRECTIONS = ("escape", "away", "clockwise", "random")
+RECOVERY_DIRECTIONS = ("escape", "away", "clockwise", "random", "guided")
 
 
 @dataclasses.dataclass
@@ -30,7 +31,8 @@ class EvalConfig:
     recovery_speed: float = 1.0           # rad/s commanded (controller_node's recovery_angular_speed)
     recovery_timeout: float = 3.0         # s, the turn ends here even if short (navigator_node's)
     # "escape": away from the side that touched, the same way again while wedged (core.controller.RecoveryTurns,
-    # as navigator_node turns) | "away": always away (session 4) | "random" (sessions 1-3)
+    # as navigator_node turns) | "away": always away (session 4) | "random" (sessions 1-3) |
+    # "guided": toward the marked plan (core.controller.guided_turn_direction; the evaluator only, not the nodes yet)
     recovery_direction: str = "escape"
     recovery_stuck_distance: float = 0.1   # m (escape): a collision this near the last one turns the same way
     max_collisions: int | None = None  # stop an episode past this many (None: never; SR@inf counts them all)
@@ -120,8 +122,17 @@ class GlocDiffMethod:
             self.plan, self.plan_pose, self.last_plan = out.chosen, sim.pose, t
         return world_to_agent(agent_to_world(self.plan, self.plan_pose), sim.pose)
 
+    def path_bearing(self, pose) -> float:
+        """Bearing (rad, base frame at pose) of the plan's point 0.5 m on; NaN without a plan."""
+        try:
+            path = self.planner.plan(pose[:2], self.goal).path
+        except PlanningError:
+            return math.nan
+        target = PDController.lookahead_point(world_to_agent(path, pose)[1:], 0.5)
+        return math.atan2(target[1], target[0]) if np.hypot(*target) > 1e-3 else math.nan
+
     def on_collision(self, pose, bearing: float):
-        """After the recovery turn; pose: the method's pose when it touched, bearing: where
+        """Before the recovery turn; pose: the method's pose when it touched, bearing: where
         (base frame, rad)."""
         self.plan = None  # re-predict
         if self.contacts:
@@ -181,6 +192,7 @@ def run_episode(world, episode, method, sim: AgvSim, cfg: EvalConfig | None = No
             estimate = pose_source.update(sim)
         if collided:  # the paper's recovery: turn 45 degrees, then re-predict
             touched_at = sim.pose if estimate is None else estimate   # the method's pose where it touched
+            method.on_collision(touched_at, bearing)
             direction = 1.0 if rng.random() < 0.5 else -1.0
             if cfg.recovery_direction == "escape":   # as navigator_node does
                 direction = turns.direction(bearing, touched_at[:2])
@@ -188,6 +200,9 @@ def run_episode(world, episode, method, sim: AgvSim, cfg: EvalConfig | None = No
                 direction = -1.0
             elif cfg.recovery_direction == "away":
                 direction = recovery_turn_direction(bearing)
+            elif cfg.recovery_direction == "guided":
+                hint = getattr(method, "path_bearing", None)
+                direction = guided_turn_direction(hint(touched_at) if hint else math.nan, bearing)
             # turn until the yaw has changed by recovery_turn (as navigator_node does), checked each
             # physics step, a pose source updated each control period (it sees every scan of the turn)
             start_yaw, elapsed, k = sim.pose[2], 0.0, 0
@@ -202,7 +217,6 @@ def run_episode(world, episode, method, sim: AgvSim, cfg: EvalConfig | None = No
                 estimate = pose_source.update(sim)
             t += elapsed
             pd.reset()
-            method.on_collision(touched_at, bearing)
         trace.append(sim.pose[:2])
     if not success and math.dist(sim.pose[:2], goal) <= cfg.goal_tolerance:
         success = True

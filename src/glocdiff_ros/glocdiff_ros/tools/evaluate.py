@@ -292,11 +292,12 @@ def main(argv=None) -> int:
     ap.add_argument("--ablations", default="runs/ablations", help="weights of the ablations")
     ap.add_argument("--workers", type=int, default=os.cpu_count() or 2)
     ap.add_argument("--plots", type=int, default=3, help="trajectory PNGs for this many episodes")
-    ap.add_argument("--recovery", default="escape", choices=["escape", "away", "clockwise", "random"],
+    ap.add_argument("--recovery", default="escape", choices=["escape", "away", "clockwise", "random", "guided"],
                     help="direction of the 45 degree turn after a collision: away from the side that touched "
                          "and the same way again while the robot is wedged, as navigator_node turns (escape, "
                          "default); always away (away: session 4); always clockwise (clockwise: the paper's "
-                         "words); random (sessions 1-3, which also stopped episodes at 60 collisions)")
+                         "words); random (sessions 1-3, which also stopped episodes at 60 collisions); guided: toward "
+                         "where the plan (contact marked) leads, the evaluator only (the nodes do not yet)")
     ap.add_argument("--out", default="results/eval")
     args = ap.parse_args(argv)
     if args.quick:
