@@ -84,9 +84,8 @@ TRAIN_HINT = {"glocdiff_rgb.safetensors": "rgb-encoder", "rgb_encoder.safetensor
 
 # rows written before --recovery existed: random turns, and episodes stopped at 60 collisions
 SESSION3_PROTOCOL = "random (sessions 1-3: episodes stopped at 60 collisions)"
-# rows written before session 6 drove the PD controller with kp_linear 1.2 (a row records its
-# own since). How far the recovery turns: rows written before session 6 turned for pi/4 s at 1 rad/s, which
-# the AGV's acceleration limit made 38 degrees; since, until 45 degrees as navigator_node turns
+# rows written before session 6 turned for pi/4 s at 1 rad/s (the AGV's acceleration limit made
+# that 38 degrees; since, until 45 degrees as navigator_node turns) and drove kp_linear 1.2
 TIMED_TURN = "timed pi/4 s (38 degrees)"
 RECOVERY_TURN = "until 45 degrees"
 
@@ -324,22 +323,16 @@ def main(argv=None) -> int:
     for m in methods:
         path = out / f"{m}.jsonl"
         old = load_rows(path)
-        other = {r.get("recovery", SESSION3_PROTOCOL) for r in old} - {args.recovery}
-        if other:
-            raise SystemExit(f"eval: {path} holds episodes run with --recovery {other.pop()}; "
-                             f"use another --out for --recovery {args.recovery}")
-        turns = {r.get("turn", TIMED_TURN) for r in old} - {RECOVERY_TURN}
-        if turns:
-            raise SystemExit(f"eval: {path} holds episodes whose recovery turned {turns.pop()} (now: "
-                             f"{RECOVERY_TURN}); use another --out")
-        kp = {r.get("kp_linear", 1.2) for r in old} - {ControllerConfig().kp_linear}
-        if kp:
-            raise SystemExit(f"eval: {path} holds episodes driven with kp_linear {kp.pop()} (now: "
-                             f"{ControllerConfig().kp_linear}); use another --out")
-        marks = {r.get("contact_marks") for r in old} - {contact_marks(METHODS[m])}
-        if marks:
-            raise SystemExit(f"eval: {path} holds episodes run with contact marks {marks.pop()} (this row now: "
-                             f"{contact_marks(METHODS[m])}); use another --out")
+        # what a row's episodes were run with, as logged (the value of rows logged before it was): never mixed
+        protocol = (("recovery", SESSION3_PROTOCOL, args.recovery, "run with --recovery {}"),
+                    ("turn", TIMED_TURN, RECOVERY_TURN, "whose recovery turned {}"),
+                    ("kp_linear", 1.2, ControllerConfig().kp_linear, "driven with kp_linear {}"),
+                    ("contact_marks", None, contact_marks(METHODS[m]), "run with contact marks {}"))
+        for key, before, now, what in protocol:
+            seen = {r.get(key, before) for r in old} - {now}
+            if seen:
+                raise SystemExit(f"eval: {path} holds episodes {what.format(seen.pop())}; use another --out "
+                                 f"(this row now: {now})")
         done = {(r["scene"], r["episode"]) for r in old}
         todo = {s: [i for i in range(args.episodes) if (s, i) not in done] for s in seeds}
         todo = {s: left for s, left in todo.items() if left}
