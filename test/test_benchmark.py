@@ -181,6 +181,16 @@ def test_table_and_trajectory_pngs_from_episode_logs(tmp_path):
                     "--methods", "loc_astar", "--out", str(tmp_path / "out"), "--plots", "0", "--recovery", "random"])
 
 
+def test_every_row_of_the_full_table_gets_its_own_trajectory_colour():
+    """18 rows on one PNG: no two alike, none mistaken for the floor-plan (blue) or true (green) path."""
+    from glocdiff_ros.sim.topdown import FLOORPLAN_PATH, TRUE_PATH
+
+    colours = bench.method_colours(len(bench.METHODS))
+    assert len(colours) == len(bench.METHODS) == len(set(colours))
+    assert min(math.dist(a, b) for k, a in enumerate(colours) for b in colours[k + 1:]) > 40
+    assert min(math.dist(c, ref) for c in colours for ref in (FLOORPLAN_PATH, TRUE_PATH)) > 100
+
+
 def test_episodes_without_contact_marks_never_mix_into_a_row_with_them(tmp_path):
     """GlocDiff rows mark collisions on the plan since session 5; a folder of older GlocDiff
     episodes (no marks) is refused before any work, and so is one of another depth."""

@@ -233,6 +233,18 @@ def _cell(v):
     return "-" if not math.isfinite(v) or v == 0 else f"{v:.1f}"
 
 
+def method_colours(n):
+    """n BGR colours, one per method, none alike and none near the plots' own blue (floor-plan
+    path) and green (true path): hues spread over the rest of the wheel, bright and dark."""
+    import cv2
+
+    hues = [h for h in range(0, 180, 10) if not (40 <= h <= 80 or 90 <= h <= 125)]
+    shades = [(255, 255), (255, 140), (120, 255)]         # (saturation, value): bright, dark, pale
+    hsv = [(hues[(k * 2) % len(hues)], *shades[(k // len(hues)) % len(shades)]) for k in range(n)]
+    bgr = cv2.cvtColor(np.uint8(hsv).reshape(1, -1, 3), cv2.COLOR_HSV2BGR).reshape(-1, 3) if n else []
+    return [tuple(int(c) for c in col) for col in bgr]
+
+
 def plot_episodes(out_dir, methods, seeds, episodes, map_yaml=None, count=3):
     """One PNG per episode for the first `count` episodes: every method's driven path over
     the world, the floor-plan path and the true shortest path."""
@@ -240,8 +252,7 @@ def plot_episodes(out_dir, methods, seeds, episodes, map_yaml=None, count=3):
 
     from glocdiff_ros.sim.topdown import FLOORPLAN_PATH, TRUE_PATH, draw_world
 
-    colours = [(0, 0, 220), (0, 140, 255), (180, 0, 180), (0, 200, 200), (120, 60, 0), (60, 60, 60),
-               (0, 90, 0), (200, 0, 90), (90, 90, 200), (0, 60, 140), (140, 140, 0)]
+    colours = method_colours(len(methods))
     rows = {m: {(r["scene"], r["episode"]): r for r in load_rows(Path(out_dir) / f"{m}.jsonl")} for m in methods}
     written = []
     plots = Path(out_dir) / "plots"
