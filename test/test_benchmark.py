@@ -174,6 +174,14 @@ def test_table_and_trajectory_pngs_from_episode_logs(tmp_path):
     assert bench.main(["--map", str(folder / "floorplan.yaml"), "--scenes", "1", "--episodes", "1",
                        "--methods", "loc_astar", "--out", str(tmp_path / "out"), "--plots", "0"]) == 0
     assert len((tmp_path / "out" / "loc_astar.jsonl").read_text().splitlines()) == 1
+    # --compare alone runs (here: finds done) just the two rows and pairs their episodes
+    assert bench.main(["--map", str(folder / "floorplan.yaml"), "--scenes", "1", "--episodes", "1", "--plots", "0",
+                       "--out", str(tmp_path / "out"), "--compare", "costmap_astar,loc_astar"]) == 0
+    compared = (tmp_path / "out" / "compare_costmap_astar_vs_loc_astar.md").read_text()
+    assert "1 shared episodes in 1 scenes" in compared and "| inf |" in compared
+    assert len((tmp_path / "out" / "loc_astar.jsonl").read_text().splitlines()) == 1
+    with pytest.raises(SystemExit):
+        bench.main(["--out", str(tmp_path / "out"), "--compare", "loc_astar"])
     assert rows[0]["recovery"] == "escape" and rows[0]["turn"] == bench.RECOVERY_TURN
     # episodes of another recovery protocol never mix into one table
     with pytest.raises(SystemExit, match="--recovery escape; use another --out"):

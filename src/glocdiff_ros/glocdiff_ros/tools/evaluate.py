@@ -196,9 +196,42 @@ def load_rows(path):
     return [json.loads(line) for line in Path(path).read_text().splitlines() if line.strip()]
 
 
+def episode_result(row):
+    """A logged episode as the metrics read it."""
+    from glocdiff_ros.sim.evaluate import EpisodeResult
+
+    return EpisodeResult(row["success"], row["path_length"], row["collisions"], row["time"], row["geodesic"],
+                         row["final_distance"], row["blocked"], row["latency_ms"])
+
+
+def comparison(out_dir, a, b):
+    """`--compare a,b`: a minus b, paired on the episodes both rows of out_dir hold -> Markdown."""
+    from glocdiff_ros.sim.evaluate import paired_comparison
+
+    rows = {m: {(r["scene"], r["episode"]): episode_result(r) for r in load_rows(Path(out_dir) / f"{m}.jsonl")}
+            for m in (a, b)}
+    for m in (a, b):
+        if not rows[m]:
+            raise SystemExit(f"eval: --compare: {Path(out_dir) / f'{m}.jsonl'} holds no episodes")
+    try:
+        diffs = paired_comparison(rows[a], rows[b])
+    except ValueError:
+        raise SystemExit(f"eval: --compare: {a} and {b} share no episode in {out_dir}") from None
+    la, lb = (METHODS[m].label if m in METHODS else m for m in (a, b))
+    lines = [f"a = {la}, b = {lb}: a minus b on {diffs[0]['episodes']} shared episodes in {diffs[0]['scenes']} "
+             "scenes; 95% intervals from resampling scenes", "",
+             "| tau_c | SR a-b | SR 95% | SPL a-b | SPL 95% | reached by a only | by b only |", "|" + "---|" * 7]
+    for d in diffs:
+        lines.append(f"| {d['tau_c']} | {d['SR']:+.1f} | [{d['SR_low']:+.1f}, {d['SR_high']:+.1f}] | "
+                     f"{d['SPL']:+.1f} | [{d['SPL_low']:+.1f}, {d['SPL_high']:+.1f}] | {d['a_only']} | {d['b_only']} |")
+    text = "\n".join(lines) + "\n"
+    (Path(out_dir) / f"compare_{a}_vs_{b}.md").write_text(text)
+    return text
+
+
 def table(out_dir, methods):
     """Table I from the per-episode logs: Markdown and CSV in out_dir."""
-    from glocdiff_ros.sim.evaluate import EpisodeResult, summarise
+    from glocdiff_ros.sim.evaluate import summarise
 
     lines = ["| method | episodes | blocked % | SR@10 | SR@30 | SR@50 | SR@inf | SPL@10 | SPL@30 | SPL@50 | SPL@inf | "
              "collisions | path m | latency ms | wall s/episode |", "|" + "---|" * 15]
@@ -209,9 +242,7 @@ def table(out_dir, methods):
         rows = load_rows(Path(out_dir) / f"{m}.jsonl")
         if not rows:
             continue
-        res = [EpisodeResult(r["success"], r["path_length"], r["collisions"], r["time"], r["geodesic"],
-                             r["final_distance"], r["blocked"], r["latency_ms"]) for r in rows]
-        s = summarise(res)
+        s = summarise([episode_result(r) for r in rows])
         s["wall_s"] = float(np.mean([r.get("wall_s", float("nan")) for r in rows]))
         summaries[m] = s
         label = METHODS[m].label if m in METHODS else m
@@ -297,7 +328,9 @@ def main(argv=None) -> int:
     ap.add_argument("--scenes", type=int, default=50)
     ap.add_argument("--episodes", type=int, default=10)
     ap.add_argument("--first-scene", type=int, default=0, help="skip this many scenes of the split")
-    ap.add_argument("--methods", default=",".join(METHODS), help="comma-separated; default: all")
+    ap.add_argument("--methods", help="comma-separated; default: all (with --compare: the two compared)")
+    ap.add_argument("--compare", metavar="A,B", help="after the run, A minus B paired on shared episodes, "
+                    "with 95%% intervals (compare_A_vs_B.md)")
     ap.add_argument("--models", default="models")
     ap.add_argument("--ablations", default="runs/ablations", help="weights of the ablations")
     ap.add_argument("--workers", type=int, default=os.cpu_count() or 2)
@@ -312,8 +345,12 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     if args.quick:
         args.scenes, args.episodes = 3, 1
-    methods = [m.strip() for m in args.methods.split(",") if m.strip()]
-    for m in methods:
+    compare = [m.strip() for m in args.compare.split(",") if m.strip()] if args.compare else []
+    if args.compare and len(compare) != 2:
+        ap.error(f"--compare takes two methods, A,B; got {args.compare!r}")
+    chosen = args.methods or (",".join(compare) if compare else ",".join(METHODS))
+    methods = [m.strip() for m in chosen.split(",") if m.strip()]
+    for m in methods + compare:
         if m not in METHODS:
             ap.error(f"unknown method {m!r}; choose from {', '.join(METHODS)}")
     if not args.map and args.first_scene + args.scenes > VALIDATION_FIRST_SEED - TEST_FIRST_SEED:
@@ -367,6 +404,8 @@ def main(argv=None) -> int:
     print(text)
     for png in pngs:
         print(f"eval: trajectories -> {png}")
+    if compare:
+        print(comparison(out, *compare))
     print(f"eval: {elapsed:.0f} s on {args.workers} workers -> {out}/table.md")
     return 0
 
