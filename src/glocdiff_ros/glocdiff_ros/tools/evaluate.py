@@ -73,6 +73,8 @@ METHODS = {
                                      ablation=True),
     "glocdiff_noperturb_noise05": MethodSpec("glocdiff", "w/o perturbation (GT + U(0, 0.5) m)", pose="noise:0.5",
                                              model="glocdiff_noperturb.safetensors", ablation=True),
+    "glocdiff_noperturb_noise10": MethodSpec("glocdiff", "w/o perturbation (GT + U(0, 1.0) m)", pose="noise:1.0",
+                                             model="glocdiff_noperturb.safetensors", ablation=True),
 }
 # the paper's pipeline (no contact marks) for the ablations too: the marks narrow their gaps
 for _name in ("glocdiff_nodepth", "glocdiff_noperturb", "glocdiff_noise05", "glocdiff_noperturb_noise05"):
