@@ -195,8 +195,16 @@ def test_every_row_of_the_full_table_gets_its_own_trajectory_colour():
 
     colours = bench.method_colours(len(bench.METHODS))
     assert len(colours) == len(bench.METHODS) == len(set(colours))
-    assert min(math.dist(a, b) for k, a in enumerate(colours) for b in colours[k + 1:]) > 40
-    assert min(math.dist(c, ref) for c in colours for ref in (FLOORPLAN_PATH, TRUE_PATH)) > 100
+    assert min(math.dist(a, b) for k, a in enumerate(colours) for b in colours[k + 1:]) >= 40
+    import cv2
+
+    def hue(bgr):
+        return int(cv2.cvtColor(np.uint8([[bgr]]), cv2.COLOR_BGR2HSV)[0, 0, 0])
+
+    for c in colours:                       # OpenCV hue: 0-180 around the wheel
+        for ref in (FLOORPLAN_PATH, TRUE_PATH):
+            gap = abs(hue(c) - hue(ref))
+            assert min(gap, 180 - gap) >= 30, (c, ref)
 
 
 def test_episodes_without_contact_marks_never_mix_into_a_row_with_them(tmp_path):

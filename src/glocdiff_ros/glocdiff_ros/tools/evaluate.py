@@ -271,9 +271,9 @@ def method_colours(n):
     path) and green (true path): hues spread over the rest of the wheel, bright and dark."""
     import cv2
 
-    hues = [h for h in range(0, 180, 10) if not (40 <= h <= 80 or 90 <= h <= 125)]
+    hues = [h for h in range(0, 180, 10) if not (40 <= h <= 80 or 90 <= h <= 135)]
     shades = [(255, 255), (255, 140), (120, 255)]         # (saturation, value): bright, dark, pale
-    hsv = [(hues[(k * 2) % len(hues)], *shades[(k // len(hues)) % len(shades)]) for k in range(n)]
+    hsv = [(hues[(k * 3) % len(hues)], *shades[(k // len(hues)) % len(shades)]) for k in range(n)]
     bgr = cv2.cvtColor(np.uint8(hsv).reshape(1, -1, 3), cv2.COLOR_HSV2BGR).reshape(-1, 3) if n else []
     return [tuple(int(c) for c in col) for col in bgr]
 
