@@ -268,7 +268,7 @@ def _cell(v):
 
 def method_colours(n):
     """n BGR colours, one per method, none alike and none near the plots' own blue (floor-plan
-    path) and green (true path): hues spread over the rest of the wheel, bright and dark."""
+    path) and green (true path): hues spread over the rest of the wheel, bright, then dark, then pale."""
     import cv2
 
     hues = [h for h in range(0, 180, 10) if not (40 <= h <= 80 or 90 <= h <= 135)]
