@@ -190,7 +190,7 @@ def test_table_and_trajectory_pngs_from_episode_logs(tmp_path):
 
 
 def test_every_row_of_the_full_table_gets_its_own_trajectory_colour():
-    """18 rows on one PNG: no two alike, none mistaken for the floor-plan (blue) or true (green) path."""
+    """Every row on one PNG: no two alike, none mistaken for the floor-plan (blue) or true (green) path."""
     from glocdiff_ros.sim.topdown import FLOORPLAN_PATH, TRUE_PATH
 
     colours = bench.method_colours(len(bench.METHODS))

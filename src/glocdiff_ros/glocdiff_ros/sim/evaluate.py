@@ -226,10 +226,15 @@ def run_episode(world, episode, method, sim: AgvSim, cfg: EvalConfig | None = No
                          float(np.mean(lat) * 1e3) if lat else 0.0, np.array(trace))
 
 
+def tau_name(tau_c) -> str:
+    """How the table names a collision threshold: '10', ..., 'inf'."""
+    return "inf" if math.isinf(tau_c) else str(int(tau_c))
+
+
 def summarise(results, taus=(10, 30, 50, math.inf)) -> dict:
     out = {"episodes": len(results), "blocked_share": float(np.mean([r.blocked for r in results]))}
     for tau in taus:
-        name = "inf" if math.isinf(tau) else str(int(tau))
+        name = tau_name(tau)
         out[f"SR@{name}"] = 100.0 * float(np.mean([r.success_at(tau) for r in results]))
         out[f"SPL@{name}"] = 100.0 * float(np.mean([r.spl_at(tau) for r in results]))
     out["collisions"] = float(np.mean([r.collisions for r in results]))
@@ -253,12 +258,10 @@ def paired_comparison(a: dict, b: dict, taus=(10, 30, 50, math.inf), resamples=2
     draws = np.random.default_rng(seed).integers(0, len(scenes), size=(resamples, len(scenes)))
     out = []
     for tau in taus:
-        name = "inf" if math.isinf(tau) else str(int(tau))
-        row = {"tau_c": name, "episodes": len(keys), "scenes": len(scenes),
+        row = {"tau_c": tau_name(tau), "episodes": len(keys), "scenes": len(scenes),
                "a_only": sum(a[k].success_at(tau) and not b[k].success_at(tau) for k in keys),
                "b_only": sum(b[k].success_at(tau) and not a[k].success_at(tau) for k in keys)}
-        for metric in ("SR", "SPL"):
-            value = (lambda r: float(r.success_at(tau))) if metric == "SR" else (lambda r: r.spl_at(tau))
+        for metric, value in (("SR", lambda r: float(r.success_at(tau))), ("SPL", lambda r: r.spl_at(tau))):
             d = np.array([value(a[k]) - value(b[k]) for k in keys])
             sums = np.bincount(scene_of, weights=d, minlength=len(scenes))
             boot = sums[draws].sum(axis=1) / counts[draws].sum(axis=1)
