@@ -39,3 +39,23 @@ def test_sample_bank_batches_perturb_guidance_but_not_labels(tmp_path):
     assert np.allclose(clean["waypoints"], noisy["waypoints"])        # labels: the true body frame
     assert not np.allclose(clean["guidance"], noisy["guidance"])      # inputs: perturbed
     assert np.abs(clean["guidance"][:, 0]).max() < 1e-3              # clean guidance starts at the robot
+
+
+def test_localization_perturbation_replans_from_the_wrong_position(tmp_path):
+    """offset_bound: the pose is off by up to the bound and the path starts where the pose says
+    (as the planner replans from it), so the guidance still starts at the agent frame's origin;
+    the paper's Gaussian pose noise leaves the path at the true start instead."""
+    build_chunk(4244, str(tmp_path), episodes=1, size=(8.0, 9.0))
+    n = len(np.load(tmp_path / "chunk_0004244.npz")["pose"])
+    np.save(tmp_path / "feat_0004244.npy", np.zeros((n, 256), np.float16))
+    bank = SampleBank(str(tmp_path))
+    clean = bank.batch(np.random.default_rng(2), 64, 0.0, pose_noise=False)
+    loc = bank.batch(np.random.default_rng(2), 64, 0.0, pose_noise=True, offset_bound=1.0)
+    paper = bank.batch(np.random.default_rng(2), 64, 0.0, pose_noise=True)
+    assert np.allclose(clean["waypoints"], loc["waypoints"])          # labels: the true body frame
+    assert np.abs(loc["guidance"][:, 0]).max() < 1e-3                 # the replanned path starts here
+    assert np.abs(paper["guidance"][:, 0]).max() > 0.05               # the paper's: at the true start
+    # the position the policy is told (on the floor-plan image square) is off by up to 1 m
+    _, _, res, scale = bank.meta[0]
+    moved = np.linalg.norm(loc["pose_goal"][:, :2] - clean["pose_goal"][:, :2], axis=1) * 128 / scale * res
+    assert moved.max() <= 1.0 + 1e-5 and moved.max() > 0.3

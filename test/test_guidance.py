@@ -4,8 +4,9 @@ import math
 import numpy as np
 import pytest
 
-from glocdiff_ros.core.guidance import (GuidanceConfig, path_guidance, perturb_path, perturb_pose,
-                                        perturbation_bound, resample_path, smooth_path)
+from glocdiff_ros.core.guidance import (GuidanceConfig, displace_path_start, localization_offsets, path_guidance,
+                                        perturb_path, perturb_pose, perturbation_bound, resample_path, smooth_path)
+from glocdiff_ros.core.localization import LocalizationConfig, Localizer
 
 
 def test_path_straight_ahead_gives_points_on_plus_x():
@@ -58,3 +59,27 @@ def test_perturbation_bound_follows_the_paper_schedule():
     poses = np.array([perturb_pose((0.0, 0.0, 0.0), rng) for _ in range(2000)])
     assert poses[:, 0].std() == pytest.approx(0.1, rel=0.1)
     assert poses[:, 2].std() == pytest.approx(math.pi / 36, rel=0.1)
+
+
+def test_localization_offsets_are_the_localizers_error():
+    """The training perturbation draws the error the noisy localization adds at test time."""
+    e = localization_offsets(np.random.default_rng(0), 1.0, 4000)
+    loc = Localizer(LocalizationConfig(mode="ground_truth", noise=1.0, seed=3))
+    ref = np.array([loc.pose((2.0, -1.0, 0.3))[:2] for _ in range(4000)]) - [2.0, -1.0]
+    for x in (e, ref):
+        r = np.linalg.norm(x, axis=1)
+        assert r.max() <= 1.0 and np.mean(r) == pytest.approx(0.5, abs=0.03)
+        assert np.abs(x.mean(axis=0)).max() < 0.03                   # no preferred direction
+    assert np.quantile(np.linalg.norm(e, axis=1), [0.25, 0.75]) == pytest.approx(
+        np.quantile(np.linalg.norm(ref, axis=1), [0.25, 0.75]), abs=0.04)
+    assert not localization_offsets(np.random.default_rng(0), 0.0, 5).any()
+
+
+def test_displaced_path_starts_at_the_wrong_position_and_rejoins():
+    path = np.stack([np.arange(32) * 0.045, np.zeros(32)], axis=1)[None]
+    out = displace_path_start(path, np.array([[0.0, 0.8]]), rejoin=16)
+    assert np.allclose(out[0, 0], [0.0, 0.8])                          # where the pose says
+    assert np.allclose(out[0, 8], path[0, 8] + [0.0, 0.4])             # halfway: half the offset
+    assert np.allclose(out[0, 16:], path[0, 16:])                      # the route itself, unchanged
+    with pytest.raises(ValueError, match="rejoin"):
+        displace_path_start(path, np.zeros((1, 2)), rejoin=0)

@@ -75,13 +75,22 @@ METHODS = {
                                              model="glocdiff_noperturb.safetensors", ablation=True),
     "glocdiff_noperturb_noise10": MethodSpec("glocdiff", "w/o perturbation (GT + U(0, 1.0) m)", pose="noise:1.0",
                                              model="glocdiff_noperturb.safetensors", ablation=True),
+    # a candidate, not an ablation: the shipped recipe trained on the localization's own error
+    # (glocdiff train --ablation localization-noise)
+    "glocdiff_locnoise": MethodSpec("glocdiff", "GlocDiff trained on localization error (GT)",
+                                    model="glocdiff_locnoise.safetensors", ablation=True),
+    "glocdiff_locnoise_noise05": MethodSpec("glocdiff", "GlocDiff trained on localization error (GT + U(0, 0.5) m)",
+                                            pose="noise:0.5", model="glocdiff_locnoise.safetensors", ablation=True),
+    "glocdiff_locnoise_noise10": MethodSpec("glocdiff", "GlocDiff trained on localization error (GT + U(0, 1.0) m)",
+                                            pose="noise:1.0", model="glocdiff_locnoise.safetensors", ablation=True),
 }
 # the paper's pipeline (no contact marks) for the ablations too: the marks narrow their gaps
 for _name in ("glocdiff_nodepth", "glocdiff_noperturb", "glocdiff_noise05", "glocdiff_noperturb_noise05"):
     METHODS[f"{_name}_nocontacts"] = dataclasses.replace(METHODS[_name], contact_map=False,
                                                          label=METHODS[_name].label + ", w/o contact marks")
 TRAIN_HINT = {"glocdiff_rgb.safetensors": "rgb-encoder", "rgb_encoder.safetensors": "rgb-encoder",
-              "glocdiff_nopath.safetensors": "no-path", "glocdiff_noperturb.safetensors": "no-perturbation"}
+              "glocdiff_nopath.safetensors": "no-path", "glocdiff_noperturb.safetensors": "no-perturbation",
+              "glocdiff_locnoise.safetensors": "localization-noise"}
 
 
 # rows written before --recovery existed: random turns, and episodes stopped at 60 collisions
@@ -268,11 +277,11 @@ def _cell(v):
 
 def method_colours(n):
     """n BGR colours, one per method, none alike and none near the plots' own blue (floor-plan
-    path) and green (true path): hues spread over the rest of the wheel, bright, then dark, then pale."""
+    path) and green (true path): hues spread over the rest of the wheel, bright, then dark, pale, muted."""
     import cv2
 
     hues = [h for h in range(0, 180, 10) if not (40 <= h <= 80 or 90 <= h <= 135)]
-    shades = [(255, 255), (255, 140), (120, 255)]         # (saturation, value): bright, dark, pale
+    shades = [(255, 255), (255, 140), (120, 255), (190, 200)]   # (saturation, value): bright, dark, pale, muted
     hsv = [(hues[(k * 3) % len(hues)], *shades[(k // len(hues)) % len(shades)]) for k in range(n)]
     bgr = cv2.cvtColor(np.uint8(hsv).reshape(1, -1, 3), cv2.COLOR_HSV2BGR).reshape(-1, 3) if n else []
     return [tuple(int(c) for c in col) for col in bgr]

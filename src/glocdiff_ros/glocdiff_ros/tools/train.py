@@ -20,6 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
+from glocdiff_ros.core.guidance import displace_path_start, localization_offsets, perturbation_bound
+
 
 def _device():
     import torch
@@ -37,11 +39,19 @@ def _chunks(data_dir):
 
 
 # The benchmark's ablations (DESIGN section 6): what each changes against the shipped model.
+# 'localization-noise' is not an ablation but a candidate: the shipped recipe with the
+# test-time localization error as the pose perturbation (PERTURBATIONS).
 ABLATIONS = {
     "no-path": {"name": "nopath", "use_path": False},                 # goal only: guidance zeroed
-    "no-perturbation": {"name": "noperturb", "no_perturbation": True},
+    "no-perturbation": {"name": "noperturb", "perturbation": "none"},
     "rgb-encoder": {"name": "rgb", "rgb_encoder": True},               # an RGB encoder, no depth
+    "localization-noise": {"name": "locnoise", "perturbation": "localization"},
 }
+# pose perturbation of training: none; the paper's N(0, 0.1 m) / N(0, 5 deg); or the
+# localization's U(0, a) m offset in a random direction with the path replanned from there, a
+# growing like the paper's path bound to LOCALIZATION_BOUND (the benchmark's worst noise, 1 m)
+PERTURBATIONS = ("none", "paper", "localization")
+LOCALIZATION_BOUND = 1.0
 
 
 # -- depth --------------------------------------------------------------------------------
@@ -152,9 +162,11 @@ class SampleBank:
         self.chunk_start, self.chunk_size = np.concatenate([[0], np.cumsum(sizes)[:-1]]), sizes
 
     def batch(self, rng, size, path_bound, pose_noise=True, sigma_xy=0.1, sigma_yaw=math.pi / 36, maps=16,
-              use_path=True):
+              use_path=True, offset_bound=0.0):
         """A batch from `maps` worlds (the floor-plan encoder then runs on 16 images, not 192):
-        each world's samples are drawn uniformly, worlds in proportion to their samples."""
+        each world's samples are drawn uniformly, worlds in proportion to their samples.
+        offset_bound > 0: the position error is the localization's U(0, offset_bound) offset
+        (instead of N(0, sigma_xy)) and the path starts at the wrong position, as replanned."""
         m = min(maps, len(self.chunk_size))
         chosen = rng.choice(len(self.chunk_size), m, replace=False, p=self.chunk_size / self.n)
         per = np.full(m, size // m)
@@ -163,10 +175,13 @@ class SampleBank:
         fp_index = np.repeat(np.arange(m), per)
         pose = self.pose[i].astype(np.float64)
         noisy = pose.copy()
+        offset = localization_offsets(rng, offset_bound, size) if offset_bound > 0 else None
         if pose_noise:
-            noisy[:, :2] += rng.normal(0, sigma_xy, (size, 2))
+            noisy[:, :2] += offset if offset is not None else rng.normal(0, sigma_xy, (size, 2))
             noisy[:, 2] += rng.normal(0, sigma_yaw, size)
         guid_w = self.guid[i] + (rng.uniform(0, path_bound, self.guid[i].shape) if path_bound > 0 else 0.0)
+        if offset is not None and pose_noise:
+            guid_w = displace_path_start(guid_w, offset)
         guid = _to_agent(guid_w, noisy) if use_path else np.zeros(self.guid[i].shape)
         target = _to_agent(self.wps[i], pose)
         meta = self.meta[self.cid[i]]
@@ -194,14 +209,16 @@ def _pose_goal(pose, goal, meta, size=128, goal_scale=10.0):
 
 
 def train_policy(data_dir, out, iters, batch, seed, lr=3e-4, epochs=20, alpha=0.1, ckpt_every=500,
-                 ckpt_dir="runs/policy", no_perturbation=False, log_every=50, use_path=True, features="feat_"):
+                 ckpt_dir="runs/policy", perturbation="paper", log_every=50, use_path=True, features="feat_"):
     import torch
     from tqdm import tqdm
 
     from glocdiff_ros.core.model.glocdiff import GlocDiffNet, ModelConfig
-    from glocdiff_ros.core.guidance import perturbation_bound
     from glocdiff_ros.core.weights import load_module, read_metadata, save_module
 
+    if perturbation not in PERTURBATIONS:
+        raise ValueError(f"perturbation must be one of {PERTURBATIONS}, got {perturbation!r}")
+    no_perturbation = perturbation == "none"
     rank = int(os.environ.get("RANK", 0))
     world = int(os.environ.get("WORLD_SIZE", 1))
     if world > 1:
@@ -240,7 +257,8 @@ def train_policy(data_dir, out, iters, batch, seed, lr=3e-4, epochs=20, alpha=0.
     for step in bar:
         epoch = step // iters_per_epoch
         bound = 0.0 if no_perturbation else perturbation_bound(epoch, epochs, alpha)
-        b = bank.batch(rng, batch, bound, pose_noise=not no_perturbation, use_path=use_path)
+        offset = (perturbation_bound(epoch, epochs, LOCALIZATION_BOUND) if perturbation == "localization" else 0.0)
+        b = bank.batch(rng, batch, bound, pose_noise=not no_perturbation, use_path=use_path, offset_bound=offset)
         t = {k: torch.from_numpy(v).to(dev) for k, v in b.items()}
         fp = t["floorplan"].float().div(255).unsqueeze(1)
         loss = model(t["feats"], fp, t["pose_goal"], t["guidance"], t["waypoints"], t["fp_index"])  # forward = loss
@@ -267,7 +285,7 @@ def train_policy(data_dir, out, iters, batch, seed, lr=3e-4, epochs=20, alpha=0.
     if rank == 0:
         save_module(ema.cpu(), out, cfg, {"kind": "GlocDiffNet", "iters": iters, "batch": batch * world,
                                           "samples": bank.n, "final_loss": final, "seed": seed,
-                                          "perturbation": not no_perturbation, "path": use_path,
+                                          "perturbation": perturbation, "path": use_path,
                                           "features": features, "train_seconds": elapsed})
     if world > 1:
         torch.distributed.destroy_process_group()
@@ -317,7 +335,8 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--ckpt-dir", default="runs/policy")
     ap.add_argument("--ckpt-every", type=int, default=500)
-    ap.add_argument("--no-perturbation", action="store_true", help="ablation: no path/pose noise")
+    ap.add_argument("--perturbation", choices=PERTURBATIONS, default="paper",
+                    help="training noise on path and pose (none: the w/o perturbation ablation)")
     ap.add_argument("--ablation", choices=sorted(ABLATIONS),
                     help="train one of the benchmark's ablations into <ablation-dir>/glocdiff_<name>.safetensors "
                          "(same data, iterations and seed as the shipped model)")
@@ -334,7 +353,7 @@ def main(argv=None) -> int:
         args.out_name = f"glocdiff_{ab['name']}.safetensors"
         args.ckpt_dir = f"{args.ckpt_dir}_{ab['name']}"
         stages = [s for s in args.stages.split(",") if s != "data"]   # the shipped model's data
-        args.no_perturbation = args.no_perturbation or ab.get("no_perturbation", False)
+        args.perturbation = ab.get("perturbation", args.perturbation)
         use_path = ab.get("use_path", True)
         if ab.get("rgb_encoder"):
             features = "rgbfeat_"
@@ -368,7 +387,7 @@ def main(argv=None) -> int:
     if "policy" in stages and (args.force or not out.exists()):
         t = time.time()
         loss = train_policy(args.data, out, args.iters, args.batch, args.seed, args.lr, ckpt_dir=args.ckpt_dir,
-                            ckpt_every=args.ckpt_every, no_perturbation=args.no_perturbation, use_path=use_path,
+                            ckpt_every=args.ckpt_every, perturbation=args.perturbation, use_path=use_path,
                             features=features)
         print(f"train: policy loss {loss:.4f} in {time.time() - t:.0f} s -> {out}")
     print(f"train: done in {time.time() - t_all:.0f} s")
