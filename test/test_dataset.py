@@ -3,7 +3,7 @@ import numpy as np
 
 from glocdiff_ros.core.geometry import world_to_agent
 from glocdiff_ros.tools.dataset import build_chunk
-from glocdiff_ros.tools.train import SampleBank
+from glocdiff_ros.tools.train import SampleBank, replan_chunk
 
 
 def test_chunk_holds_consistent_samples(tmp_path):
@@ -41,21 +41,37 @@ def test_sample_bank_batches_perturb_guidance_but_not_labels(tmp_path):
     assert np.abs(clean["guidance"][:, 0]).max() < 1e-3              # clean guidance starts at the robot
 
 
+
 def test_localization_perturbation_replans_from_the_wrong_position(tmp_path):
-    """offset_bound: the pose is off by up to the bound and the path starts where the pose says
-    (as the planner replans from it), so the guidance still starts at the agent frame's origin;
-    the paper's Gaussian pose noise leaves the path at the true start instead."""
+    """The replans stage plans every frame's path again from positions off by the localization's
+    error, as the planner does under a noisy pose; batches then start the guidance at the
+    agent frame's origin (the replanned path starts where the pose says), the paper's Gaussian
+    pose noise leaves it at the true start instead, and the labels never move."""
+    import pytest
+
     build_chunk(4244, str(tmp_path), episodes=1, size=(8.0, 9.0))
     n = len(np.load(tmp_path / "chunk_0004244.npz")["pose"])
     np.save(tmp_path / "feat_0004244.npy", np.zeros((n, 256), np.float16))
-    bank = SampleBank(str(tmp_path))
+    with pytest.raises(SystemExit, match="not recorded in world 4244"):
+        replan_chunk(tmp_path / "chunk_0004244.npz", k=2)          # the default size: another world
+    out = replan_chunk(tmp_path / "chunk_0004244.npz", k=2, size=(8.0, 9.0))
+    r = np.load(out)
+    assert r["offset"].shape == (n, 2, 2) and r["guidance_w"].shape == (n, 2, 32, 2)
+    err = np.linalg.norm(r["offset"], axis=-1)
+    assert err.max() <= 1.0 and 0.35 < err.mean() < 0.65              # U(0, 1 m)
+    start = np.linalg.norm(r["guidance_w"][:, :, 0] - (np.load(tmp_path / "chunk_0004244.npz")["pose"][:, None, :2]
+                                                      + r["offset"]), axis=-1)
+    assert np.median(start) < 1e-3                                    # planned from the wrong position
+    bank = SampleBank(str(tmp_path), replans=True)
     clean = bank.batch(np.random.default_rng(2), 64, 0.0, pose_noise=False)
-    loc = bank.batch(np.random.default_rng(2), 64, 0.0, pose_noise=True, offset_bound=1.0)
+    loc = bank.batch(np.random.default_rng(2), 64, 0.0, pose_noise=True, localization_share=1.0)
     paper = bank.batch(np.random.default_rng(2), 64, 0.0, pose_noise=True)
     assert np.allclose(clean["waypoints"], loc["waypoints"])          # labels: the true body frame
-    assert np.abs(loc["guidance"][:, 0]).max() < 1e-3                 # the replanned path starts here
+    assert np.median(np.abs(loc["guidance"][:, 0]).max(axis=1)) < 1e-3
     assert np.abs(paper["guidance"][:, 0]).max() > 0.05               # the paper's: at the true start
     # the position the policy is told (on the floor-plan image square) is off by up to 1 m
     _, _, res, scale = bank.meta[0]
     moved = np.linalg.norm(loc["pose_goal"][:, :2] - clean["pose_goal"][:, :2], axis=1) * 128 / scale * res
     assert moved.max() <= 1.0 + 1e-5 and moved.max() > 0.3
+    with pytest.raises(ValueError, match="replans=True"):
+        SampleBank(str(tmp_path)).batch(np.random.default_rng(2), 8, 0.0, localization_share=0.5)

@@ -4,8 +4,8 @@ import math
 import numpy as np
 import pytest
 
-from glocdiff_ros.core.guidance import (GuidanceConfig, displace_path_start, localization_offsets, path_guidance,
-                                        perturb_path, perturb_pose, perturbation_bound, resample_path, smooth_path)
+from glocdiff_ros.core.guidance import (GuidanceConfig, localization_offsets, path_guidance, perturb_path,
+                                        perturb_pose, perturbation_bound, resample_path, smooth_path)
 from glocdiff_ros.core.localization import LocalizationConfig, Localizer
 
 
@@ -74,12 +74,3 @@ def test_localization_offsets_are_the_localizers_error():
         np.quantile(np.linalg.norm(ref, axis=1), [0.25, 0.75]), abs=0.04)
     assert not localization_offsets(np.random.default_rng(0), 0.0, 5).any()
 
-
-def test_displaced_path_starts_at_the_wrong_position_and_rejoins():
-    path = np.stack([np.arange(32) * 0.045, np.zeros(32)], axis=1)[None]
-    out = displace_path_start(path, np.array([[0.0, 0.8]]), rejoin=16)
-    assert np.allclose(out[0, 0], [0.0, 0.8])                          # where the pose says
-    assert np.allclose(out[0, 8], path[0, 8] + [0.0, 0.4])             # halfway: half the offset
-    assert np.allclose(out[0, 16:], path[0, 16:])                      # the route itself, unchanged
-    with pytest.raises(ValueError, match="rejoin"):
-        displace_path_start(path, np.zeros((1, 2)), rejoin=0)

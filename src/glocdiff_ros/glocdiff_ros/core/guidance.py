@@ -2,8 +2,8 @@
 
 Also the paper's training perturbations: uniform noise on the path with a bound that grows
 with the epoch, B_i = alpha * sin(i / N * pi / 2), and Gaussian noise on the pose; and the
-test-time localization error (a position offset U(0, a) m in a random direction, the path
-replanned from the wrong position) as a training perturbation.
+test-time localization error (a position offset U(0, a) m in a random direction) for
+training on the error the policy meets.
 """
 from __future__ import annotations
 
@@ -102,13 +102,3 @@ def localization_offsets(rng: np.random.Generator, bound: float, size: int) -> n
     a = rng.uniform(-math.pi, math.pi, size)
     return np.stack([r * np.cos(a), r * np.sin(a)], axis=1)
 
-
-def displace_path_start(points: np.ndarray, offset: np.ndarray, rejoin: int = 16) -> np.ndarray:
-    """A path planned from a wrong position: the first point moved by `offset`, the move fading
-    to nothing over `rejoin` points, where the replanned path rejoins the route (an A* plan from
-    a position off by < 1 m follows the same corridor). (B, T, 2) points, (B, 2) offsets."""
-    if rejoin < 1:
-        raise ValueError(f"rejoin must be >= 1 point, got {rejoin}")
-    points = np.asarray(points, dtype=float)
-    w = np.clip(1.0 - np.arange(points.shape[-2]) / rejoin, 0.0, 1.0)
-    return points + np.asarray(offset, dtype=float)[..., None, :] * w[:, None]

@@ -15,6 +15,15 @@ TRAIN_FIRST_SEED = 1000     # procedural-train worlds: 1000, 1001, ...
 TEST_FIRST_SEED = 900000    # procedural-test worlds (held out): 900000, ...
 
 
+def chunk_world(seed: int, episodes: int, style_mix: bool = True, size=None):
+    """The world a chunk's seed was recorded in (its floor plan, for replanning from it later)."""
+    from glocdiff_ros.sim.world import WorldConfig, generate_world
+
+    style = "office" if (style_mix and seed % 3 == 0) else "apartment"
+    wc = WorldConfig(style=style, episodes=episodes)
+    return generate_world(seed, wc if size is None else WorldConfig(style=style, episodes=episodes, size=size))
+
+
 def build_chunk(seed: int, out_dir: str, episodes: int, style_mix: bool = True, size=None) -> tuple[int, int, int]:
     import os
 
@@ -24,16 +33,13 @@ def build_chunk(seed: int, out_dir: str, episodes: int, style_mix: bool = True, 
     from glocdiff_ros.core.planner import FloorPlanPlanner
     from glocdiff_ros.sim.agv import AgvSim
     from glocdiff_ros.sim.expert import ExpertConfig, expert_planner_for, record_episode
-    from glocdiff_ros.sim.world import WorldConfig, generate_world
 
     Path(out_dir).mkdir(parents=True, exist_ok=True)
     path = Path(out_dir) / f"chunk_{seed:07d}.npz"
     if path.exists():
         return seed, -1, 0
     rng = np.random.default_rng(seed)
-    style = "office" if (style_mix and seed % 3 == 0) else "apartment"
-    wc = WorldConfig(style=style, episodes=episodes)
-    world = generate_world(seed, wc if size is None else WorldConfig(style=style, episodes=episodes, size=size))
+    world = chunk_world(seed, episodes, style_mix, size)
     cfg = ExpertConfig()
     sim = AgvSim(world)
     fp_planner = FloorPlanPlanner(world.floorplan)

@@ -4,6 +4,8 @@ Stages (each skipped when its output exists; --force redoes it):
   data      expert episodes in procedural worlds -> data/train/chunk_*.npz  (glocdiff dataset)
   depth     DepthNet pre-trained on RGB -> depth                  -> models/depth_rgb.safetensors
   features  frozen depth features of every frame                  -> data/train/feat_*.npy
+  replans   (--perturbation localization) every frame's path replanned from K wrong positions,
+            the localization's U(0, 1 m) error                    -> data/train/replan_*.npz
   policy    GlocDiffNet on the samples (AdamW, cosine LR, the paper's perturbations, EMA)
                                                                   -> models/glocdiff.safetensors
 Seeded; uses CUDA when present; under torchrun each rank trains on its own batches (DDP).
@@ -20,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from glocdiff_ros.core.guidance import displace_path_start, localization_offsets, perturbation_bound
+from glocdiff_ros.core.guidance import localization_offsets, perturbation_bound
 
 
 def _device():
@@ -47,11 +49,14 @@ ABLATIONS = {
     "rgb-encoder": {"name": "rgb", "rgb_encoder": True},               # an RGB encoder, no depth
     "localization-noise": {"name": "locnoise", "perturbation": "localization"},
 }
-# pose perturbation of training: none; the paper's N(0, 0.1 m) / N(0, 5 deg); or the
-# localization's U(0, a) m offset in a random direction with the path replanned from there, a
-# growing like the paper's path bound to LOCALIZATION_BOUND (the benchmark's worst noise, 1 m)
+# pose perturbation of training: none; the paper's (path U(0, B_i), pose N(0, 0.1 m) and
+# N(0, 5 deg)); or the paper's with a share of the samples, growing like B_i to
+# LOCALIZATION_SHARE, given the localization's own error instead: U(0, LOCALIZATION_BOUND) m
+# (the benchmark's worst noise) in a random direction, the path replanned from there
 PERTURBATIONS = ("none", "paper", "localization")
 LOCALIZATION_BOUND = 1.0
+LOCALIZATION_SHARE = 0.5
+REPLANS_PER_FRAME = 3
 
 
 # -- depth --------------------------------------------------------------------------------
@@ -131,12 +136,71 @@ def compute_features(data_dir, depth_weights, batch=256, prefix="feat_"):
         np.save(out, np.concatenate(feats))
 
 
+# -- replans ------------------------------------------------------------------------------
+def replan_chunk(chunk, k=3, bound=1.0, seed=0, size=None):
+    """chunk_*.npz -> replan_*.npz: for every frame, k position errors as the localization
+    draws them and the guidance the planner gives from each wrong position (what the policy
+    meets under a noisy pose). A wrong position the planner refuses is drawn again (5 tries),
+    then left at zero error. Checks first that it replans the chunk's own paths."""
+    from glocdiff_ros.core.errors import PlanningError
+    from glocdiff_ros.core.geometry import agent_to_world
+    from glocdiff_ros.core.guidance import GuidanceConfig, path_guidance
+    from glocdiff_ros.core.planner import FloorPlanPlanner
+    from glocdiff_ros.tools.dataset import chunk_world
+
+    chunk = Path(chunk)
+    out = chunk.with_name(chunk.name.replace("chunk_", "replan_"))
+    cseed = int(chunk.stem.split("_")[1])
+    with np.load(chunk) as d:
+        pose, goal, guid = d["pose"].astype(np.float64), d["goal"].astype(np.float64), d["guidance_w"]
+    planner = FloorPlanPlanner(chunk_world(cseed, 1, size=size).floorplan)
+    cfg = GuidanceConfig()
+
+    def guidance_from(xy, i):
+        p = (float(xy[0]), float(xy[1]), float(pose[i, 2]))
+        return agent_to_world(path_guidance(planner.plan(p[:2], goal[i]).path, p, cfg), p)
+
+    for i in np.linspace(0, len(pose) - 1, 3).astype(int):
+        if not np.allclose(guidance_from(pose[i, :2], i), guid[i], atol=1e-3):
+            raise SystemExit(f"train: {chunk} was not recorded in world {cseed} as generated now "
+                             f"(its paths do not replan); rebuild the data stage")
+    rng = np.random.default_rng([seed, cseed])
+    offsets = np.zeros((len(pose), k, 2), np.float32)
+    replans = np.repeat(guid[:, None].astype(np.float32), k, axis=1)
+    for i in range(len(pose)):
+        for j in range(k):
+            for e in localization_offsets(rng, bound, 5):
+                try:
+                    replans[i, j] = guidance_from(pose[i, :2] + e, i)
+                except PlanningError:
+                    continue
+                offsets[i, j] = e
+                break
+    np.savez(out, offset=offsets, guidance_w=replans)
+    return out
+
+
+def replan_chunks(data_dir, k=3, bound=1.0, seed=0, workers=None, size=None):
+    import multiprocessing as mp
+
+    from tqdm import tqdm
+
+    todo = [f for f in _chunks(data_dir) if not f.with_name(f.name.replace("chunk_", "replan_")).exists()]
+    if not todo:
+        return
+    with mp.get_context("spawn").Pool(workers or os.cpu_count() or 2) as pool:
+        jobs = [pool.apply_async(replan_chunk, (f, k, bound, seed, size)) for f in todo]
+        for job in tqdm(jobs, desc="replans", unit="chunk"):
+            job.get()
+
+
 # -- policy -------------------------------------------------------------------------------
 class SampleBank:
     """Every sample of every chunk in memory (features, not pixels), batched with numpy."""
 
-    def __init__(self, data_dir, prefix="feat_"):
+    def __init__(self, data_dir, prefix="feat_", replans=False):
         feats, ctx, pose, goal, guid, wps, cid, fps, meta = [], [], [], [], [], [], [], [], []
+        offsets, replanned = [], []
         offset = 0
         for c, f in enumerate(_chunks(data_dir)):
             ff = f.with_name(f.name.replace("chunk_", prefix).replace(".npz", ".npy"))
@@ -151,10 +215,19 @@ class SampleBank:
                 cid.append(np.full(n, c, np.int32))
                 fps.append(d["floorplan"])
                 meta.append([d["fp_origin"][0], d["fp_origin"][1], float(d["fp_resolution"]), float(d["fp_scale"])])
+            if replans:
+                rp = f.with_name(f.name.replace("chunk_", "replan_"))
+                if not rp.exists():
+                    raise SystemExit(f"train: {rp} is missing; run the replans stage")
+                with np.load(rp) as r:
+                    offsets.append(r["offset"])
+                    replanned.append(r["guidance_w"])
             offset += n
         self.feats = np.concatenate(feats)
         self.ctx, self.pose, self.goal = np.concatenate(ctx), np.concatenate(pose), np.concatenate(goal)
         self.guid, self.wps, self.cid = np.concatenate(guid), np.concatenate(wps), np.concatenate(cid)
+        self.offsets = np.concatenate(offsets) if replans else None
+        self.replans = np.concatenate(replanned) if replans else None
         self.floorplans = np.stack(fps)
         self.meta = np.asarray(meta)
         self.n = len(self.pose)
@@ -162,11 +235,12 @@ class SampleBank:
         self.chunk_start, self.chunk_size = np.concatenate([[0], np.cumsum(sizes)[:-1]]), sizes
 
     def batch(self, rng, size, path_bound, pose_noise=True, sigma_xy=0.1, sigma_yaw=math.pi / 36, maps=16,
-              use_path=True, offset_bound=0.0):
+              use_path=True, localization_share=0.0):
         """A batch from `maps` worlds (the floor-plan encoder then runs on 16 images, not 192):
         each world's samples are drawn uniformly, worlds in proportion to their samples.
-        offset_bound > 0: the position error is the localization's U(0, offset_bound) offset
-        (instead of N(0, sigma_xy)) and the path starts at the wrong position, as replanned."""
+        localization_share: this share of the samples gets, instead of the N(0, sigma_xy)
+        position noise, one of its frame's localization errors with the path replanned from
+        the wrong position (the replans stage)."""
         m = min(maps, len(self.chunk_size))
         chosen = rng.choice(len(self.chunk_size), m, replace=False, p=self.chunk_size / self.n)
         per = np.full(m, size // m)
@@ -175,13 +249,18 @@ class SampleBank:
         fp_index = np.repeat(np.arange(m), per)
         pose = self.pose[i].astype(np.float64)
         noisy = pose.copy()
-        offset = localization_offsets(rng, offset_bound, size) if offset_bound > 0 else None
+        guid_w = self.guid[i]
         if pose_noise:
-            noisy[:, :2] += offset if offset is not None else rng.normal(0, sigma_xy, (size, 2))
+            noisy[:, :2] += rng.normal(0, sigma_xy, (size, 2))
             noisy[:, 2] += rng.normal(0, sigma_yaw, size)
-        guid_w = self.guid[i] + (rng.uniform(0, path_bound, self.guid[i].shape) if path_bound > 0 else 0.0)
-        if offset is not None and pose_noise:
-            guid_w = displace_path_start(guid_w, offset)
+        if localization_share > 0 and pose_noise:
+            if self.replans is None:
+                raise ValueError("localization_share needs SampleBank(..., replans=True)")
+            pick = rng.random(size) < localization_share
+            k = rng.integers(0, self.offsets.shape[1], size)
+            noisy[pick, :2] = pose[pick, :2] + self.offsets[i[pick], k[pick]]
+            guid_w = np.where(pick[:, None, None], self.replans[i, k], guid_w)
+        guid_w = guid_w + (rng.uniform(0, path_bound, guid_w.shape) if path_bound > 0 else 0.0)
         guid = _to_agent(guid_w, noisy) if use_path else np.zeros(self.guid[i].shape)
         target = _to_agent(self.wps[i], pose)
         meta = self.meta[self.cid[i]]
@@ -226,7 +305,7 @@ def train_policy(data_dir, out, iters, batch, seed, lr=3e-4, epochs=20, alpha=0.
     torch.manual_seed(seed + rank)
     rng = np.random.default_rng(seed + 7919 * rank)
     dev = _device()
-    bank = SampleBank(data_dir, features)
+    bank = SampleBank(data_dir, features, replans=perturbation == "localization")
     cfg = ModelConfig()
     net = GlocDiffNet(cfg).to(dev)
     ema = GlocDiffNet(cfg).to(dev)
@@ -257,8 +336,9 @@ def train_policy(data_dir, out, iters, batch, seed, lr=3e-4, epochs=20, alpha=0.
     for step in bar:
         epoch = step // iters_per_epoch
         bound = 0.0 if no_perturbation else perturbation_bound(epoch, epochs, alpha)
-        offset = (perturbation_bound(epoch, epochs, LOCALIZATION_BOUND) if perturbation == "localization" else 0.0)
-        b = bank.batch(rng, batch, bound, pose_noise=not no_perturbation, use_path=use_path, offset_bound=offset)
+        share = perturbation_bound(epoch, epochs, LOCALIZATION_SHARE) if perturbation == "localization" else 0.0
+        b = bank.batch(rng, batch, bound, pose_noise=not no_perturbation, use_path=use_path,
+                       localization_share=share)
         t = {k: torch.from_numpy(v).to(dev) for k, v in b.items()}
         fp = t["floorplan"].float().div(255).unsqueeze(1)
         loss = model(t["feats"], fp, t["pose_goal"], t["guidance"], t["waypoints"], t["fp_index"])  # forward = loss
@@ -382,6 +462,10 @@ def main(argv=None) -> int:
         compute_features(args.data, rgb_w, prefix="rgbfeat_")
     elif "features" in stages:
         compute_features(args.data, depth_w)
+    if args.perturbation == "localization" and "policy" in stages:
+        t = time.time()
+        replan_chunks(args.data, REPLANS_PER_FRAME, LOCALIZATION_BOUND, args.seed)
+        print(f"train: replans in {time.time() - t:.0f} s")
     out = (Path(args.ablation_dir) if args.ablation else models) / args.out_name
     out.parent.mkdir(parents=True, exist_ok=True)
     if "policy" in stages and (args.force or not out.exists()):
