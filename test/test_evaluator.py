@@ -101,3 +101,69 @@ def test_glocdiff_marks_each_collision_on_the_plan_it_is_guided_by():
         assert m.planner.marked_cells == 0
     sim.close()
     assert marked["off"] == 0 < marked["thin"] < marked["deep"]
+
+
+def test_a_refused_plan_holds_the_robot_and_the_episode_goes_on():
+    """As the nodes do (planner_node publishes nothing, the robot stops): a pose the planner
+    refuses (a noisy reading in a wall) no longer ends the episode as a failure at once."""
+    from glocdiff_ros.core.errors import PlanningError
+
+    world, ep = _blocked_corridor()
+    world.furniture = []
+
+    class RefusesAtFirst(LocAStar):
+        def waypoints(self, sim, pose, t):
+            if t < 1.0 - 1e-9:
+                self.held.append(sim.pose)
+                raise PlanningError(PlanningError.NO_PATH, "start inside a wall")
+            return super().waypoints(sim, pose, t)
+
+    method = RefusesAtFirst(world)
+    method.held = []
+    r = run_episode(world, ep, method, AgvSim(world), EvalConfig(max_time=40.0))
+    assert len(method.held) == 10                                    # 1 s of 0.1 s control periods
+    assert np.allclose(np.array(method.held)[:, :2], ep.start[:2], atol=1e-3)   # held still
+    assert r.success and r.time > 1.0                                 # then drove there
+
+
+def test_glocdiff_goes_on_with_the_last_guidance_while_it_is_young():
+    """planner_node refuses a plan -> policy_node uses the last guidance, re-expressed at the new
+    pose, for guidance_timeout; past it the refusal reaches run_episode (which holds)."""
+    from pathlib import Path
+
+    import pytest
+
+    from glocdiff_ros.core.errors import PlanningError
+    from glocdiff_ros.core.geometry import world_to_agent
+    from glocdiff_ros.core.policy import Policy, PolicyConfig
+    from glocdiff_ros.sim.evaluate import GlocDiffMethod
+
+    root = Path(__file__).resolve().parents[1]
+    world = generate_world(77, WorldConfig(size=(8.0, 9.0), episodes=1))
+    policy = Policy.load(PolicyConfig(model_path=str(root / "models" / "glocdiff.safetensors"),
+                                      depth_path=str(root / "models" / "depth_rgb.safetensors"), threads=1, jit=False))
+    sim = AgvSim(world)
+    sim.reset(world.episodes[0].start)
+    m = GlocDiffMethod(world, policy, EvalConfig())
+    m.reset(sim, np.asarray(world.episodes[0].goal))
+    pose = tuple(sim.pose)
+    m.waypoints(sim, pose, 0.0)
+    made = m.guidance_map.copy()
+    seen, real_step = [], policy.step
+
+    def step(p, goal, guidance):
+        seen.append(guidance)
+        return real_step(p, goal, guidance)
+
+    policy.step = step
+
+    def refuse(*_):
+        raise PlanningError(PlanningError.NO_PATH, "start inside a wall")
+
+    m.planner.plan = refuse
+    moved = (pose[0] + 0.2, pose[1], pose[2])
+    m.waypoints(sim, moved, 0.4)                                       # 0.4 s old: used
+    assert np.allclose(seen[-1], world_to_agent(made, moved))
+    with pytest.raises(PlanningError):
+        m.waypoints(sim, moved, 1.6)                                   # 1.6 s old: refused on
+    sim.close()

@@ -36,6 +36,10 @@ class EvalConfig:
     recovery_direction: str = "escape"
     recovery_stuck_distance: float = 0.1   # m (escape): a collision this near the last one turns the same way
     max_collisions: int | None = None  # stop an episode past this many (None: never; SR@inf counts them all)
+    # a plan refused from the pose told (a noisy reading in a wall): as the nodes do, the policy
+    # goes on with the last guidance while it is this young (policy_node's guidance_timeout),
+    # else the robot holds still for the control period; the episode goes on either way
+    guidance_timeout: float = 1.0
 
 
 @dataclasses.dataclass
@@ -104,6 +108,7 @@ class GlocDiffMethod:
         self.planner.reset()
         self.plan_pose, self.plan = None, None
         self.last_frame = self.last_plan = -1e9
+        self.guidance_map, self.guidance_t = None, -1e9   # the last guidance made, map frame
 
     def waypoints(self, sim, pose, t):
         """pose: the pose source's estimate (what the policy is given); the plan is carried
@@ -113,8 +118,14 @@ class GlocDiffMethod:
             self.policy.push_frame(rgb, depth if self.oracle_depth else None, pose=pose)
             self.last_frame = t
         if self.plan is None or t - self.last_plan >= self.cfg.replan_period - 1e-9:
-            path = self.planner.plan(pose[:2], self.goal).path
-            guidance = path_guidance(path, pose, self.guidance)
+            try:
+                path = self.planner.plan(pose[:2], self.goal).path
+                self.guidance_map = agent_to_world(path_guidance(path, pose, self.guidance), pose)
+                self.guidance_t = t
+            except PlanningError:   # planner_node publishes nothing; policy_node uses the last one
+                if self.guidance_map is None or t - self.guidance_t > self.cfg.guidance_timeout + 1e-9:
+                    raise
+            guidance = world_to_agent(self.guidance_map, pose)
             if not self.use_path:
                 guidance = np.zeros_like(guidance)
             out = self.policy.step(pose, self.goal, guidance)
@@ -178,9 +189,10 @@ def run_episode(world, episode, method, sim: AgvSim, cfg: EvalConfig | None = No
             pose = estimate
         try:
             wp = method.waypoints(sim, pose, t)
-        except PlanningError:
-            break
-        v, w = pd.command(wp, cfg.control_period)
+            v, w = pd.command(wp, cfg.control_period)
+        except PlanningError:   # no plan from here: hold (policy_node holds, controller_node stops)
+            v, w = 0.0, 0.0
+            pd.reset()
         collided, bearing = False, math.nan
         for _ in range(steps):
             res = sim.step(v, w)

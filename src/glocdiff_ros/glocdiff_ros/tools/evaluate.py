@@ -99,6 +99,10 @@ SESSION3_PROTOCOL = "random (sessions 1-3: episodes stopped at 60 collisions)"
 # that 38 degrees; since, until 45 degrees as navigator_node turns) and drove kp_linear 1.2
 TIMED_TURN = "timed pi/4 s (38 degrees)"
 RECOVERY_TURN = "until 45 degrees"
+# rows written before session 8 ended an episode at the first plan refused from the pose told
+# (under pose noise: a reading in a wall); since, the last guidance / holding still, as the nodes
+ENDS_EPISODE = "ends the episode"
+HOLDS = "last guidance, else hold"
 
 
 def contact_marks(spec: MethodSpec):
@@ -196,6 +200,7 @@ def run_scene(seed, method, episodes, models, out_file=None, map_yaml=None, abla
                      "latency_ms": round(r.latency_ms, 2), "wall_s": round(time.perf_counter() - t0, 2),
                      "recovery": cfg.recovery_direction, "turn": RECOVERY_TURN,
                      "kp_linear": ControllerConfig().kp_linear, "contact_marks": contact_marks(METHODS[method]),
+                     "planning_failure": HOLDS,
                      "trace": np.round(r.trace[::5], 3).tolist()})
     sim.close()
     return rows
@@ -386,7 +391,8 @@ def main(argv=None) -> int:
         protocol = (("recovery", SESSION3_PROTOCOL, args.recovery, "run with --recovery {}"),
                     ("turn", TIMED_TURN, RECOVERY_TURN, "whose recovery turned {}"),
                     ("kp_linear", 1.2, ControllerConfig().kp_linear, "driven with kp_linear {}"),
-                    ("contact_marks", None, contact_marks(METHODS[m]), "run with contact marks {}"))
+                    ("contact_marks", None, contact_marks(METHODS[m]), "run with contact marks {}"),
+                    ("planning_failure", ENDS_EPISODE, HOLDS, "where a refused plan {}"))
         for key, before, now, what in protocol:
             seen = {r.get(key, before) for r in old} - {now}
             if seen:
