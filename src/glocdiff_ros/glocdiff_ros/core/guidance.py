@@ -101,4 +101,3 @@ def localization_offsets(rng: np.random.Generator, bound: float, size: int) -> n
     r = rng.uniform(0.0, bound, size)
     a = rng.uniform(-math.pi, math.pi, size)
     return np.stack([r * np.cos(a), r * np.sin(a)], axis=1)
-
