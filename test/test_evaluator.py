@@ -79,16 +79,21 @@ def test_the_recovery_turns_the_way_the_protocol_says():
         run_episode(world, ep, LocAStar(world), AgvSim(world), EvalConfig(recovery_direction="left"))
 
 
-def test_glocdiff_marks_each_collision_on_the_plan_it_is_guided_by():
+def _shipped_policy():
     from pathlib import Path
 
     from glocdiff_ros.core.policy import Policy, PolicyConfig
+
+    models = Path(__file__).resolve().parents[1] / "models"
+    return Policy.load(PolicyConfig(model_path=str(models / "glocdiff.safetensors"),
+                                    depth_path=str(models / "depth_rgb.safetensors"), threads=1, jit=False))
+
+
+def test_glocdiff_marks_each_collision_on_the_plan_it_is_guided_by():
     from glocdiff_ros.sim.evaluate import GlocDiffMethod
 
-    root = Path(__file__).resolve().parents[1]
     world = generate_world(77, WorldConfig(size=(8.0, 9.0), episodes=1))
-    policy = Policy.load(PolicyConfig(model_path=str(root / "models" / "glocdiff.safetensors"),
-                                      depth_path=str(root / "models" / "depth_rgb.safetensors"), threads=1, jit=False))
+    policy = _shipped_policy()
     sim = AgvSim(world)
     start = world.episodes[0].start
     marked = {}
@@ -129,19 +134,14 @@ def test_a_refused_plan_holds_the_robot_and_the_episode_goes_on():
 def test_glocdiff_goes_on_with_the_last_guidance_while_it_is_young():
     """planner_node refuses a plan -> policy_node uses the last guidance, re-expressed at the new
     pose, for guidance_timeout; past it the refusal reaches run_episode (which holds)."""
-    from pathlib import Path
-
     import pytest
 
     from glocdiff_ros.core.errors import PlanningError
     from glocdiff_ros.core.geometry import world_to_agent
-    from glocdiff_ros.core.policy import Policy, PolicyConfig
     from glocdiff_ros.sim.evaluate import GlocDiffMethod
 
-    root = Path(__file__).resolve().parents[1]
     world = generate_world(77, WorldConfig(size=(8.0, 9.0), episodes=1))
-    policy = Policy.load(PolicyConfig(model_path=str(root / "models" / "glocdiff.safetensors"),
-                                      depth_path=str(root / "models" / "depth_rgb.safetensors"), threads=1, jit=False))
+    policy = _shipped_policy()
     sim = AgvSim(world)
     sim.reset(world.episodes[0].start)
     m = GlocDiffMethod(world, policy, EvalConfig())

@@ -4,8 +4,8 @@ import math
 import numpy as np
 import pytest
 
-from glocdiff_ros.core.guidance import (GuidanceConfig, localization_offsets, path_guidance, perturb_path,
-                                        perturb_pose, perturbation_bound, resample_path, smooth_path)
+from glocdiff_ros.core.guidance import (GuidanceConfig, guidance_points, localization_offsets, path_guidance,
+                                        perturb_path, perturb_pose, perturbation_bound, resample_path, smooth_path)
 from glocdiff_ros.core.localization import LocalizationConfig, Localizer
 
 
@@ -74,3 +74,10 @@ def test_localization_offsets_are_the_localizers_error():
         np.quantile(np.linalg.norm(ref, axis=1), [0.25, 0.75]), abs=0.04)
     assert not localization_offsets(np.random.default_rng(0), 0.0, 5).any()
 
+
+
+def test_guidance_points_are_the_guidance_in_the_map_frame():
+    from glocdiff_ros.core.geometry import agent_to_world
+
+    path, pose = np.array([[1.0, 2.0], [3.0, 2.5], [3.0, 6.0]]), (1.0, 2.0, 0.7)
+    assert np.allclose(agent_to_world(path_guidance(path, pose), pose), guidance_points(path))

@@ -60,8 +60,9 @@ def resample_path(path_xy: np.ndarray, spacing: float, max_points: int | None = 
     return np.stack([np.interp(targets, s_k, p_k[:, k]) for k in range(2)], axis=1)
 
 
-def path_guidance(path_xy: np.ndarray, pose, config: GuidanceConfig | None = None) -> np.ndarray:
-    """(horizon, 2) agent-frame guidance from a map-frame path starting at the robot.
+def guidance_points(path_xy: np.ndarray, config: GuidanceConfig | None = None) -> np.ndarray:
+    """(horizon, 2) map-frame guidance points of a path starting at the robot (what training
+    data and the evaluator keep: it stays valid as the robot moves).
 
     Pads with the last point (the goal) when the path is shorter than the horizon.
     """
@@ -69,7 +70,12 @@ def path_guidance(path_xy: np.ndarray, pose, config: GuidanceConfig | None = Non
     pts = resample_path(smooth_path(path_xy, cfg.smooth_window), cfg.spacing, cfg.horizon)
     if len(pts) < cfg.horizon:
         pts = np.concatenate([pts, np.repeat(pts[-1:], cfg.horizon - len(pts), axis=0)])
-    return world_to_agent(pts, pose)
+    return pts
+
+
+def path_guidance(path_xy: np.ndarray, pose, config: GuidanceConfig | None = None) -> np.ndarray:
+    """(horizon, 2) agent-frame guidance from a map-frame path starting at the robot."""
+    return world_to_agent(guidance_points(path_xy, config), pose)
 
 
 def perturbation_bound(epoch: int, epochs: int, alpha: float = 0.1) -> float:

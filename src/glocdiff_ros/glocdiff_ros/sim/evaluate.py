@@ -12,7 +12,7 @@ from glocdiff_ros.core.controller import (ControllerConfig, PDController, Recove
                                           recovery_turn_direction)
 from glocdiff_ros.core.errors import PlanningError
 from glocdiff_ros.core.geometry import agent_to_world, world_to_agent, wrap_angle
-from glocdiff_ros.core.guidance import GuidanceConfig, path_guidance
+from glocdiff_ros.core.guidance import GuidanceConfig, guidance_points, path_guidance
 from glocdiff_ros.core.planner import FloorPlanPlanner, MarkedPlanner
 from glocdiff_ros.sim.agv import AgvSim
 
@@ -120,7 +120,7 @@ class GlocDiffMethod:
         if self.plan is None or t - self.last_plan >= self.cfg.replan_period - 1e-9:
             try:
                 path = self.planner.plan(pose[:2], self.goal).path
-                self.guidance_map = agent_to_world(path_guidance(path, pose, self.guidance), pose)
+                self.guidance_map = guidance_points(path, self.guidance)
                 self.guidance_t = t
             except PlanningError:   # planner_node publishes nothing; policy_node uses the last one
                 if self.guidance_map is None or t - self.guidance_t > self.cfg.guidance_timeout + 1e-9:

@@ -12,8 +12,8 @@ import numpy as np
 
 from glocdiff_ros.core.controller import ControllerConfig, PDController
 from glocdiff_ros.core.errors import PlanningError
-from glocdiff_ros.core.geometry import agent_to_world, world_to_agent
-from glocdiff_ros.core.guidance import GuidanceConfig, path_guidance, resample_path, smooth_path
+from glocdiff_ros.core.geometry import world_to_agent
+from glocdiff_ros.core.guidance import GuidanceConfig, guidance_points, resample_path, smooth_path
 from glocdiff_ros.core.planner import FloorPlanPlanner, PlannerConfig
 from glocdiff_ros.sim.agv import AgvSim, SimConfig
 from glocdiff_ros.sim.world import World
@@ -85,7 +85,7 @@ def record_episode(sim: AgvSim, world: World, episode, rng, cfg: ExpertConfig, f
             frames["rgb"].append(rgb)
             frames["depth"].append(np.minimum(depth, 20.0).astype(np.float16))
             frames["pose"].append(pose)
-            frames["guidance_w"].append(agent_to_world(path_guidance(fp_path, pose, guidance_cfg), pose))
+            frames["guidance_w"].append(guidance_points(fp_path, guidance_cfg))
             frames["waypoints_w"].append(wp_w)
             frames["excursion"].append(excursion_left > 0)
         if recovery and excursion_left <= 0 and rng.random() < cfg.excursion_rate * cfg.control_period:

@@ -143,8 +143,7 @@ def replan_chunk(chunk, k=3, bound=1.0, seed=0, size=None):
     meets under a noisy pose). A wrong position the planner refuses is drawn again (5 tries),
     then left at zero error. Checks first that it replans the chunk's own paths."""
     from glocdiff_ros.core.errors import PlanningError
-    from glocdiff_ros.core.geometry import agent_to_world
-    from glocdiff_ros.core.guidance import GuidanceConfig, path_guidance
+    from glocdiff_ros.core.guidance import GuidanceConfig, guidance_points
     from glocdiff_ros.core.planner import FloorPlanPlanner
     from glocdiff_ros.tools.dataset import chunk_world
 
@@ -157,8 +156,7 @@ def replan_chunk(chunk, k=3, bound=1.0, seed=0, size=None):
     cfg = GuidanceConfig()
 
     def guidance_from(xy, i):
-        p = (float(xy[0]), float(xy[1]), float(pose[i, 2]))
-        return agent_to_world(path_guidance(planner.plan(p[:2], goal[i]).path, p, cfg), p)
+        return guidance_points(planner.plan(xy, goal[i]).path, cfg)
 
     for i in np.linspace(0, len(pose) - 1, 3).astype(int):
         if not np.allclose(guidance_from(pose[i, :2], i), guid[i], atol=1e-3):
