@@ -245,3 +245,29 @@ def test_the_validation_split_is_its_own_worlds(tmp_path):
     assert row["scene"] == bench.VALIDATION_FIRST_SEED
     with pytest.raises(SystemExit):                   # procedural-test never reaches into validation
         bench.main(["--first-scene", "90", "--scenes", "20", "--methods", "loc_astar", "--out", str(tmp_path / "t")])
+
+
+def test_episodes_a_refused_plan_ended_never_mix_but_the_rest_of_their_row_does(tmp_path):
+    """Rows logged before session 8 ended an episode at the first refused plan. One of those
+    that succeeded or ran to the time limit never met one and is the same episode now; one that
+    ended early as a failure is refused before any work."""
+    limit = EvalConfig().max_time
+    ok = {"success": False, "time": round(limit + 0.02, 2)}
+    assert bench.planning_rule({"success": True, "time": 30.0}) == bench.HOLDS
+    assert bench.planning_rule(ok) == bench.HOLDS
+    assert bench.planning_rule({"success": False, "time": 12.3}) == bench.ENDS_EPISODE
+    assert bench.planning_rule({"success": False, "time": 12.3, "planning_failure": bench.HOLDS}) == bench.HOLDS
+    out = tmp_path / "out"
+    out.mkdir()
+    old = {"scene": 900000, "episode": 0, "method": "loc_astar", "recovery": "escape", "turn": bench.RECOVERY_TURN,
+           "kp_linear": bench.ControllerConfig().kp_linear, "contact_marks": None}
+    args = ["--scenes", "1", "--episodes", "1", "--methods", "loc_astar", "--out", str(out), "--plots", "0",
+            "--workers", "1"]
+    (out / "loc_astar.jsonl").write_text(json.dumps({**old, "success": False, "time": 40.0}) + "\n")
+    with pytest.raises(SystemExit, match="where a refused plan ends the episode"):
+        bench.main(args)
+    full = {**old, **ok, "path_length": 3.0, "collisions": 50, "geodesic": 6.0, "final_distance": 2.0,
+            "blocked": True, "latency_ms": 0.0}
+    (out / "loc_astar.jsonl").write_text(json.dumps(full) + "\n")
+    assert bench.main(args) == 0                 # accepted: the episode is done, nothing runs
+    assert len((out / "loc_astar.jsonl").read_text().splitlines()) == 1

@@ -75,6 +75,9 @@ METHODS = {
                                              model="glocdiff_noperturb.safetensors", ablation=True),
     "glocdiff_noperturb_noise10": MethodSpec("glocdiff", "w/o perturbation (GT + U(0, 1.0) m)", pose="noise:1.0",
                                              model="glocdiff_noperturb.safetensors", ablation=True),
+    # the paper's case for the perturbation: a localization whose error persists (its VO robot)
+    "glocdiff_noperturb_lidar": MethodSpec("glocdiff", "w/o perturbation (LiDAR odometry)", pose="lidar",
+                                           model="glocdiff_noperturb.safetensors", ablation=True),
     # a candidate, not an ablation: the shipped recipe trained on the localization's own error
     # (glocdiff train --ablation localization-noise)
     "glocdiff_locnoise": MethodSpec("glocdiff", "GlocDiff trained on localization error (GT)",
@@ -103,6 +106,18 @@ RECOVERY_TURN = "until 45 degrees"
 # (under pose noise: a reading in a wall); since, the last guidance / holding still, as the nodes
 ENDS_EPISODE = "ends the episode"
 HOLDS = "last guidance, else hold"
+
+
+def planning_rule(row) -> str:
+    """The refused-plan rule a logged episode ran under. One logged before the rule was recorded
+    ran under ENDS_EPISODE; if it succeeded or ran to the time limit it never met a refused plan
+    (the first would have ended it at once), so it is the same episode under HOLDS."""
+    if "planning_failure" in row:
+        return row["planning_failure"]
+    from glocdiff_ros.sim.evaluate import EvalConfig
+
+    ran_out = row.get("time", 0.0) >= EvalConfig().max_time - 0.005   # times are logged to 0.01 s
+    return HOLDS if row.get("success") or ran_out else ENDS_EPISODE
 
 
 def contact_marks(spec: MethodSpec):
@@ -392,9 +407,9 @@ def main(argv=None) -> int:
                     ("turn", TIMED_TURN, RECOVERY_TURN, "whose recovery turned {}"),
                     ("kp_linear", 1.2, ControllerConfig().kp_linear, "driven with kp_linear {}"),
                     ("contact_marks", None, contact_marks(METHODS[m]), "run with contact marks {}"),
-                    ("planning_failure", ENDS_EPISODE, HOLDS, "where a refused plan {}"))
+                    ("planning_failure", planning_rule, HOLDS, "where a refused plan {}"))
         for key, before, now, what in protocol:
-            seen = {r.get(key, before) for r in old} - {now}
+            seen = {before(r) if callable(before) else r.get(key, before) for r in old} - {now}
             if seen:
                 raise SystemExit(f"eval: {path} holds episodes {what.format(seen.pop())}; use another --out "
                                  f"(this row now: {now})")
