@@ -130,6 +130,53 @@ def test_noisy_pose_is_off_by_at_most_a():
         pose_source("gps")
 
 
+def test_drifting_odometry_keeps_its_error_and_it_grows_with_the_drive():
+    """Unlike U(0, a), one reading's error is nearly the next one's, and it grows with the
+    distance driven; s = 0 is exact odometry; a bad s is refused with its value."""
+    world = small_world()
+    sim = AgvSim(world)
+    ep = world.episodes[0]
+    from glocdiff_ros.core.controller import ControllerConfig, PDController
+
+    thirds, finals, steps = [], [], []
+    for seed in range(8):
+        sim.reset(ep.start)
+        src = pose_source("drift:0.2")
+        src.reset(sim, ep.start, np.random.default_rng(seed))
+        method, pd = LocAStar(world), PDController(ControllerConfig())
+        method.reset(sim, np.asarray(ep.goal))
+        errs, off = [], np.zeros(2)
+        src.update(sim)
+        for k in range(60):                          # 6 s along the floor-plan path (true pose)
+            sim.run(*pd.command(method.waypoints(sim, sim.pose, 0.0), 0.1), 0.1)
+            prev, off = off, np.subtract(src.update(sim)[:2], sim.pose[:2])
+            errs.append(float(np.hypot(*off)))
+            steps.append(float(np.hypot(*(off - prev))))   # how much the error moved since the last reading
+        assert errs[0] < 0.01                        # starts where the robot is
+        thirds.append(errs[19])
+        finals.append(errs[-1])
+    assert sim.distance > 1.5
+    assert np.mean(finals) > 0.05 and np.mean(finals) > 2 * np.mean(thirds)   # grows with the drive
+    assert max(steps) < 0.1                          # and does not jump between readings (U(0, 0.3): 0.5)
+    exact = pose_source("drift:0")
+    sim.reset(ep.start)
+    exact.reset(sim, ep.start, np.random.default_rng(0))
+    sim.run(0.4, 0.3, 2.0)
+    assert math.dist(exact.update(sim)[:2], sim.pose[:2]) < 1e-6
+    with pytest.raises(ValueError, match="drift must be a finite s >= 0.*-1"):
+        pose_source("drift:-1")
+
+
+def test_episodes_log_how_far_the_pose_told_was_from_the_truth():
+    world = small_world()
+    sim = AgvSim(world)
+    ep = world.episodes[0]
+    cfg = EvalConfig(max_time=5.0)
+    gt = run_episode(world, ep, LocAStar(world), sim, cfg)
+    noisy = run_episode(world, ep, LocAStar(world), sim, cfg, pose_source=NoisyPose(0.4))
+    assert gt.pose_error == 0.0 and 0.1 < noisy.pose_error <= 0.4
+
+
 def test_lidar_odometry_tracks_a_drive_with_turns():
     world = small_world()
     sim = AgvSim(world)

@@ -53,6 +53,7 @@ class EpisodeResult:
     blocked: bool
     latency_ms: float = 0.0
     trace: np.ndarray = None
+    pose_error: float = 0.0     # m, mean distance of the pose told from the true one (per control period)
 
     def success_at(self, tau_c) -> bool:
         return self.success and self.collisions < tau_c
@@ -179,6 +180,7 @@ def run_episode(world, episode, method, sim: AgvSim, cfg: EvalConfig | None = No
     trace = [sim.pose[:2]]
     t = 0.0
     success = False
+    errors = []
     estimate = pose_source.update(sim) if not isinstance(pose_source, GroundTruthPose) else None
     while t < cfg.max_time and (cfg.max_collisions is None or sim.collisions <= cfg.max_collisions):
         pose = sim.pose
@@ -186,6 +188,7 @@ def run_episode(world, episode, method, sim: AgvSim, cfg: EvalConfig | None = No
             success = True
             break
         if estimate is not None:
+            errors.append(math.dist(estimate[:2], pose[:2]))
             pose = estimate
         try:
             wp = method.waypoints(sim, pose, t)
@@ -235,7 +238,8 @@ def run_episode(world, episode, method, sim: AgvSim, cfg: EvalConfig | None = No
     lat = getattr(method, "latencies", [])
     return EpisodeResult(success, sim.distance, sim.collisions, t, episode.geodesic,
                          math.dist(sim.pose[:2], goal), episode.blocked,
-                         float(np.mean(lat) * 1e3) if lat else 0.0, np.array(trace))
+                         float(np.mean(lat) * 1e3) if lat else 0.0, np.array(trace),
+                         float(np.mean(errors)) if errors else 0.0)
 
 
 def tau_name(tau_c) -> str:

@@ -1,12 +1,14 @@
 """Where a method's pose comes from in the evaluator (paper Table I and the robustness
-table): ground truth, ground truth with U(0, a) position noise, or KISS-ICP LiDAR odometry
-on the simulated scan anchored at the known start pose. The same core/ code the
-odometry_node and localization_node run."""
+table): ground truth, ground truth with U(0, a) position noise, KISS-ICP LiDAR odometry
+on the simulated scan anchored at the known start pose (the same core/ code the
+odometry_node and localization_node run), or odometry that drifts like the paper's VO."""
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
-from glocdiff_ros.core.geometry import compose
+from glocdiff_ros.core.geometry import compose, inverse
 from glocdiff_ros.core.localization import LocalizationConfig, Localizer
 
 
@@ -58,12 +60,41 @@ class LidarOdometryPose:
         return compose(self.start, self.icp.register(pts))
 
 
+class DriftingOdometryPose:
+    """Odometry whose error persists and grows as the robot moves, like the paper's VO (its
+    table: 1.53 m and 13 degrees mean error), where U(0, a) draws a new error at every reading:
+    each control period's true motion, integrated from the known start pose, with its heading
+    increment off by N(0, s^2 (d + |dyaw|)) (d metres driven, dyaw radians turned), so the
+    heading error is a random walk, s rad per sqrt(m), and the position error follows from it."""
+
+    def __init__(self, s: float):
+        if not (math.isfinite(s) and s >= 0.0):
+            raise ValueError(f"drift must be a finite s >= 0 (rad per sqrt(m)), got {s}")
+        self.s = float(s)
+        self.name = f"drift {self.s:g} rad/sqrt(m)"
+
+    def reset(self, sim, start, rng):
+        self.rng = rng
+        self.true = tuple(float(v) for v in sim.pose)
+        self.estimate = tuple(float(v) for v in start)
+
+    def update(self, sim):
+        now = tuple(float(v) for v in sim.pose)
+        dx, dy, dyaw = compose(inverse(self.true), now)
+        spread = self.s * math.sqrt(math.hypot(dx, dy) + abs(dyaw))
+        self.estimate = compose(self.estimate, (dx, dy, dyaw + float(self.rng.normal(0.0, spread))))
+        self.true = now
+        return self.estimate
+
+
 def pose_source(name: str):
-    """'gt', 'noise:<a>', 'lidar'."""
+    """'gt', 'noise:<a>', 'lidar', 'drift:<s>'."""
     if name == "gt":
         return GroundTruthPose()
     if name == "lidar":
         return LidarOdometryPose()
     if name.startswith("noise:"):
         return NoisyPose(float(name.split(":", 1)[1]))
-    raise ValueError(f"unknown pose source {name!r} (gt, lidar, noise:<metres>)")
+    if name.startswith("drift:"):
+        return DriftingOdometryPose(float(name.split(":", 1)[1]))
+    raise ValueError(f"unknown pose source {name!r} (gt, lidar, noise:<metres>, drift:<rad per sqrt(m)>)")

@@ -75,8 +75,10 @@ METHODS = {
                                              model="glocdiff_noperturb.safetensors", ablation=True),
     "glocdiff_noperturb_noise10": MethodSpec("glocdiff", "w/o perturbation (GT + U(0, 1.0) m)", pose="noise:1.0",
                                              model="glocdiff_noperturb.safetensors", ablation=True),
-    # the paper's case for the perturbation: a localization whose error persists (its VO robot)
-    "glocdiff_noperturb_lidar": MethodSpec("glocdiff", "w/o perturbation (LiDAR odometry)", pose="lidar",
+    # the paper's case for the perturbation: a localization whose error persists, like its VO robot's
+    # (sim.pose_sources.DriftingOdometryPose; 0.05 rad/sqrt(m): 12 degrees, 1 m on our episodes' paths)
+    "glocdiff_drift": MethodSpec("glocdiff", "GlocDiff (drifting odometry)", pose="drift:0.05"),
+    "glocdiff_noperturb_drift": MethodSpec("glocdiff", "w/o perturbation (drifting odometry)", pose="drift:0.05",
                                            model="glocdiff_noperturb.safetensors", ablation=True),
     # a candidate, not an ablation: the shipped recipe trained on the localization's own error
     # (glocdiff train --ablation localization-noise)
@@ -212,7 +214,8 @@ def run_scene(seed, method, episodes, models, out_file=None, map_yaml=None, abla
         rows.append({"scene": seed, "episode": i, "method": method, "success": r.success,
                      "path_length": round(r.path_length, 4), "collisions": r.collisions, "time": round(r.time, 2),
                      "geodesic": r.geodesic, "final_distance": round(r.final_distance, 3), "blocked": r.blocked,
-                     "latency_ms": round(r.latency_ms, 2), "wall_s": round(time.perf_counter() - t0, 2),
+                     "latency_ms": round(r.latency_ms, 2), "pose_error": round(r.pose_error, 3),
+                     "wall_s": round(time.perf_counter() - t0, 2),
                      "recovery": cfg.recovery_direction, "turn": RECOVERY_TURN,
                      "kp_linear": ControllerConfig().kp_linear, "contact_marks": contact_marks(METHODS[method]),
                      "planning_failure": HOLDS,
@@ -265,9 +268,9 @@ def table(out_dir, methods):
     from glocdiff_ros.sim.evaluate import summarise
 
     lines = ["| method | episodes | blocked % | SR@10 | SR@30 | SR@50 | SR@inf | SPL@10 | SPL@30 | SPL@50 | SPL@inf | "
-             "collisions | path m | latency ms | wall s/episode |", "|" + "---|" * 15]
+             "collisions | path m | pose error m | latency ms | wall s/episode |", "|" + "---|" * 16]
     csv = ["method,label,episodes,blocked_share,SR@10,SR@30,SR@50,SR@inf,SPL@10,SPL@30,SPL@50,SPL@inf,collisions,"
-           "path_length,latency_ms,wall_s_per_episode"]
+           "path_length,pose_error_m,latency_ms,wall_s_per_episode"]
     summaries = {}
     for m in methods:
         rows = load_rows(Path(out_dir) / f"{m}.jsonl")
@@ -275,24 +278,27 @@ def table(out_dir, methods):
             continue
         s = summarise([episode_result(r) for r in rows])
         s["wall_s"] = float(np.mean([r.get("wall_s", float("nan")) for r in rows]))
+        s["pose_error"] = float(np.mean([r.get("pose_error", float("nan")) for r in rows]))   # none before session 9
         summaries[m] = s
         label = METHODS[m].label if m in METHODS else m
         lines.append(f"| {label} | {s['episodes']} | {100 * s['blocked_share']:.0f} | {s['SR@10']:.1f} | "
                      f"{s['SR@30']:.1f} | {s['SR@50']:.1f} | {s['SR@inf']:.1f} | {s['SPL@10']:.1f} | "
                      f"{s['SPL@30']:.1f} | {s['SPL@50']:.1f} | {s['SPL@inf']:.1f} | {s['collisions']:.1f} | "
-                     f"{s['path_length']:.1f} | {_cell(s['latency_ms'])} | {_cell(s['wall_s'])} |")
+                     f"{s['path_length']:.1f} | {_cell(s['pose_error'], 2)} | {_cell(s['latency_ms'])} | "
+                     f"{_cell(s['wall_s'])} |")
         csv.append(",".join(str(round(v, 4)) if isinstance(v, float) else str(v) for v in
                             [m, f'"{label}"', s["episodes"], s["blocked_share"], s["SR@10"], s["SR@30"], s["SR@50"],
                              s["SR@inf"], s["SPL@10"], s["SPL@30"], s["SPL@50"], s["SPL@inf"], s["collisions"],
-                             s["path_length"], s["latency_ms"], s["wall_s"]]))
+                             s["path_length"], s["pose_error"], s["latency_ms"], s["wall_s"]]))
     (Path(out_dir) / "table.md").write_text("\n".join(lines) + "\n")
     (Path(out_dir) / "table.csv").write_text("\n".join(csv) + "\n")
     return "\n".join(lines), summaries
 
 
-def _cell(v):
-    """A figure for the table; '-' where a method has none (no policy, or logs from before wall_s)."""
-    return "-" if not math.isfinite(v) or v == 0 else f"{v:.1f}"
+def _cell(v, digits=1):
+    """A figure for the table; '-' where a method has none (no policy, the ground-truth pose, or
+    logs from before the figure was logged)."""
+    return "-" if not math.isfinite(v) or v == 0 else f"{v:.{digits}f}"
 
 
 def method_colours(n):
