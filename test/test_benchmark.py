@@ -221,6 +221,7 @@ def test_table_and_trajectory_pngs_from_episode_logs(tmp_path):
     assert bench.main(["--map", str(folder / "floorplan.yaml"), "--scenes", "1", "--episodes", "1",
                        "--methods", "loc_astar", "--out", str(tmp_path / "out"), "--plots", "0"]) == 0
     assert len((tmp_path / "out" / "loc_astar.jsonl").read_text().splitlines()) == 1
+    assert "LiDAR costmap A*" in (tmp_path / "out" / "table.md").read_text()   # the folder's other row stays
     # --compare alone runs (here: finds done) just the two rows and pairs their episodes
     assert bench.main(["--map", str(folder / "floorplan.yaml"), "--scenes", "1", "--episodes", "1", "--plots", "0",
                        "--out", str(tmp_path / "out"), "--compare", "costmap_astar,loc_astar"]) == 0

@@ -263,6 +263,12 @@ def comparison(out_dir, a, b):
     return text
 
 
+def logged_methods(out_dir) -> list[str]:
+    """Every row a results folder holds, in the table's order: a run of one row rewrites the
+    folder's table with the others still in it."""
+    return [m for m in METHODS if (Path(out_dir) / f"{m}.jsonl").exists()]
+
+
 def table(out_dir, methods):
     """Table I from the per-episode logs: Markdown and CSV in out_dir."""
     from glocdiff_ros.sim.evaluate import summarise
@@ -437,7 +443,7 @@ def main(argv=None) -> int:
                 f.flush()
                 bar.update(1)
     elapsed = time.time() - t0
-    text, _ = table(out, methods)
+    text, _ = table(out, logged_methods(out))
     pngs = plot_episodes(out, methods, seeds, args.episodes, args.map, args.plots) if args.plots else []
     print(text)
     for png in pngs:
