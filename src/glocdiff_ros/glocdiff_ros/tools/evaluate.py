@@ -76,7 +76,7 @@ METHODS = {
     "glocdiff_noperturb_noise10": MethodSpec("glocdiff", "w/o perturbation (GT + U(0, 1.0) m)", pose="noise:1.0",
                                              model="glocdiff_noperturb.safetensors", ablation=True),
     # the paper's case for the perturbation: a localization whose error persists, like its VO robot's
-    # (sim.pose_sources.DriftingOdometryPose; 0.05 rad/sqrt(m): 12 degrees, 1 m on our episodes' paths)
+    # (sim.pose_sources.DriftingOdometryPose; 0.05 rad/sqrt(m): 0.9 m mean error on the test episodes)
     "glocdiff_drift": MethodSpec("glocdiff", "GlocDiff (drifting odometry)", pose="drift:0.05"),
     "glocdiff_noperturb_drift": MethodSpec("glocdiff", "w/o perturbation (drifting odometry)", pose="drift:0.05",
                                            model="glocdiff_noperturb.safetensors", ablation=True),
