@@ -38,6 +38,21 @@ def small_world():
     return generate_world(31, WorldConfig(size=(8.0, 9.0), episodes=3, min_distance=4.0))
 
 
+def drive_floorplan_path(world, sim, ep, src, steps, seed=0):
+    """Reset sim and the pose source src at ep's start, then drive Loc-A* on the true pose for
+    steps control periods: yields (estimate, true pose) after each."""
+    from glocdiff_ros.core.controller import ControllerConfig, PDController
+
+    sim.reset(ep.start)
+    src.reset(sim, ep.start, np.random.default_rng(seed))
+    method, pd = LocAStar(world), PDController(ControllerConfig())
+    method.reset(sim, np.asarray(ep.goal))
+    src.update(sim)
+    for _ in range(steps):
+        sim.run(*pd.command(method.waypoints(sim, sim.pose, 0.0), 0.1), 0.1)
+        yield src.update(sim), sim.pose
+
+
 def test_every_method_runs_three_episodes(ablations):
     world = small_world()
     cfg = EvalConfig(max_time=3.0)
@@ -136,20 +151,11 @@ def test_drifting_odometry_keeps_its_error_and_it_grows_with_the_drive():
     world = small_world()
     sim = AgvSim(world)
     ep = world.episodes[0]
-    from glocdiff_ros.core.controller import ControllerConfig, PDController
-
     thirds, finals, steps = [], [], []
     for seed in range(8):
-        sim.reset(ep.start)
-        src = pose_source("drift:0.2")
-        src.reset(sim, ep.start, np.random.default_rng(seed))
-        method, pd = LocAStar(world), PDController(ControllerConfig())
-        method.reset(sim, np.asarray(ep.goal))
         errs, off = [], np.zeros(2)
-        src.update(sim)
-        for k in range(60):                          # 6 s along the floor-plan path (true pose)
-            sim.run(*pd.command(method.waypoints(sim, sim.pose, 0.0), 0.1), 0.1)
-            prev, off = off, np.subtract(src.update(sim)[:2], sim.pose[:2])
+        for est, true in drive_floorplan_path(world, sim, ep, pose_source("drift:0.2"), 60, seed):   # 6 s
+            prev, off = off, np.subtract(est[:2], true[:2])
             errs.append(float(np.hypot(*off)))
             steps.append(float(np.hypot(*(off - prev))))   # how much the error moved since the last reading
         assert errs[0] < 0.01                        # starts where the robot is
@@ -181,20 +187,8 @@ def test_lidar_odometry_tracks_a_drive_with_turns():
     world = small_world()
     sim = AgvSim(world)
     ep = world.episodes[0]
-    sim.reset(ep.start)
-    src = LidarOdometryPose()
-    src.reset(sim, ep.start, np.random.default_rng(0))
-    method = LocAStar(world)
-    method.reset(sim, np.asarray(ep.goal))
-    from glocdiff_ros.core.controller import ControllerConfig, PDController
-
-    pd = PDController(ControllerConfig())
-    worst = 0.0
-    for _ in range(100):                                # 10 s along the floor-plan path
-        v, w = pd.command(method.waypoints(sim, sim.pose, 0.0), 0.1)
-        sim.run(v, w, 0.1)
-        est = src.update(sim)
-        worst = max(worst, math.dist(est[:2], sim.pose[:2]))
+    worst = max(math.dist(est[:2], true[:2])                # 10 s along the floor-plan path
+                for est, true in drive_floorplan_path(world, sim, ep, LidarOdometryPose(), 100))
     assert sim.distance > 1.0 and worst < 0.1
 
 
