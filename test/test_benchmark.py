@@ -205,6 +205,9 @@ def test_table_and_trajectory_pngs_from_episode_logs(tmp_path):
     assert len(csv) == 3 and csv[0].startswith("method,label,episodes")
     rows = [json.loads(line) for line in (tmp_path / "out" / "loc_astar.jsonl").read_text().splitlines()]
     assert len(rows) == 1 and rows[0]["scene"] == 0
+    costmap = [json.loads(line) for line in (tmp_path / "out" / "costmap_astar.jsonl").read_text().splitlines()]
+    assert bench.runtime_line(rows[0]["wall_s"] + costmap[0]["wall_s"]) in table   # the runtime, from the logs
+    assert bench.runtime_line(7200) == "Episode time in these logs: 7200 s = 2.00 h on one core, 1.00 h on 2 workers."
     pngs = list((tmp_path / "out" / "plots").glob("*.png"))
     assert len(pngs) == 1
     import cv2

@@ -278,10 +278,12 @@ def table(out_dir, methods):
     csv = ["method,label,episodes,blocked_share,SR@10,SR@30,SR@50,SR@inf,SPL@10,SPL@30,SPL@50,SPL@inf,collisions,"
            "path_length,pose_error_m,latency_ms,wall_s_per_episode"]
     summaries = {}
+    worker_s = 0.0
     for m in methods:
         rows = load_rows(Path(out_dir) / f"{m}.jsonl")
         if not rows:
             continue
+        worker_s += sum(r.get("wall_s", 0.0) for r in rows)
         s = summarise([episode_result(r) for r in rows])
         s["wall_s"] = float(np.mean([r.get("wall_s", float("nan")) for r in rows]))
         s["pose_error"] = float(np.mean([r.get("pose_error", float("nan")) for r in rows]))   # none before session 9
@@ -296,9 +298,17 @@ def table(out_dir, methods):
                             [m, f'"{label}"', s["episodes"], s["blocked_share"], s["SR@10"], s["SR@30"], s["SR@50"],
                              s["SR@inf"], s["SPL@10"], s["SPL@30"], s["SPL@50"], s["SPL@inf"], s["collisions"],
                              s["path_length"], s["pose_error"], s["latency_ms"], s["wall_s"]]))
+    lines += ["", runtime_line(worker_s)]
     (Path(out_dir) / "table.md").write_text("\n".join(lines) + "\n")
     (Path(out_dir) / "table.csv").write_text("\n".join(csv) + "\n")
     return "\n".join(lines), summaries
+
+
+def runtime_line(worker_s, workers=2):
+    """What the table's episodes cost, from their logged wall times: the benchmark's runtime on
+    `workers` cores is this over the workers (world building and model loading not counted)."""
+    return (f"Episode time in these logs: {worker_s:.0f} s = {worker_s / 3600:.2f} h on one core, "
+            f"{worker_s / 3600 / workers:.2f} h on {workers} workers.")
 
 
 def _cell(v, digits=1):
