@@ -205,6 +205,9 @@ def test_table_and_trajectory_pngs_from_episode_logs(tmp_path):
     assert len(csv) == 3 and csv[0].startswith("method,label,episodes")
     rows = [json.loads(line) for line in (tmp_path / "out" / "loc_astar.jsonl").read_text().splitlines()]
     assert len(rows) == 1 and rows[0]["scene"] == 0
+    assert "trace" not in rows[0]                  # the log stays small; its trace is in the side file
+    traces = [json.loads(line) for line in (tmp_path / "out" / "loc_astar.traces.jsonl").read_text().splitlines()]
+    assert [(t["scene"], t["episode"]) for t in traces] == [(0, 0)] and len(traces[0]["trace"]) >= 2
     costmap = [json.loads(line) for line in (tmp_path / "out" / "costmap_astar.jsonl").read_text().splitlines()]
     assert bench.runtime_line(rows[0]["wall_s"] + costmap[0]["wall_s"]) in table   # the runtime, from the logs
     assert bench.runtime_line(7200) == "Episode time in these logs: 7200 s = 2.00 h on one core, 1.00 h on 2 workers."
@@ -219,12 +222,13 @@ def test_table_and_trajectory_pngs_from_episode_logs(tmp_path):
                        "--methods", "loc_astar", "--out", str(tmp_path / "out"), "--plots", "0"]) == 0
     assert len((tmp_path / "out" / "loc_astar.jsonl").read_text().splitlines()) == 1
     assert "LiDAR costmap A*" in (tmp_path / "out" / "table.md").read_text()   # the folder's other row stays
-    # --compare alone runs (here: finds done) just the two rows and pairs their episodes
-    assert bench.main(["--map", str(folder / "floorplan.yaml"), "--scenes", "1", "--episodes", "1", "--plots", "0",
+    # --compare alone runs nothing, even where the split is bigger than the logs: it pairs what is there
+    assert bench.main(["--map", str(folder / "floorplan.yaml"), "--scenes", "2", "--episodes", "2", "--plots", "0",
                        "--out", str(tmp_path / "out"), "--compare", "costmap_astar,loc_astar"]) == 0
     compared = (tmp_path / "out" / "compare_costmap_astar_vs_loc_astar.md").read_text()
     assert "1 shared episodes in 1 scenes" in compared and "| inf |" in compared
     assert len((tmp_path / "out" / "loc_astar.jsonl").read_text().splitlines()) == 1
+    assert len((tmp_path / "out" / "costmap_astar.jsonl").read_text().splitlines()) == 1
     with pytest.raises(SystemExit):
         bench.main(["--out", str(tmp_path / "out"), "--compare", "loc_astar"])
     assert rows[0]["recovery"] == "escape" and rows[0]["turn"] == bench.RECOVERY_TURN

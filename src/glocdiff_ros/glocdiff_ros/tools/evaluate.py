@@ -6,8 +6,12 @@
     glocdiff eval --map my_map.yaml --scenes 5         # any Nav2 map, furnished with seeds 0..4
     glocdiff eval --methods loc_astar,glocdiff         # a subset
 
+    glocdiff eval --out docs/results/procedural-test --compare glocdiff,map_astar   # pair two logged rows
+
 Held-out worlds (generator seeds from 900000), one worker per core, resumable: every episode
-is a JSON line in <out>/<method>.jsonl; the table (Markdown + CSV) is rebuilt from those.
+is a JSON line in <out>/<method>.jsonl (its pose trace in <method>.traces.jsonl, which only
+the plots read); the table (Markdown + CSV) is rebuilt from those. The benchmark's own record,
+committed so that a fresh checkout holds it and resumes it, is docs/results/procedural-test.
 """
 from __future__ import annotations
 
@@ -230,6 +234,20 @@ def load_rows(path):
     return [json.loads(line) for line in Path(path).read_text().splitlines() if line.strip()]
 
 
+def traces_path(path) -> Path:
+    """<method>.jsonl -> <method>.traces.jsonl: the bulky pose traces apart, so that the
+    episodes' log stays small enough to commit (the traces are git-ignored)."""
+    path = Path(path)
+    return path.with_name(path.stem + ".traces.jsonl")
+
+
+def load_traces(path) -> dict:
+    """(scene, episode) -> pose trace, from the side file, or from rows logged before the split."""
+    traces = {(r["scene"], r["episode"]): r["trace"] for r in load_rows(path) if "trace" in r}
+    traces.update({(r["scene"], r["episode"]): r["trace"] for r in load_rows(traces_path(path))})
+    return traces
+
+
 def episode_result(row):
     """A logged episode as the metrics read it."""
     from glocdiff_ros.sim.evaluate import EpisodeResult
@@ -338,6 +356,8 @@ def plot_episodes(out_dir, methods, seeds, episodes, map_yaml=None, count=3):
 
     colours = method_colours(len(methods))
     rows = {m: {(r["scene"], r["episode"]): r for r in load_rows(Path(out_dir) / f"{m}.jsonl")} for m in methods}
+    traces = {m: load_traces(Path(out_dir) / f"{m}.jsonl") for m in methods}
+    rows = {m: {k: r for k, r in rows[m].items() if k in traces[m]} for m in methods}   # plotted: what was traced
     written = []
     plots = Path(out_dir) / "plots"
     plots.mkdir(parents=True, exist_ok=True)
@@ -356,7 +376,7 @@ def plot_episodes(out_dir, methods, seeds, episodes, map_yaml=None, count=3):
                 if r is None:
                     continue
                 col = colours[k % len(colours)]
-                td.path(np.asarray(r["trace"]), col, 2)
+                td.path(np.asarray(traces[m][(seed, i)]), col, 2)
                 legend.append(f"{METHODS[m].label if m in METHODS else m}: "
                               f"{'success' if r['success'] else 'fail'}, {r['collisions']} coll, "
                               f"{r['path_length']:.1f} m")
@@ -381,9 +401,9 @@ def main(argv=None) -> int:
     ap.add_argument("--scenes", type=int, default=50)
     ap.add_argument("--episodes", type=int, default=10)
     ap.add_argument("--first-scene", type=int, default=0, help="skip this many scenes of the split")
-    ap.add_argument("--methods", help="comma-separated; default: all (with --compare: the two compared)")
-    ap.add_argument("--compare", metavar="A,B", help="after the run, A minus B paired on shared episodes, "
-                    "with 95%% intervals (compare_A_vs_B.md)")
+    ap.add_argument("--methods", help="comma-separated; default: all (with --compare: none, nothing is run)")
+    ap.add_argument("--compare", metavar="A,B", help="A minus B paired on the episodes both rows of --out hold, "
+                    "with 95%% intervals (compare_A_vs_B.md); runs nothing unless --methods names rows to run first")
     ap.add_argument("--models", default="models")
     ap.add_argument("--ablations", default="runs/ablations", help="weights of the ablations")
     ap.add_argument("--workers", type=int, default=os.cpu_count() or 2)
@@ -401,7 +421,7 @@ def main(argv=None) -> int:
     compare = [m.strip() for m in args.compare.split(",") if m.strip()] if args.compare else []
     if args.compare and len(compare) != 2:
         ap.error(f"--compare takes two methods, A,B; got {args.compare!r}")
-    chosen = args.methods or (",".join(compare) if compare else ",".join(METHODS))
+    chosen = args.methods if args.methods is not None else "" if compare else ",".join(METHODS)
     methods = [m.strip() for m in chosen.split(",") if m.strip()]
     for m in methods + compare:
         if m not in METHODS:
@@ -414,6 +434,9 @@ def main(argv=None) -> int:
     for m in methods:                   # fail before any work when weights are missing
         if METHODS[m].kind != "loc_astar":
             weights_for(METHODS[m], args.models, args.ablations)
+    if compare and not methods:                  # read-only: pairs what --out already holds
+        print(comparison(args.out, *compare))
+        return 0
     from tqdm import tqdm
 
     out = Path(args.out)
@@ -441,7 +464,7 @@ def main(argv=None) -> int:
         if not todo:
             continue
         with mp.get_context("spawn").Pool(min(args.workers, len(todo))) as pool, open(path, "a") as f, \
-                tqdm(total=len(todo), desc=m, unit="scene") as bar:
+                open(traces_path(path), "a") as ft, tqdm(total=len(todo), desc=m, unit="scene") as bar:
             from glocdiff_ros.sim.evaluate import EvalConfig
 
             cfg = EvalConfig(recovery_direction=args.recovery)
@@ -449,7 +472,10 @@ def main(argv=None) -> int:
                     for s, left in todo.items()]
             for rows in pool.imap_unordered(_run_scene_args, jobs):
                 for r in rows:
+                    trace = {"scene": r["scene"], "episode": r["episode"], "trace": r.pop("trace")}
+                    ft.write(json.dumps(trace) + "\n")
                     f.write(json.dumps(r) + "\n")
+                ft.flush()
                 f.flush()
                 bar.update(1)
     elapsed = time.time() - t0
