@@ -320,3 +320,35 @@ def test_episodes_a_refused_plan_ended_never_mix_but_the_rest_of_their_row_does(
     (out / "loc_astar.jsonl").write_text(json.dumps(full) + "\n")
     assert bench.main(args) == 0                 # accepted: the episode is done, nothing runs
     assert len((out / "loc_astar.jsonl").read_text().splitlines()) == 1
+
+
+def test_the_committed_record_is_what_its_table_and_benchmarks_say(tmp_path):
+    """docs/results/procedural-test holds the logs behind docs/BENCHMARKS.md: its table must be
+    the one those logs give (never edited by hand), every episode once, on the split's seeds, with
+    no pose traces (those stay local), and under the evaluator's current protocol, so that
+    `--out docs/results/procedural-test` resumes it rather than refusing it."""
+    import shutil
+
+    record = ROOT / "docs" / "results" / "procedural-test"
+    logs = sorted(record.glob("*.jsonl"))
+    assert logs, f"{record}: no episode logs"
+    for log in logs:
+        assert not log.name.endswith(".traces.jsonl"), f"{log.name}: pose traces are not committed"
+        method = log.stem
+        assert method in bench.METHODS, f"{log.name}: no such method"
+        rows = bench.load_rows(log)
+        keys = [(r["scene"], r["episode"]) for r in rows]
+        assert len(keys) == len(set(keys)), f"{log.name}: an episode logged twice"
+        assert all(bench.TEST_FIRST_SEED <= s < bench.VALIDATION_FIRST_SEED and 0 <= e < 10 for s, e in keys)
+        assert all("trace" not in r and r["method"] == method for r in rows)
+        assert {r["recovery"] for r in rows} == {"escape"} and {r["turn"] for r in rows} == {bench.RECOVERY_TURN}
+        assert {r["planning_failure"] for r in rows} == {bench.HOLDS}
+        assert {r["contact_marks"] for r in rows} == {bench.contact_marks(bench.METHODS[method])}
+        shutil.copy(log, tmp_path / log.name)
+    text, _ = bench.table(tmp_path, bench.logged_methods(tmp_path))
+    assert (record / "table.md").read_text() == text + "\n"
+    assert (record / "table.csv").read_text() == (tmp_path / "table.csv").read_text()
+    published = (ROOT / "docs" / "BENCHMARKS.md").read_text()
+    for line in text.splitlines():                   # BENCHMARKS quotes the record's table as it is
+        if line.startswith("| ") or line.startswith("Episode time"):
+            assert line in published, f"docs/BENCHMARKS.md lacks the record's line: {line}"

@@ -484,6 +484,9 @@ def main(argv=None) -> int:
     print(text)
     for png in pngs:
         print(f"eval: trajectories -> {png}")
+    if args.plots and not pngs:
+        print(f"eval: no trajectory PNGs: {out} holds no pose traces of these episodes (<method>.traces.jsonl "
+              "stays where the episodes ran; it is not committed)")
     if compare:
         print(comparison(out, *compare))
     print(f"eval: {elapsed:.0f} s on {args.workers} workers -> {out}/table.md")
