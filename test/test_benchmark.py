@@ -320,6 +320,12 @@ def test_episodes_a_refused_plan_ended_never_mix_but_the_rest_of_their_row_does(
     (out / "loc_astar.jsonl").write_text(json.dumps(full) + "\n")
     assert bench.main(args) == 0                 # accepted: the episode is done, nothing runs
     assert len((out / "loc_astar.jsonl").read_text().splitlines()) == 1
+    # a run killed mid-write left half a line: cut, and that episode runs again after the whole one
+    with open(out / "loc_astar.jsonl", "a") as f:
+        f.write('{"scene": 900000, "episode": 1, "meth')
+    assert bench.main(args[:3] + ["2"] + args[4:]) == 0          # --episodes 2
+    rows = bench.load_rows(out / "loc_astar.jsonl")
+    assert [(r["scene"], r["episode"]) for r in rows] == [(900000, 0), (900000, 1)]
 
 
 def test_the_committed_record_is_what_its_table_and_benchmarks_say(tmp_path):

@@ -234,6 +234,20 @@ def load_rows(path):
     return [json.loads(line) for line in Path(path).read_text().splitlines() if line.strip()]
 
 
+def drop_unfinished_line(path) -> bool:
+    """A run killed mid-write can leave a log's last line unfinished: cut it, so that the
+    scene runs again and the next episode is not appended onto half a line."""
+    path = Path(path)
+    if not path.exists() or path.stat().st_size == 0:
+        return False
+    data = path.read_bytes()
+    if data.endswith(b"\n"):
+        return False
+    with open(path, "r+b") as f:
+        f.truncate(data.rfind(b"\n") + 1)
+    return True
+
+
 def traces_path(path) -> Path:
     """<method>.jsonl -> <method>.traces.jsonl: the bulky pose traces apart, so that the
     episodes' log stays small enough to commit (the traces are git-ignored)."""
@@ -446,6 +460,9 @@ def main(argv=None) -> int:
     t0 = time.time()
     for m in methods:
         path = out / f"{m}.jsonl"
+        for log in (path, traces_path(path)):
+            if drop_unfinished_line(log):
+                print(f"eval: {log}: dropped an unfinished last line (an interrupted run); that episode runs again")
         old = load_rows(path)
         # what a row's episodes were run with, as logged (the value of rows logged before it was): never mixed
         protocol = (("recovery", SESSION3_PROTOCOL, args.recovery, "run with --recovery {}"),
@@ -470,12 +487,11 @@ def main(argv=None) -> int:
             cfg = EvalConfig(recovery_direction=args.recovery)
             jobs = [(s, m, args.episodes, args.models, None, args.map, args.ablations, left, cfg)
                     for s, left in todo.items()]
-            for rows in pool.imap_unordered(_run_scene_args, jobs):
-                for r in rows:
-                    trace = {"scene": r["scene"], "episode": r["episode"], "trace": r.pop("trace")}
-                    ft.write(json.dumps(trace) + "\n")
-                    f.write(json.dumps(r) + "\n")
+            for rows in pool.imap_unordered(_run_scene_args, jobs):      # a scene's lines in one write each
+                traces = [{"scene": r["scene"], "episode": r["episode"], "trace": r.pop("trace")} for r in rows]
+                ft.write("".join(json.dumps(t) + "\n" for t in traces))
                 ft.flush()
+                f.write("".join(json.dumps(r) + "\n" for r in rows))
                 f.flush()
                 bar.update(1)
     elapsed = time.time() - t0
