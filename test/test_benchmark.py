@@ -336,10 +336,11 @@ def test_the_committed_record_is_what_its_table_and_benchmarks_say(tmp_path):
     import shutil
 
     record = ROOT / "docs" / "results" / "procedural-test"
-    logs = sorted(record.glob("*.jsonl"))
+    logs = sorted(p for p in record.glob("*.jsonl") if not p.name.endswith(".traces.jsonl"))   # local, ignored
     assert logs, f"{record}: no episode logs"
+    ignored = (ROOT / ".gitignore").read_text().splitlines()
+    assert "*.traces.jsonl" in ignored and "/docs/results/**/plots/" in ignored
     for log in logs:
-        assert not log.name.endswith(".traces.jsonl"), f"{log.name}: pose traces are not committed"
         method = log.stem
         assert method in bench.METHODS, f"{log.name}: no such method"
         rows = bench.load_rows(log)
