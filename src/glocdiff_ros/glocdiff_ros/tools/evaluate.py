@@ -448,7 +448,7 @@ def main(argv=None) -> int:
     for m in methods:                   # fail before any work when weights are missing
         if METHODS[m].kind != "loc_astar":
             weights_for(METHODS[m], args.models, args.ablations)
-    if compare and not methods:                  # read-only: pairs what --out already holds
+    if compare and not methods:                  # runs nothing: pairs what --out already holds
         print(comparison(args.out, *compare))
         return 0
     from tqdm import tqdm
