@@ -240,11 +240,12 @@ def drop_unfinished_line(path) -> bool:
     path = Path(path)
     if not path.exists() or path.stat().st_size == 0:
         return False
-    data = path.read_bytes()
-    if data.endswith(b"\n"):
-        return False
     with open(path, "r+b") as f:
-        f.truncate(data.rfind(b"\n") + 1)
+        f.seek(-1, os.SEEK_END)
+        if f.read(1) == b"\n":                  # the usual case: nothing more is read
+            return False
+        f.seek(0)
+        f.truncate(f.read().rfind(b"\n") + 1)
     return True
 
 
@@ -255,9 +256,10 @@ def traces_path(path) -> Path:
     return path.with_name(path.stem + ".traces.jsonl")
 
 
-def load_traces(path) -> dict:
-    """(scene, episode) -> pose trace, from the side file, or from rows logged before the split."""
-    traces = {(r["scene"], r["episode"]): r["trace"] for r in load_rows(path) if "trace" in r}
+def load_traces(path, rows) -> dict:
+    """(scene, episode) -> pose trace, from the side file of the log at path, or from its
+    `rows` logged before the split."""
+    traces = {(r["scene"], r["episode"]): r["trace"] for r in rows if "trace" in r}
     traces.update({(r["scene"], r["episode"]): r["trace"] for r in load_rows(traces_path(path))})
     return traces
 
@@ -369,8 +371,9 @@ def plot_episodes(out_dir, methods, seeds, episodes, map_yaml=None, count=3):
     from glocdiff_ros.sim.topdown import FLOORPLAN_PATH, TRUE_PATH, draw_world
 
     colours = method_colours(len(methods))
-    rows = {m: {(r["scene"], r["episode"]): r for r in load_rows(Path(out_dir) / f"{m}.jsonl")} for m in methods}
-    traces = {m: load_traces(Path(out_dir) / f"{m}.jsonl") for m in methods}
+    logs = {m: load_rows(Path(out_dir) / f"{m}.jsonl") for m in methods}
+    rows = {m: {(r["scene"], r["episode"]): r for r in logs[m]} for m in methods}
+    traces = {m: load_traces(Path(out_dir) / f"{m}.jsonl", logs[m]) for m in methods}
     rows = {m: {k: r for k, r in rows[m].items() if k in traces[m]} for m in methods}   # plotted: what was traced
     written = []
     plots = Path(out_dir) / "plots"
