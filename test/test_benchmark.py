@@ -256,6 +256,32 @@ def test_every_row_of_the_full_table_gets_its_own_trajectory_colour():
             assert min(gap, 180 - gap) >= 30, (c, ref)
 
 
+def test_trajectory_captions_sit_above_the_map_and_never_cover_a_path():
+    """Twelve rows of legend used to be drawn over the world and hid the paths under them."""
+    from glocdiff_ros.core.floorplan import FloorPlan
+    from glocdiff_ros.sim.topdown import TopDown
+
+    grid = np.zeros((20, 10), np.int8)
+    grid[:, 0] = 100
+    td = TopDown(FloorPlan(grid, 0.1, (0.0, 0.0, 0.0)), scale=4)
+    td.path([(0.1, 0.1), (0.9, 1.9)], (0, 0, 230), 2)
+    drawn = td.img.copy()
+    long_line = "w/o perturbation (GT + U(0, 1.0) m): success, 10 coll, 36.1 m"
+    td.text(["world"], None)
+    td.text([long_line, "GlocDiff (GT): fail"], [(0, 0, 230), (200, 0, 200)])
+    out = td.image()
+    band = out.shape[0] - drawn.shape[0]
+    assert band == 3 * TopDown.LINE_PX + 8
+    assert np.array_equal(out[band:, :drawn.shape[1]], drawn)          # the map, untouched
+    assert out.shape[1] > drawn.shape[1]                               # widened for the long line
+    assert (out[band:, drawn.shape[1]:] == 255).all()
+    assert (out[:band] != 255).any(axis=2).sum() > 100                 # the caption is there
+    key_row = 18 + TopDown.LINE_PX * 2 - 4                            # the third line's colour key
+    assert tuple(out[key_row, 16]) == (200, 0, 200)
+    with pytest.raises(ValueError, match="2 lines but 1 colour keys"):
+        td.text(["a", "b"], [(0, 0, 0)])
+
+
 def test_episodes_without_contact_marks_never_mix_into_a_row_with_them(tmp_path):
     """GlocDiff rows mark collisions on the plan since session 5; a folder of older GlocDiff
     episodes (no marks) is refused before any work, and so is one of another depth."""
@@ -355,6 +381,17 @@ def test_the_committed_record_is_what_its_table_and_benchmarks_say(tmp_path):
     text, _ = bench.table(tmp_path, bench.logged_methods(tmp_path))
     assert (record / "table.md").read_text() == text + "\n"
     assert (record / "table.csv").read_text() == (tmp_path / "table.csv").read_text()
+    import cv2
+
+    pngs = sorted(p.name for p in (record / "trajectories").glob("*.png"))   # for people to look at
+    assert pngs == [f"scene{bench.TEST_FIRST_SEED}_ep{i}.png" for i in range(4)], pngs
+    from glocdiff_ros.sim.topdown import TopDown
+    band = (2 + len(logs)) * TopDown.LINE_PX + 8     # draw_world's 2 lines, then one per row of the record
+    world = bench.scene_world(bench.TEST_FIRST_SEED, 10, None)
+    for name in pngs:
+        img = cv2.imread(str(record / "trajectories" / name))
+        assert img is not None and img.shape[0] == band + 4 * world.floorplan.height, \
+            f"{name}: its caption is not one line for every row of the record"
     published = (ROOT / "docs" / "BENCHMARKS.md").read_text()
     for line in text.splitlines():                   # BENCHMARKS quotes the record's table as it is
         if line.startswith("| ") or line.startswith("Episode time"):

@@ -18,6 +18,7 @@ class TopDown:
         img[g < 0] = (200, 200, 200)
         img[g >= 65] = (30, 30, 30)
         self.img = cv2.resize(img, None, fx=scale, fy=scale, interpolation=cv2.INTER_NEAREST)
+        self.caption: list[tuple[str, tuple | None]] = []   # (line, colour key or None), drawn above the map
 
     def px(self, xy) -> np.ndarray:
         p = (np.asarray(xy, dtype=float) - np.asarray(self.fp.origin[:2])) / self.fp.resolution
@@ -51,12 +52,37 @@ class TopDown:
         cv2.arrowedLine(self.img, tuple(map(int, self.px((x, y)))), tuple(map(int, self.px(tip))), colour, 2,
                         cv2.LINE_AA, tipLength=0.3)
 
-    def text(self, lines):
-        for i, line in enumerate(lines):
-            cv2.putText(self.img, line, (8, 18 + 18 * i), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 0, 160), 1, cv2.LINE_AA)
+    def text(self, lines, keys=None):
+        """Caption lines, each with an optional colour key (the colour of the path it names):
+        drawn in a band above the map at save(), so that no line hides a path."""
+        keys = list(keys) if keys is not None else [None] * len(lines)
+        if len(keys) != len(lines):
+            raise ValueError(f"text: {len(lines)} lines but {len(keys)} colour keys")
+        self.caption += [(str(line), key) for line, key in zip(lines, keys)]
+
+    LINE_PX = 18
+    FONT, FONT_SCALE = cv2.FONT_HERSHEY_SIMPLEX, 0.5
+
+    def image(self) -> np.ndarray:
+        """The map under its caption band, widened (white) where a caption line is wider than the map."""
+        if not self.caption:
+            return self.img
+        indent = 8 + 22 * any(key is not None for _, key in self.caption)
+        wide = max(cv2.getTextSize(line, self.FONT, self.FONT_SCALE, 1)[0][0] for line, _ in self.caption)
+        h, w = self.img.shape[:2]
+        width = max(w, indent + wide + 8)
+        band = len(self.caption) * self.LINE_PX + 8
+        out = np.full((band + h, width, 3), 255, np.uint8)
+        out[band:, :w] = self.img
+        for i, (line, key) in enumerate(self.caption):
+            y = 18 + self.LINE_PX * i
+            if key is not None:
+                cv2.line(out, (8, y - 4), (24, y - 4), tuple(int(c) for c in key), 4, cv2.LINE_AA)
+            cv2.putText(out, line, (indent, y), self.FONT, self.FONT_SCALE, (0, 0, 160), 1, cv2.LINE_AA)
+        return out
 
     def save(self, path):
-        cv2.imwrite(str(path), self.img)
+        cv2.imwrite(str(path), self.image(), [cv2.IMWRITE_PNG_COMPRESSION, 9])
         return path
 
 

@@ -131,7 +131,7 @@ def main(argv=None) -> int:
             outcome = "SUCCEEDED" if success else f"{nav.code_name(result.error_code)} ({result.error_msg})"
             td = draw_world(world, args.episode)
             td.path(path, DRIVEN_PATH, 2)
-            td.text(["", "", f"driven (red): {driven:.2f} m, {outcome}, SPL {spl:.2f}, {result.collisions} collisions"])
+            td.text([f"driven (red): {driven:.2f} m, {outcome}, SPL {spl:.2f}, {result.collisions} collisions"])
             png = td.save(out / "demo_path.png")
             print(f"demo: {outcome} in {result.elapsed:.1f} s sim time | path length {driven:.2f} m | shortest "
                   f"{ep.geodesic:.2f} m | SPL {spl:.3f} | collisions {result.collisions} | recoveries "

@@ -351,24 +351,34 @@ def _cell(v, digits=1):
     return "-" if not math.isfinite(v) or v == 0 else f"{v:.{digits}f}"
 
 
+# BGR, told apart on white at a glance (none blue or green): the first rows of a PNG get these
+DISTINCT_COLOURS = ((0, 0, 230), (0, 140, 255), (0, 170, 220), (200, 0, 200), (160, 40, 110), (30, 70, 140),
+                    (20, 20, 20), (150, 150, 150), (180, 120, 255), (0, 128, 128), (40, 0, 120), (90, 20, 220))
+
+
 def method_colours(n):
     """n BGR colours, one per method, none alike and none near the plots' own blue (floor-plan
-    path) and green (true path): hues spread over the rest of the wheel, bright, then dark, pale, muted."""
+    path) and green (true path): a hand-picked dozen, then hues spread over the rest of the
+    wheel (bright, dark, pale, muted), each kept only if it is unlike every colour before it."""
     import cv2
 
     hues = [h for h in range(0, 180, 10) if not (40 <= h <= 80 or 90 <= h <= 135)]
-    shades = [(255, 255), (255, 140), (120, 255), (190, 200)]   # (saturation, value): bright, dark, pale, muted
-    hsv = [(hues[(k * 3) % len(hues)], *shades[(k // len(hues)) % len(shades)]) for k in range(n)]
-    bgr = cv2.cvtColor(np.uint8(hsv).reshape(1, -1, 3), cv2.COLOR_HSV2BGR).reshape(-1, 3) if n else []
-    return [tuple(int(c) for c in col) for col in bgr]
+    shades = [(255, 255), (255, 140), (120, 255), (190, 200), (255, 200), (160, 110)]   # (saturation, value)
+    hsv = [(hues[(k * 3) % len(hues)], *shades[k // len(hues)]) for k in range(len(hues) * len(shades))]
+    wheel = cv2.cvtColor(np.uint8(hsv).reshape(1, -1, 3), cv2.COLOR_HSV2BGR).reshape(-1, 3)
+    colours = list(DISTINCT_COLOURS)
+    for c in wheel:
+        if all(math.dist(c, d) >= 40 for d in colours):
+            colours.append(tuple(int(v) for v in c))
+    if n > len(colours):
+        raise ValueError(f"method_colours: {n} methods on one PNG; {len(colours)} colours are told apart")
+    return colours[:n]
 
 
-def plot_episodes(out_dir, methods, seeds, episodes, map_yaml=None, count=3):
+def plot_episodes(out_dir, methods, seeds, episodes, map_yaml=None, count=3, plot_dir=None):
     """One PNG per episode for the first `count` episodes: every method's driven path over
     the world, the floor-plan path and the true shortest path."""
-    import cv2
-
-    from glocdiff_ros.sim.topdown import FLOORPLAN_PATH, TRUE_PATH, draw_world
+    from glocdiff_ros.sim.topdown import draw_world
 
     colours = method_colours(len(methods))
     logs = {m: load_rows(Path(out_dir) / f"{m}.jsonl") for m in methods}
@@ -376,7 +386,7 @@ def plot_episodes(out_dir, methods, seeds, episodes, map_yaml=None, count=3):
     traces = {m: load_traces(Path(out_dir) / f"{m}.jsonl", logs[m]) for m in methods}
     rows = {m: {k: r for k, r in rows[m].items() if k in traces[m]} for m in methods}   # plotted: what was traced
     written = []
-    plots = Path(out_dir) / "plots"
+    plots = Path(plot_dir) if plot_dir else Path(out_dir) / "plots"
     plots.mkdir(parents=True, exist_ok=True)
     for seed in seeds:
         world = None
@@ -387,7 +397,7 @@ def plot_episodes(out_dir, methods, seeds, episodes, map_yaml=None, count=3):
                 continue
             world = world or scene_world(seed, episodes, map_yaml)
             td = draw_world(world, i)
-            legend = [f"scene {seed} episode {i}: blue floor-plan A*, green true shortest path"]
+            legend, keys = [], []                    # under draw_world's lines: world, episode, blue and green
             for k, m in enumerate(methods):
                 r = rows[m].get((seed, i))
                 if r is None:
@@ -397,12 +407,8 @@ def plot_episodes(out_dir, methods, seeds, episodes, map_yaml=None, count=3):
                 legend.append(f"{METHODS[m].label if m in METHODS else m}: "
                               f"{'success' if r['success'] else 'fail'}, {r['collisions']} coll, "
                               f"{r['path_length']:.1f} m")
-            skip = 3                                 # below draw_world's own header lines
-            td.text([""] * skip + legend)
-            for k, m in enumerate(methods):          # a colour key next to each method's line
-                if (seed, i) in rows[m]:
-                    row = skip + 1 + sum((seed, i) in rows[x] for x in methods[:k])
-                    cv2.rectangle(td.img, (2, 8 + 18 * row), (6, 14 + 18 * row), colours[k % len(colours)], -1)
+                keys.append(col)
+            td.text(legend, keys)
             written.append(td.save(plots / f"scene{seed}_ep{i}.png"))
     return written
 
@@ -425,6 +431,8 @@ def main(argv=None) -> int:
     ap.add_argument("--ablations", default="runs/ablations", help="weights of the ablations")
     ap.add_argument("--workers", type=int, default=os.cpu_count() or 2)
     ap.add_argument("--plots", type=int, default=3, help="trajectory PNGs for this many episodes")
+    ap.add_argument("--plot-dir", help="where the PNGs go (default: <out>/plots); drawn from the pose traces "
+                    "in --out, so episodes already run are drawn without running them again")
     ap.add_argument("--recovery", default="escape", choices=["escape", "away", "clockwise", "random", "guided"],
                     help="direction of the 45 degree turn after a collision: away from the side that touched "
                          "and the same way again while the robot is wedged, as navigator_node turns (escape, "
@@ -499,7 +507,7 @@ def main(argv=None) -> int:
                 bar.update(1)
     elapsed = time.time() - t0
     text, _ = table(out, logged_methods(out))
-    pngs = plot_episodes(out, methods, seeds, args.episodes, args.map, args.plots) if args.plots else []
+    pngs = plot_episodes(out, methods, seeds, args.episodes, args.map, args.plots, args.plot_dir) if args.plots else []
     print(text)
     for png in pngs:
         print(f"eval: trajectories -> {png}")
