@@ -145,6 +145,21 @@ def test_noisy_pose_is_off_by_at_most_a():
         pose_source("gps")
 
 
+def test_noise_on_each_axis_is_positive_and_part_of_it_persists():
+    """U(0, a) on x and on y: every reading up and to the right of the truth by at most a, the
+    mean error about (a/2, a/2); a bad a is refused with its value."""
+    world = small_world()
+    sim = AgvSim(world)
+    sim.reset(world.episodes[0].start)
+    src = pose_source("axis:1.0")
+    src.reset(sim, world.episodes[0].start, np.random.default_rng(3))
+    err = np.array([np.subtract(src.update(sim), sim.pose) for _ in range(400)])
+    assert (err[:, :2] >= 0).all() and (err[:, :2] <= 1.0).all() and (err[:, 2] == 0).all()
+    assert np.allclose(err[:, :2].mean(0), 0.5, atol=0.05)
+    with pytest.raises(ValueError, match="got -1"):
+        pose_source("axis:-1")
+
+
 def test_drifting_odometry_keeps_its_error_and_it_grows_with_the_drive():
     """Unlike U(0, a), one reading's error is nearly the next one's, and it grows with the
     distance driven; s = 0 is exact odometry; a bad s is refused with its value."""

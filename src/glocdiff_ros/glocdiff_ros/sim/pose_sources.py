@@ -1,5 +1,6 @@
 """Where a method's pose comes from in the evaluator (paper Table I and the robustness
-table): ground truth, ground truth with U(0, a) position noise, KISS-ICP LiDAR odometry
+table): ground truth, ground truth with U(0, a) position noise (in a random direction, or on
+each axis), KISS-ICP LiDAR odometry
 on the simulated scan anchored at the known start pose (the same core/ code the
 odometry_node and localization_node run), or odometry that drifts like the paper's VO."""
 from __future__ import annotations
@@ -87,14 +88,37 @@ class DriftingOdometryPose:
         return self.estimate
 
 
+class AxisNoisePose:
+    """The other reading of the paper's "noise u ~ U(0, a) to the GT localization": a fresh
+    U(0, a) m added to x and to y (map frame) at every reading. Positive draws, so the error
+    has a part that persists: a/2 on each axis, 0.71 a m, plus jitter (yaw exact)."""
+
+    def __init__(self, a: float):
+        if not (math.isfinite(a) and a >= 0.0):
+            raise ValueError(f"axis noise must be a finite a >= 0 (m), got {a}")
+        self.a = float(a)
+        self.name = f"GT+U(0,{self.a:g}) per axis"
+
+    def reset(self, sim, start, rng):
+        self.rng = rng
+
+    def update(self, sim):
+        x, y, yaw = (float(v) for v in sim.pose)
+        dx, dy = self.rng.uniform(0.0, self.a, 2)
+        return (x + float(dx), y + float(dy), yaw)
+
+
 def pose_source(name: str):
-    """'gt', 'noise:<a>', 'lidar', 'drift:<s>'."""
+    """'gt', 'noise:<a>', 'axis:<a>', 'lidar', 'drift:<s>'."""
     if name == "gt":
         return GroundTruthPose()
     if name == "lidar":
         return LidarOdometryPose()
     if name.startswith("noise:"):
         return NoisyPose(float(name.split(":", 1)[1]))
+    if name.startswith("axis:"):
+        return AxisNoisePose(float(name.split(":", 1)[1]))
     if name.startswith("drift:"):
         return DriftingOdometryPose(float(name.split(":", 1)[1]))
-    raise ValueError(f"unknown pose source {name!r} (gt, lidar, noise:<metres>, drift:<rad per sqrt(m)>)")
+    raise ValueError(f"unknown pose source {name!r} (gt, lidar, noise:<metres>, axis:<metres>, "
+                     "drift:<rad per sqrt(m)>)")

@@ -39,7 +39,7 @@ class MethodSpec:
     """One row of the table: which navigator, on which pose, with which weights."""
     kind: str                       # loc_astar | map_astar | costmap_astar | glocdiff
     label: str
-    pose: str = "gt"                # sim.pose_sources: gt | lidar | noise:<a>
+    pose: str = "gt"                # sim.pose_sources: gt | lidar | noise:<a> | axis:<a> | drift:<s>
     model: str = "glocdiff.safetensors"
     depth: str = "depth_rgb.safetensors"
     ablation: bool = False          # weights from --ablations (glocdiff train --ablation ...)
@@ -84,6 +84,10 @@ METHODS = {
     "glocdiff_drift": MethodSpec("glocdiff", "GlocDiff (drifting odometry)", pose="drift:0.05"),
     "glocdiff_noperturb_drift": MethodSpec("glocdiff", "w/o perturbation (drifting odometry)", pose="drift:0.05",
                                            model="glocdiff_noperturb.safetensors", ablation=True),
+    # the paper's robustness noise read as U(0, 1.0) m on each axis: 0.71 m of it persists (AxisNoisePose)
+    "glocdiff_axis10": MethodSpec("glocdiff", "GlocDiff (GT + U(0, 1.0) m per axis)", pose="axis:1.0"),
+    "glocdiff_noperturb_axis10": MethodSpec("glocdiff", "w/o perturbation (GT + U(0, 1.0) m per axis)",
+                                            pose="axis:1.0", model="glocdiff_noperturb.safetensors", ablation=True),
     # a candidate, not an ablation: the shipped recipe trained on the localization's own error
     # (glocdiff train --ablation localization-noise)
     "glocdiff_locnoise": MethodSpec("glocdiff", "GlocDiff trained on localization error (GT)",
