@@ -411,3 +411,25 @@ def test_the_committed_record_is_what_its_table_and_benchmarks_say(tmp_path):
     for line in text.splitlines():                   # BENCHMARKS quotes the record's table as it is
         if line.startswith("| ") or line.startswith("Episode time"):
             assert line in published, f"docs/BENCHMARKS.md lacks the record's line: {line}"
+
+
+def test_every_committed_results_folder_is_what_its_logs_give_and_benchmarks_quotes_it(tmp_path):
+    """docs/results/<folder>: each table rebuilt from its episode logs, never edited by hand,
+    and every row of it in docs/BENCHMARKS.md as it is."""
+    import shutil
+
+    published = (ROOT / "docs" / "BENCHMARKS.md").read_text()
+    folders = sorted(p for p in (ROOT / "docs" / "results").iterdir() if p.is_dir())
+    assert {"procedural-test", "axis-noise"} <= {f.name for f in folders}
+    for folder in folders:
+        copy = tmp_path / folder.name
+        copy.mkdir()
+        logs = [p for p in folder.glob("*.jsonl") if not p.name.endswith(".traces.jsonl")]
+        assert logs and all(p.stem in bench.METHODS for p in logs), folder
+        for log in logs:
+            shutil.copy(log, copy / log.name)
+        text, _ = bench.table(copy, bench.logged_methods(copy))
+        assert (folder / "table.md").read_text() == text + "\n", f"{folder.name}/table.md is not its logs' table"
+        for line in text.splitlines():
+            if line.startswith("| ") and not line.startswith("| method") and not line.startswith("|---"):
+                assert line in published, f"docs/BENCHMARKS.md lacks {folder.name}'s line: {line}"
