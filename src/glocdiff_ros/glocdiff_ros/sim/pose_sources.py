@@ -13,6 +13,13 @@ from glocdiff_ros.core.geometry import compose, inverse
 from glocdiff_ros.core.localization import LocalizationConfig, Localizer
 
 
+def _finite_nonnegative(value: float, what: str, unit: str) -> float:
+    """A pose source's size, refused with its value when it is negative or not finite."""
+    if not (math.isfinite(value) and value >= 0.0):
+        raise ValueError(f"{what} >= 0 ({unit}), got {value}")
+    return float(value)
+
+
 class GroundTruthPose:
     name = "GT"
 
@@ -69,9 +76,7 @@ class DriftingOdometryPose:
     heading error is a random walk, s rad per sqrt(m), and the position error follows from it."""
 
     def __init__(self, s: float):
-        if not (math.isfinite(s) and s >= 0.0):
-            raise ValueError(f"drift must be a finite s >= 0 (rad per sqrt(m)), got {s}")
-        self.s = float(s)
+        self.s = _finite_nonnegative(s, "drift must be a finite s", "rad per sqrt(m)")
         self.name = f"drift {self.s:g} rad/sqrt(m)"
 
     def reset(self, sim, start, rng):
@@ -94,9 +99,7 @@ class AxisNoisePose:
     has a part that persists: a/2 on each axis, 0.71 a m, plus jitter (yaw exact)."""
 
     def __init__(self, a: float):
-        if not (math.isfinite(a) and a >= 0.0):
-            raise ValueError(f"axis noise must be a finite a >= 0 (m), got {a}")
-        self.a = float(a)
+        self.a = _finite_nonnegative(a, "axis noise must be a finite a", "m")
         self.name = f"GT+U(0,{self.a:g}) per axis"
 
     def reset(self, sim, start, rng):
