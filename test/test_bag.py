@@ -12,7 +12,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import Image
 
 from glocdiff_ros.bag import BagError, BagReader, BagWriter, message_definition
-from glocdiff_ros.nodes.common import image_to_msg, msg_to_image, sec_to_stamp
+from glocdiff_ros.ros.conversions import image_to_msg, msg_to_image, sec_to_stamp
 
 
 def _images(n, seed=0):

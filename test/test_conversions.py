@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from glocdiff_ros.nodes.common import image_to_msg, msg_to_image, sec_to_stamp, stamp_to_sec
+from glocdiff_ros.ros.conversions import image_to_msg, msg_to_image, sec_to_stamp, stamp_to_sec
 
 
 @pytest.mark.parametrize("t", [0.0, 12.9999999999, 1.5, 1e6 + 0.25, 7.0 - 1e-10])

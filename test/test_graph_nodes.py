@@ -14,7 +14,7 @@ from sensor_msgs.msg import Image
 
 from glocdiff_msgs.action import NavigateToGoal
 from glocdiff_msgs.msg import WaypointPlan
-from glocdiff_ros.nodes.common import msg_to_image, pose_msg_xyyaw, stamp_to_sec
+from glocdiff_ros.ros.conversions import msg_to_image, pose_msg_xyyaw, stamp_to_sec
 from glocdiff_ros.sim.world import WorldConfig, generate_world
 
 pytestmark = pytest.mark.ros

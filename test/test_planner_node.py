@@ -9,7 +9,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile
 from glocdiff_msgs.msg import PathGuidance
 from glocdiff_msgs.srv import SetGoal
 from glocdiff_ros.core.floorplan import save_floorplan
-from glocdiff_ros.nodes.common import xyyaw_to_pose
+from glocdiff_ros.ros.conversions import xyyaw_to_pose
 from worlds import three_rooms
 
 pytestmark = pytest.mark.ros

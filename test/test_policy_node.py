@@ -12,8 +12,7 @@ from sensor_msgs.msg import Image
 
 from glocdiff_msgs.msg import PathGuidance, WaypointPlan
 from glocdiff_ros.core.geometry import world_to_agent
-from glocdiff_ros.nodes.common import (floorplan_to_msg, image_to_msg, msg_to_points, points_to_msg, sec_to_stamp,
-                                       stamp_to_sec, xyyaw_to_pose)
+from glocdiff_ros.ros.conversions import floorplan_to_msg, image_to_msg, msg_to_points, points_to_msg, sec_to_stamp, stamp_to_sec, xyyaw_to_pose
 from worlds import three_rooms
 
 pytestmark = pytest.mark.ros

@@ -11,7 +11,7 @@ from sensor_msgs.msg import Image, LaserScan
 
 from glocdiff_msgs.msg import CollisionEvent
 from glocdiff_msgs.srv import LoadEpisode
-from glocdiff_ros.nodes.common import msg_to_image, pose_msg_xyyaw, stamp_to_sec
+from glocdiff_ros.ros.conversions import msg_to_image, pose_msg_xyyaw, stamp_to_sec
 from glocdiff_ros.sim.world import WorldConfig, generate_world
 
 pytestmark = pytest.mark.ros
@@ -80,7 +80,7 @@ def test_load_episode_resets_pose_and_driving_into_a_wall_publishes_a_collision(
     client = sim.node.create_client(LoadEpisode, "/sim/load_episode")
     assert client.wait_for_service(timeout_sec=10)
     import threading
-    from glocdiff_ros.nodes.common import xyyaw_to_pose
+    from glocdiff_ros.ros.conversions import xyyaw_to_pose
     # a start facing a wall of the outer frame, 0.6 m away (inner face at x = 0.1)
     req = LoadEpisode.Request(episode=-1)
     y = sim.world.episodes[0].start[1]

@@ -7,7 +7,7 @@ from rclpy.node import Node
 
 from glocdiff_msgs.action import NavigateToGoal
 from glocdiff_msgs.msg import PathGuidance
-from glocdiff_ros.nodes.common import run_node
+from glocdiff_ros.ros.node import run_node
 
 
 class ActionEcho(Node):

@@ -13,7 +13,7 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import QoSProfile
 
-from glocdiff_ros.nodes.common import BackgroundSpinner
+from glocdiff_ros.ros.node import BackgroundSpinner
 from glocdiff_ros.tools.bringup import DomainLease, NodeSpec, ProcessGraph, child_env, node_argv
 
 

@@ -100,7 +100,7 @@ class PDController:
         cfg = self.config
         wp = np.asarray(waypoints, dtype=float).reshape(-1, 2)
         if len(wp) == 0 or not np.isfinite(wp).all():
-            return self._limit(0.0, 0.0, dt)
+            return self.limit(0.0, 0.0, dt)
         # track what is ahead: drop the waypoints before the one nearest to the robot
         nearest = int(np.argmin(np.einsum("ij,ij->i", wp, wp)))
         wp = wp[nearest:]
@@ -108,7 +108,7 @@ class PDController:
         dist = float(np.hypot(*target))
         if float(np.hypot(*wp[-1])) < cfg.goal_tolerance or dist < 1e-3:
             self._last_bearing = None
-            return self._limit(0.0, 0.0, dt)
+            return self.limit(0.0, 0.0, dt)
         bearing = math.atan2(target[1], target[0])
         rate = 0.0 if self._last_bearing is None or dt <= 0 else (bearing - self._last_bearing) / dt
         self._last_bearing = bearing
@@ -117,9 +117,11 @@ class PDController:
             v = 0.0
         else:
             v = cfg.kp_linear * dist * max(0.0, math.cos(bearing)) ** 2
-        return self._limit(v, w, dt)
+        return self.limit(v, w, dt)
 
-    def _limit(self, v: float, w: float, dt: float) -> tuple[float, float]:
+    def limit(self, v: float, w: float, dt: float) -> tuple[float, float]:
+        """(v, w) within the velocity limits, and within the acceleration limits of the last
+        command over dt (dt 0: at once); the result is the new last command."""
         cfg = self.config
         v = float(np.clip(v, -cfg.max_linear, cfg.max_linear))
         w = float(np.clip(w, -cfg.max_angular, cfg.max_angular))

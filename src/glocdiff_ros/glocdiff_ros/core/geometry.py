@@ -68,6 +68,12 @@ def agent_to_world(points_xy, pose) -> np.ndarray:
     return np.asarray(points_xy, dtype=float) @ rotation(yaw).T + np.array([x, y])
 
 
+def reexpress(points_xy, pose_then, pose_now) -> np.ndarray:
+    """Points given in the agent frame at pose_then, in the agent frame at pose_now (both
+    map or odom frame): a plan or a guidance carried forward by the motion since it was made."""
+    return world_to_agent(agent_to_world(points_xy, pose_then), pose_now)
+
+
 def yaw_from_quaternion(qx: float, qy: float, qz: float, qw: float) -> float:
     return math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
 

@@ -9,14 +9,14 @@ from __future__ import annotations
 
 import cv2
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Image
 
 from glocdiff_ros.core.errors import GlocDiffError
 from glocdiff_ros.core.image import prepare_image
-from glocdiff_ros.nodes.common import Diagnostics, image_to_msg, msg_to_image, run_node
+from glocdiff_ros.ros.qos import LATEST
+from glocdiff_ros.ros.conversions import image_to_msg, msg_to_image
+from glocdiff_ros.ros.node import Diagnostics, run_node
 
-LATEST = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
 
 
 class CameraNode(Node):

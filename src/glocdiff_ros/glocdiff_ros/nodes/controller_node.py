@@ -16,7 +16,8 @@ from glocdiff_msgs.msg import NavStatus, WaypointPlan
 from glocdiff_ros.core.controller import ControllerConfig, PDController
 from glocdiff_ros.core.geometry import agent_to_world, world_to_agent
 from glocdiff_ros.core.timeline import PoseHistory
-from glocdiff_ros.nodes.common import Diagnostics, declare_config, msg_to_points, pose_msg_xyyaw, run_node, stamp_to_sec
+from glocdiff_ros.ros.conversions import msg_to_points, pose_msg_xyyaw, stamp_to_sec
+from glocdiff_ros.ros.node import Diagnostics, declare_config, run_node
 
 
 class ControllerNode(Node):

@@ -10,7 +10,8 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 
 from glocdiff_ros.core.localization import LocalizationConfig, Localizer
-from glocdiff_ros.nodes.common import Diagnostics, declare_config, pose_msg_xyyaw, run_node, xyyaw_to_pose
+from glocdiff_ros.ros.conversions import pose_msg_xyyaw, xyyaw_to_pose
+from glocdiff_ros.ros.node import Diagnostics, declare_config, run_node
 
 
 class LocalizationNode(Node):

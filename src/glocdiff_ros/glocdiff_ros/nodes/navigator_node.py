@@ -14,7 +14,6 @@ from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
 from rclpy.action import ActionClient, ActionServer, CancelResponse, GoalResponse
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
 
 from glocdiff_msgs.action import NavigateToGoal
@@ -22,9 +21,10 @@ from glocdiff_msgs.msg import CollisionEvent, NavStatus
 from glocdiff_msgs.srv import SetGoal
 from glocdiff_ros.core.controller import RecoveryTurns
 from glocdiff_ros.core.geometry import wrap_angle
-from glocdiff_ros.nodes.common import Diagnostics, pose_msg_xyyaw, run_node, stamp_to_sec
+from glocdiff_ros.ros.conversions import pose_msg_xyyaw, stamp_to_sec
+from glocdiff_ros.ros.qos import LATCHED
+from glocdiff_ros.ros.node import Diagnostics, run_node
 
-LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
 R = NavigateToGoal.Result
 _PLANNER_CODES = {SetGoal.Response.GOAL_OUTSIDE_MAP: R.GOAL_OUTSIDE_MAP,
                   SetGoal.Response.GOAL_IN_OBSTACLE: R.GOAL_IN_OBSTACLE, SetGoal.Response.NO_PATH: R.NO_PATH,

@@ -7,7 +7,8 @@ from rclpy.node import Node
 from sensor_msgs.msg import LaserScan
 
 from glocdiff_ros.core.odometry import ScanOdometry, ScanOdometryConfig, scan_to_points
-from glocdiff_ros.nodes.common import Diagnostics, declare_config, pose_msg_xyyaw, run_node, xyyaw_to_pose
+from glocdiff_ros.ros.conversions import pose_msg_xyyaw, xyyaw_to_pose
+from glocdiff_ros.ros.node import Diagnostics, declare_config, run_node
 
 try:  # TF is an optional extra where tf2_ros exists (a full ROS install)
     from geometry_msgs.msg import TransformStamped

@@ -18,7 +18,6 @@ import numpy as np
 from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
 from nav_msgs.msg import OccupancyGrid, Path
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from glocdiff_msgs.msg import CollisionEvent, PathGuidance
 from glocdiff_msgs.srv import SetGoal
@@ -27,11 +26,10 @@ from glocdiff_ros.core.floorplan import load_floorplan
 from glocdiff_ros.core.geometry import world_to_agent
 from glocdiff_ros.core.guidance import GuidanceConfig, path_guidance
 from glocdiff_ros.core.planner import MarkedPlanner, PlannerConfig
-from glocdiff_ros.nodes.common import (Diagnostics, declare_config, finite_pose, floorplan_to_msg,
-                                       points_to_msg, pose_msg_xyyaw, run_node, stamp_to_sec,
-                                       xyyaw_to_pose)
+from glocdiff_ros.ros.conversions import finite_pose, floorplan_to_msg, points_to_msg, pose_msg_xyyaw, stamp_to_sec, xyyaw_to_pose
+from glocdiff_ros.ros.qos import LATCHED
+from glocdiff_ros.ros.node import Diagnostics, declare_config, run_node
 
-LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
 _CODES = {
     PlanningError.GOAL_OUTSIDE_MAP: SetGoal.Response.GOAL_OUTSIDE_MAP,
     PlanningError.GOAL_IN_OBSTACLE: SetGoal.Response.GOAL_IN_OBSTACLE,

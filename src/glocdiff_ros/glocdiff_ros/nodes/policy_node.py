@@ -25,17 +25,16 @@ import numpy as np
 from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
 from nav_msgs.msg import OccupancyGrid
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Image
 
 from glocdiff_msgs.msg import NavStatus, PathGuidance, WaypointPlan
 from glocdiff_ros.core.errors import GlocDiffError
 from glocdiff_ros.core.policy import Policy, PolicyConfig
 from glocdiff_ros.core.timeline import PoseHistory, StatusTimeline, policy_inputs_at
-from glocdiff_ros.nodes.common import (Diagnostics, declare_config, msg_to_floorplan, msg_to_image, msg_to_points,
-                                       points_to_msg, pose_msg_xyyaw, run_node, sec_to_stamp, stamp_to_sec)
+from glocdiff_ros.ros.conversions import msg_to_floorplan, msg_to_image, msg_to_points, points_to_msg, pose_msg_xyyaw, sec_to_stamp, stamp_to_sec
+from glocdiff_ros.ros.qos import LATCHED
+from glocdiff_ros.ros.node import Diagnostics, declare_config, run_node
 
-LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
 
 
 def stamp_seed(seed: int, stamp) -> int:

@@ -20,8 +20,8 @@ from sensor_msgs.msg import Image, LaserScan
 from glocdiff_msgs.msg import CollisionEvent
 from glocdiff_msgs.srv import LoadEpisode
 from glocdiff_ros.core.errors import GlocDiffError
-from glocdiff_ros.nodes.common import (Diagnostics, declare_config, image_to_msg, pose_to_xyyaw, run_node,
-                                       sec_to_stamp, xyyaw_to_pose)
+from glocdiff_ros.ros.conversions import image_to_msg, pose_to_xyyaw, sec_to_stamp, xyyaw_to_pose
+from glocdiff_ros.ros.node import Diagnostics, declare_config, run_node
 from glocdiff_ros.sim.agv import AgvSim, SimConfig
 from glocdiff_ros.sim.world import World, load_world
 

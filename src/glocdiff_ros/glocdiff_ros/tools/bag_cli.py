@@ -117,7 +117,7 @@ def play(args) -> int:
     from rosgraph_msgs.msg import Clock
 
     from glocdiff_ros.bag import BagReader, type_class
-    from glocdiff_ros.nodes.common import sec_to_stamp
+    from glocdiff_ros.ros.conversions import sec_to_stamp
 
     reader = BagReader(args.bag)
     remap = dict(r.split(":=", 1) for r in args.remap or [])

@@ -36,7 +36,7 @@ def main(argv=None) -> int:
     from glocdiff_ros.core.geometry import agent_to_world, world_to_agent
     from glocdiff_ros.core.guidance import resample_path
     from glocdiff_ros.core.policy import Policy, PolicyConfig
-    from glocdiff_ros.nodes.common import msg_to_floorplan, msg_to_image, msg_to_points, pose_msg_xyyaw, stamp_to_sec
+    from glocdiff_ros.ros.conversions import msg_to_floorplan, msg_to_image, msg_to_points, pose_msg_xyyaw, stamp_to_sec
     from glocdiff_ros.sim.topdown import DRIVEN_PATH, TopDown
 
     reader = BagReader(args.bag)

@@ -15,7 +15,7 @@ from pathlib import Path
 PUBLISHER = r'''
 import sys, time, numpy as np, rclpy
 from sensor_msgs.msg import Image
-from glocdiff_ros.nodes.common import image_to_msg, sec_to_stamp
+from glocdiff_ros.ros.conversions import image_to_msg, sec_to_stamp
 rate, seconds = float(sys.argv[1]), float(sys.argv[2])
 rclpy.init(); n = rclpy.create_node("bench_image_publisher")
 pub = n.create_publisher(Image, "/bench/image", 50)

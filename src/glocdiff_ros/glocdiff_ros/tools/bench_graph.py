@@ -34,7 +34,7 @@ def main(argv=None) -> int:
 
     from glocdiff_msgs.msg import WaypointPlan
     from glocdiff_ros.navigator_client import GlocDiffNavigator
-    from glocdiff_ros.nodes.common import stamp_to_sec
+    from glocdiff_ros.ros.conversions import stamp_to_sec
     from glocdiff_ros.sim.world import WorldConfig, generate_world
     from glocdiff_ros.tools.bringup import graph_session, load_graph, wait_for_graph
     from glocdiff_ros.tools.demo import _root

@@ -320,7 +320,7 @@ def graph_session(node_name: str, use_sim_time: bool = False, out=None):
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter
 
-    from glocdiff_ros.nodes.common import BackgroundSpinner
+    from glocdiff_ros.ros.node import BackgroundSpinner
 
     lease = DomainLease()
     graph = ProcessGraph(env=child_env(lease.domain_id), out=out)

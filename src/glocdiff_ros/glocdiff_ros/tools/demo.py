@@ -66,7 +66,7 @@ def main(argv=None) -> int:
     from nav_msgs.msg import Odometry
 
     from glocdiff_ros.navigator_client import GlocDiffNavigator
-    from glocdiff_ros.nodes.common import pose_msg_xyyaw
+    from glocdiff_ros.ros.conversions import pose_msg_xyyaw
     from glocdiff_ros.sim.topdown import DRIVEN_PATH, draw_world
     from glocdiff_ros.sim.world import WorldConfig, generate_world
     from glocdiff_ros.tools.bringup import GraphError, graph_session, load_graph, wait_for_graph

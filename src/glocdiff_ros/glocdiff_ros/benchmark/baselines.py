@@ -14,10 +14,12 @@ import torch
 
 from glocdiff_ros.core.costmap import ObstacleGridConfig, scan_points
 from glocdiff_ros.core.guidance import GuidanceConfig, path_guidance
+from glocdiff_ros.core.loop import ContextSchedule
 from glocdiff_ros.core.planner import MarkedPlanner
+from glocdiff_ros.benchmark.method import Method
 
 
-class ObservedMapAStar:
+class ObservedMapAStar(Method):
     def __init__(self, world, sensor: str, cfg, depth_net=None, camera=None, grid: ObstacleGridConfig | None = None,
                  guidance: GuidanceConfig | None = None):
         if sensor not in ("depth", "lidar"):
@@ -34,7 +36,7 @@ class ObservedMapAStar:
     def reset(self, sim, goal):
         self.goal = goal
         self.planner.reset()
-        self.last_obs = -1e9
+        self.schedule = ContextSchedule(self.cfg.frame_spacing)   # observes at the policy's frame spacing
 
     def _observe(self, sim, pose):
         if self.sensor == "lidar":
@@ -47,11 +49,9 @@ class ObservedMapAStar:
             pts = self.camera(depth)
         self.planner.mark_points(pts, pose)
 
-    def waypoints(self, sim, pose, t):
-        if t - self.last_obs >= self.cfg.frame_period - 1e-9:
+    def on_frame(self, sim, pose, t):
+        if self.schedule.admit(t):
             self._observe(sim, pose)
-            self.last_obs = t
-        return path_guidance(self.planner.plan(pose[:2], self.goal).path, pose, self.guidance)
 
-    def on_collision(self, pose, bearing: float):
-        pass
+    def plan(self, pose, t):
+        return t, path_guidance(self.planner.plan(pose[:2], self.goal).path, pose, self.guidance)

@@ -1,0 +1,138 @@
+"""The benchmark's rows: which navigator, told which pose, with which weights (the paper's
+Table I and its ablations), and how each is built from the same params/ the nodes read."""
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+
+@dataclasses.dataclass(frozen=True)
+class MethodSpec:
+    """One row of the table: which navigator, on which pose, with which weights."""
+    kind: str                       # loc_astar | map_astar | costmap_astar | glocdiff
+    label: str
+    pose: str = "gt"                # sim.pose_sources: gt | lidar | noise:<a> | axis:<a> | drift:<s>
+    model: str = "glocdiff.safetensors"
+    depth: str = "depth_rgb.safetensors"
+    ablation: bool = False          # weights from --ablations (glocdiff train --ablation ...)
+    selection: str = "clearance"
+    use_path: bool = True
+    obstacle_memory: int = 0        # PolicyConfig.obstacle_memory (frames)
+    diffusion_steps: int = 0        # PolicyConfig.diffusion_steps (0: the model's 10 DDPM steps)
+    contacts: bool = False          # collisions remembered as obstacles (Policy.mark_contact)
+    contact_map: bool = True        # collisions marked on the floor plan the guidance is planned on (MarkedPlanner),
+    contact_depth: float | None = None   # this deep beyond the touched arc (None: planner_node's contact_depth)
+    oracle_depth: bool = False      # diagnostic: the choice by clearance uses the simulator's true depth
+
+
+METHODS = {
+    "loc_astar": MethodSpec("loc_astar", "Loc-A* (GT)"),
+    "map_astar": MethodSpec("map_astar", "Map-A* (GT)"),
+    "costmap_astar": MethodSpec("costmap_astar", "Floor plan + LiDAR costmap A* (GT)"),
+    "glocdiff": MethodSpec("glocdiff", "GlocDiff (GT)"),
+    "glocdiff_nocontacts": MethodSpec("glocdiff", "GlocDiff w/o contact marks: the paper's pipeline (GT)",
+                                      contact_map=False),
+    "glocdiff_lidar": MethodSpec("glocdiff", "GlocDiff (LiDAR odometry)", pose="lidar"),
+    "glocdiff_noise05": MethodSpec("glocdiff", "GlocDiff (GT + U(0, 0.5) m)", pose="noise:0.5"),
+    "glocdiff_noise10": MethodSpec("glocdiff", "GlocDiff (GT + U(0, 1.0) m)", pose="noise:1.0"),
+    "glocdiff_memory": MethodSpec("glocdiff", "GlocDiff, clearance over 5 frames (GT)", obstacle_memory=5),
+    "glocdiff_contact": MethodSpec("glocdiff", "GlocDiff, clearance over 5 frames + contacts (GT)", obstacle_memory=5,
+                                   contacts=True),
+    "glocdiff_oracle_depth": MethodSpec("glocdiff", "diagnostic: choice by true depth (GT)", oracle_depth=True),
+    "glocdiff_ddim5": MethodSpec("glocdiff", "GlocDiff, 5 DDIM steps (GT)", diffusion_steps=5),
+    "glocdiff_first": MethodSpec("glocdiff", "GlocDiff, first sample (GT)", selection="first"),
+    "glocdiff_nodepth": MethodSpec("glocdiff", "w/o depth: RGB encoder (GT)", model="glocdiff_rgb.safetensors",
+                                   depth="rgb_encoder.safetensors", ablation=True, selection="first"),
+    "glocdiff_nopath": MethodSpec("glocdiff", "w/o path: goal only (GT)", model="glocdiff_nopath.safetensors",
+                                  ablation=True, use_path=False),
+    "glocdiff_noperturb": MethodSpec("glocdiff", "w/o perturbation (GT)", model="glocdiff_noperturb.safetensors",
+                                     ablation=True),
+    "glocdiff_noperturb_noise05": MethodSpec("glocdiff", "w/o perturbation (GT + U(0, 0.5) m)", pose="noise:0.5",
+                                             model="glocdiff_noperturb.safetensors", ablation=True),
+    "glocdiff_noperturb_noise10": MethodSpec("glocdiff", "w/o perturbation (GT + U(0, 1.0) m)", pose="noise:1.0",
+                                             model="glocdiff_noperturb.safetensors", ablation=True),
+    # the paper's case for the perturbation: a localization whose error persists, like its VO robot's
+    # (sim.pose_sources.DriftingOdometryPose; 0.05 rad/sqrt(m): 0.9 m mean error on the test episodes)
+    "glocdiff_drift": MethodSpec("glocdiff", "GlocDiff (drifting odometry)", pose="drift:0.05"),
+    "glocdiff_noperturb_drift": MethodSpec("glocdiff", "w/o perturbation (drifting odometry)", pose="drift:0.05",
+                                           model="glocdiff_noperturb.safetensors", ablation=True),
+    # the paper's robustness noise read as U(0, 1.0) m on each axis: 0.71 m of it persists (AxisNoisePose)
+    "glocdiff_axis10": MethodSpec("glocdiff", "GlocDiff (GT + U(0, 1.0) m per axis)", pose="axis:1.0"),
+    "glocdiff_noperturb_axis10": MethodSpec("glocdiff", "w/o perturbation (GT + U(0, 1.0) m per axis)",
+                                            pose="axis:1.0", model="glocdiff_noperturb.safetensors", ablation=True),
+    # a candidate, not an ablation: the shipped recipe trained on the localization's own error
+    # (glocdiff train --ablation localization-noise)
+    "glocdiff_locnoise": MethodSpec("glocdiff", "GlocDiff trained on localization error (GT)",
+                                    model="glocdiff_locnoise.safetensors", ablation=True),
+    "glocdiff_locnoise_noise05": MethodSpec("glocdiff", "GlocDiff trained on localization error (GT + U(0, 0.5) m)",
+                                            pose="noise:0.5", model="glocdiff_locnoise.safetensors", ablation=True),
+    "glocdiff_locnoise_noise10": MethodSpec("glocdiff", "GlocDiff trained on localization error (GT + U(0, 1.0) m)",
+                                            pose="noise:1.0", model="glocdiff_locnoise.safetensors", ablation=True),
+}
+# the paper's pipeline (no contact marks) for the ablations too: the marks narrow their gaps
+for _name in ("glocdiff_nodepth", "glocdiff_noperturb", "glocdiff_noise05", "glocdiff_noperturb_noise05"):
+    METHODS[f"{_name}_nocontacts"] = dataclasses.replace(METHODS[_name], contact_map=False,
+                                                         label=METHODS[_name].label + ", w/o contact marks")
+TRAIN_HINT = {"glocdiff_rgb.safetensors": "rgb-encoder", "rgb_encoder.safetensors": "rgb-encoder",
+              "glocdiff_nopath.safetensors": "no-path", "glocdiff_noperturb.safetensors": "no-perturbation",
+              "glocdiff_locnoise.safetensors": "localization-noise"}
+
+
+
+def weights_for(spec: MethodSpec, models, ablations):
+    """(policy weights, depth/RGB encoder weights) of a method; a missing file says how to make it."""
+    model = Path(ablations if spec.ablation else models) / spec.model
+    depth = Path(ablations if spec.ablation and spec.depth != "depth_rgb.safetensors" else models) / spec.depth
+    for f in (model, depth):
+        if not f.exists():
+            hint = (f"glocdiff train --ablation {TRAIN_HINT[f.name]} --ablation-dir {ablations}"
+                    if f.name in TRAIN_HINT else "glocdiff train")
+            raise SystemExit(f"eval: {f} is missing (make it with: {hint})")
+    return str(model), str(depth)
+
+
+_POLICIES: dict = {}
+
+
+def make_method(name, world, cfg, models, ablations, params_dir=None):
+    """The row's navigator on `world`, built with the planner's and the policy's settings from
+    params/ (planner.yaml, policy.yaml), as the nodes are; a policy is loaded once per process."""
+    from glocdiff_ros.benchmark.method import GlocDiffMethod, LocAStar
+    from glocdiff_ros.core.guidance import GuidanceConfig
+    from glocdiff_ros.core.planner import PlannerConfig
+    from glocdiff_ros.core.settings import PlannerNodeConfig, config_from, read_params
+
+    spec = METHODS[name]
+    planner_params = read_params("planner_node", params_dir)
+    planner = config_from(PlannerConfig, planner_params)
+    guidance = config_from(GuidanceConfig, planner_params, "guidance.")
+    if spec.kind == "loc_astar":
+        return LocAStar(world, guidance, planner)
+    from glocdiff_ros.core.policy import Policy, PolicyConfig
+
+    key = (name, models, ablations, params_dir)
+    if key not in _POLICIES:
+        model, depth = weights_for(spec, models, ablations)
+        base = config_from(PolicyConfig, read_params("policy_node", params_dir))
+        pc = dataclasses.replace(base, model_path=model, depth_path=depth, threads=1, selection=spec.selection,
+                                 jit=spec.kind == "glocdiff", obstacle_memory=spec.obstacle_memory,
+                                 diffusion_steps=spec.diffusion_steps)
+        _POLICIES[key] = Policy.load(pc)
+    policy = _POLICIES[key]
+    if spec.kind in ("map_astar", "costmap_astar"):
+        import functools
+
+        from glocdiff_ros.benchmark.baselines import ObservedMapAStar
+        from glocdiff_ros.core.costmap import depth_obstacle_points
+
+        c = policy.config
+        camera = functools.partial(depth_obstacle_points, fov_deg=c.camera_fov_deg, height_m=c.camera_height_m,
+                                   forward_m=c.camera_forward_m, min_height=c.obstacle_min_height,
+                                   max_range=c.obstacle_max_range)
+        return ObservedMapAStar(world, "depth" if spec.kind == "map_astar" else "lidar", cfg,
+                                depth_net=policy.depth, camera=camera, guidance=guidance)
+    node = config_from(PlannerNodeConfig, planner_params)
+    depth_m = node.contact_depth if spec.contact_depth is None else spec.contact_depth
+    return GlocDiffMethod(world, policy, cfg, guidance, planner, use_path=spec.use_path, contacts=spec.contacts,
+                          contact_map=spec.contact_map and node.contact_marks, oracle_depth=spec.oracle_depth,
+                          contact_depth=depth_m)

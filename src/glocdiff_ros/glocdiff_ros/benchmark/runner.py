@@ -1,0 +1,129 @@
+"""Runs rows of the benchmark into a results folder: one worker per core, resumable, every
+episode a JSON line in <out>/<method>.jsonl (pose trace in <method>.traces.jsonl)."""
+from __future__ import annotations
+
+import json
+import multiprocessing as mp
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+
+from glocdiff_ros.benchmark.logs import PROTOCOL, drop_unfinished_line, load_rows, protocol_of, traces_path
+from glocdiff_ros.benchmark.methods import METHODS, make_method
+
+
+def scene_world(seed, episodes, map_yaml=None):
+    """A held-out procedural world (generator seed), or the --map world furnished with this seed."""
+    from glocdiff_ros.sim.world import WorldConfig, generate_world, world_from_map
+
+    if map_yaml:
+        return world_from_map(map_yaml, furniture_seed=seed, config=WorldConfig(episodes=episodes))
+    style = "office" if seed % 3 == 0 else "apartment"
+    return generate_world(seed, WorldConfig(style=style, episodes=episodes))
+
+
+def episode_row(seed, i, method, r, wall_s, cfg, loop="fast") -> dict:
+    """One logged episode (the same fields from the fast evaluator and from the graph)."""
+    return {"scene": seed, "episode": i, "method": method, "success": bool(r.success),
+            "path_length": round(r.path_length, 4), "collisions": int(r.collisions), "time": round(r.time, 2),
+            "geodesic": r.geodesic, "final_distance": round(r.final_distance, 3), "blocked": bool(r.blocked),
+            "latency_ms": round(r.latency_ms, 2), "pose_error": round(r.pose_error, 3), "wall_s": round(wall_s, 2),
+            "protocol": PROTOCOL, "loop": loop, "recovery": cfg.recovery_direction,
+            "trace": np.round(np.asarray(r.trace)[::5], 3).tolist()}
+
+
+def run_scene(seed, method, episodes, models, map_yaml=None, ablations="runs/ablations", only=None,
+              eval_config=None, world=None, params_dir=None):
+    """Episodes of one scene (all `episodes`, or the indices in `only`) -> JSON-ready rows.
+    A world's first k episodes do not depend on how many it has, so runs of different
+    sizes share their episodes."""
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    import torch
+
+    torch.set_num_threads(1)
+    from glocdiff_ros.benchmark.episode import EvalConfig, run_episode
+    from glocdiff_ros.core.controller import ControllerConfig
+    from glocdiff_ros.core.settings import node_config
+    from glocdiff_ros.sim.agv import AgvSim, SimConfig
+    from glocdiff_ros.sim.pose_sources import pose_source
+
+    world = world or scene_world(seed, episodes, map_yaml)
+    cfg = eval_config or EvalConfig.from_params(params_dir)
+    sim = AgvSim(world, node_config("sim_agv_node", SimConfig, params_dir))
+    controller = node_config("controller_node", ControllerConfig, params_dir)
+    m = make_method(method, world, cfg, models, ablations, params_dir)
+    rows = []
+    for i, ep in enumerate(world.episodes[:episodes]):
+        if only is not None and i not in only:
+            continue
+        t0 = time.perf_counter()
+        if hasattr(m, "reseed"):
+            m.reseed(seed * 1000 + i)
+        r = run_episode(world, ep, m, sim, cfg, controller, rng=np.random.default_rng([seed, i]),
+                        pose_source=pose_source(METHODS[method].pose))
+        rows.append(episode_row(seed, i, method, r, time.perf_counter() - t0, cfg))
+    sim.close()
+    return rows
+
+
+def _run_scene_args(a):
+    return run_scene(*a)
+
+
+def check_log(path, recovery: str):
+    """A log may be appended to only by the loop and settings its episodes ran with."""
+    old = load_rows(path)
+    versions = {protocol_of(r) for r in old} - {PROTOCOL}
+    if versions:
+        raise SystemExit(f"eval: {path} holds episodes of loop v{versions.pop()} (this one is v{PROTOCOL}); "
+                         "use another --out, or move that log aside")
+    seen = {r.get("recovery") for r in old} - {recovery}
+    if seen:
+        raise SystemExit(f"eval: {path} holds episodes run with --recovery {seen.pop()}; use another --out "
+                         f"(this run: {recovery})")
+    return old
+
+
+def run_rows(out, methods, seeds, episodes, models, ablations, workers, recovery="escape", map_yaml=None,
+             scene_runner=None):
+    """Every method's missing episodes of `seeds` into out/<method>.jsonl, a scene a job.
+    scene_runner(jobs) -> iterator of row lists (default: a pool of `workers` processes running
+    the fast evaluator); rows are written as each scene completes, so a killed run resumes."""
+    from tqdm import tqdm
+
+    from glocdiff_ros.benchmark.episode import EvalConfig
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    cfg = EvalConfig.from_params(recovery_direction=recovery)
+    for m in methods:
+        path = out / f"{m}.jsonl"
+        for log in (path, traces_path(path)):
+            if drop_unfinished_line(log):
+                print(f"eval: {log}: dropped an unfinished last line (an interrupted run); that episode runs again")
+        done = {(r["scene"], r["episode"]) for r in check_log(path, recovery)}
+        todo = {s: [i for i in range(episodes) if (s, i) not in done] for s in seeds}
+        todo = {s: left for s, left in todo.items() if left}
+        if not todo:
+            continue
+        jobs = [(s, m, episodes, models, map_yaml, ablations, left, cfg) for s, left in todo.items()]
+        with open(path, "a") as f, open(traces_path(path), "a") as ft, tqdm(total=len(todo), desc=m, unit="scene") as bar:
+            if scene_runner is None:
+                pool = mp.get_context("spawn").Pool(min(workers, len(todo)))
+                results = pool.imap_unordered(_run_scene_args, jobs)
+            else:
+                pool, results = None, scene_runner(jobs)
+            try:
+                for rows in results:          # a scene's lines in one write each
+                    traces = [{"scene": r["scene"], "episode": r["episode"], "trace": r.pop("trace")} for r in rows]
+                    ft.write("".join(json.dumps(t) + "\n" for t in traces))
+                    ft.flush()
+                    f.write("".join(json.dumps(r) + "\n" for r in rows))
+                    f.flush()
+                    bar.update(1)
+            finally:
+                if pool is not None:
+                    pool.terminate()
+                    pool.join()

@@ -1,0 +1,142 @@
+"""The navigation loop's decisions, each written once. policy_node, navigator_node,
+controller_node, the benchmark's episode runner and `bag eval` all call these, so what the
+benchmark measures is what the robot runs:
+
+    ContextSchedule      which camera frame enters the policy's context, when to predict,
+                         when the context starts afresh
+    RecoveryTurn         the paper's recovery after a collision (turn 45 degrees, then
+                         re-predict) as one behaviour with start / update, like Nav2's Spin
+    plan_in_base_frame   a plan re-expressed in the current base frame by the odometry since
+                         its stamp; none once it is older than the waypoint timeout
+    episode_end          goal reached / timeout / too many collisions
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from glocdiff_ros.core.controller import RecoveryTurns
+from glocdiff_ros.core.geometry import reexpress, wrap_angle
+
+# stamps closer than this are the same instant (a camera's 10 Hz stamps jitter by far less)
+STAMP_TOLERANCE = 1e-3
+
+
+class ContextSchedule:
+    """The policy's context frames, chosen by image stamp: the first frame of a drive, then
+    every frame at least `frame_spacing` after the last one taken (the model card's spacing).
+    A drive is one goal; a recovery turn keeps the context (no frame enters during the turn)."""
+
+    def __init__(self, frame_spacing: float):
+        if not (math.isfinite(frame_spacing) and frame_spacing >= 0):
+            raise ValueError(f"frame_spacing must be finite and >= 0 s, got {frame_spacing}")
+        self.frame_spacing = float(frame_spacing)
+        self.drive = None
+        self.reset()
+
+    def reset(self):
+        self.last = -math.inf
+
+    def begin(self, drive) -> bool:
+        """The drive an image belongs to (any key; None: not navigating). True when it is a
+        new drive: the caller clears the policy's context before the next frame."""
+        if drive == self.drive:
+            return False
+        self.drive = drive
+        self.reset()
+        return drive is not None
+
+    def is_context_frame(self, t: float) -> bool:
+        return t - self.last >= self.frame_spacing - STAMP_TOLERANCE
+
+    def admit(self, t: float) -> bool:
+        """Whether the image stamped t enters the context (and, if so, it is taken)."""
+        if not self.is_context_frame(t):
+            return False
+        self.last = float(t)
+        return True
+
+    def predict_on(self, newer_stamps=()) -> bool:
+        """After a frame was admitted: predict on it, unless a newer frame already waiting is
+        a context frame too (inference fell behind: only the newest is worth predicting on)."""
+        return not any(self.is_context_frame(t) for t in newer_stamps)
+
+
+@dataclasses.dataclass
+class RecoveryConfig:
+    angle: float = math.pi / 4        # rad turned on the spot after a collision (navigator_node recovery_angle)
+    timeout: float = 3.0              # s; the turn ends here even if short (recovery_timeout)
+    angular_speed: float = 1.0        # rad/s commanded (controller_node recovery_angular_speed)
+    stuck_distance: float = 0.1       # m; a collision this near the last turn's start turns the same way
+
+
+class RecoveryTurn:
+    """The paper's recovery: on a collision, turn `angle` on the spot, then re-predict. Which
+    way: away from the side that touched, the same way again while wedged (RecoveryTurns).
+    One drive's turns share that memory; reset() for a new goal."""
+
+    def __init__(self, config: RecoveryConfig | None = None):
+        self.config = config or RecoveryConfig()
+        self.turns = RecoveryTurns(self.config.stuck_distance)
+        self.reset()
+
+    def reset(self):
+        self.turns.reset()
+        self.active = False
+        self.direction = 1.0
+        self._since = self._yaw = 0.0
+
+    def start(self, bearing: float, pose, t: float) -> float:
+        """A collision at pose (x, y, yaw, map frame) touching at bearing (rad, base frame)
+        at time t -> the turn's direction (+1 counter-clockwise)."""
+        self.direction = self.turns.direction(bearing, pose[:2])
+        self.active, self._since, self._yaw = True, float(t), float(pose[2])
+        return self.direction
+
+    def update(self, yaw: float, t: float) -> bool:
+        """The robot's yaw at time t -> True while the turn goes on (False once it has turned
+        `angle`, or after `timeout`)."""
+        if self.active:
+            turned = abs(float(wrap_angle(yaw - self._yaw)))
+            if turned >= self.config.angle or t - self._since > self.config.timeout:
+                self.active = False
+        return self.active
+
+    @staticmethod
+    def command(direction: float, config: RecoveryConfig) -> tuple[float, float]:
+        """(v, w) the controller drives while turning, before its acceleration limits."""
+        return 0.0, (-1.0 if direction < 0 else 1.0) * config.angular_speed
+
+
+def plan_in_base_frame(points, stamp: float, now: float, odom, waypoint_timeout: float):
+    """A plan made in the base frame at `stamp` -> (points in the base frame now, or None,
+    and why not). odom: a core.timeline.PoseHistory of the odometry; a plan older than the
+    history (or newer than it) is taken as made here (best effort)."""
+    age = now - stamp
+    if age > waypoint_timeout:
+        return None, f"waypoints are {age:.2f} s old (timeout {waypoint_timeout} s)"
+    t_odom, pose_now = odom.latest
+    if t_odom is None:
+        return None, "no odometry yet"
+    pose_then = odom.at(stamp)
+    if pose_then is None:
+        pose_then = pose_now
+    return reexpress(np.asarray(points, float), pose_then, pose_now), ""
+
+
+REACHED, TIMEOUT, TOO_MANY_COLLISIONS = "reached", "timeout", "too_many_collisions"
+
+
+def episode_end(distance: float, elapsed: float, collisions: int, goal_tolerance: float, timeout: float,
+                max_collisions: int = 0):
+    """How a drive ends now, or None while it goes on: REACHED within goal_tolerance (m),
+    TIMEOUT past `timeout` s, TOO_MANY_COLLISIONS at max_collisions (0: no limit)."""
+    if distance <= goal_tolerance:
+        return REACHED
+    if elapsed > timeout:
+        return TIMEOUT
+    if max_collisions and collisions >= max_collisions:
+        return TOO_MANY_COLLISIONS
+    return None

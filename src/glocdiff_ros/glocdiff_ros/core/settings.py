@@ -1,0 +1,188 @@
+"""One source of settings: each node's parameters are config dataclasses (the node declares
+them, `params/<node>.yaml` mirrors them), and the benchmark reads the same YAML files, so
+the evaluator drives at the rates and with the limits the deployed graph uses.
+
+NODE_CONFIGS names, per node, the dataclasses (and their parameter prefix) whose fields are
+its parameters; a test checks that every default here is the value in params/."""
+from __future__ import annotations
+
+import dataclasses
+import os
+from pathlib import Path
+
+from glocdiff_ros.core.controller import ControllerConfig
+from glocdiff_ros.core.errors import GlocDiffError
+from glocdiff_ros.core.guidance import GuidanceConfig
+from glocdiff_ros.core.localization import LocalizationConfig
+from glocdiff_ros.core.odometry import ScanOdometryConfig
+from glocdiff_ros.core.planner import PlannerConfig
+
+
+@dataclasses.dataclass
+class CameraNodeConfig:
+    device: str = ""                   # V4L2 device ("0" or "/dev/video0"); empty: video_path / input_topic
+    video_path: str = ""
+    input_topic: str = "/camera/image_raw"
+    fps: float = 10.0
+    width: int = 96
+    height: int = 96
+    loop: bool = False
+    frame_id: str = "camera_link"
+
+
+@dataclasses.dataclass
+class OdometryNodeConfig:
+    source: str = "scan"               # scan (KISS-ICP) | wheel (/wheel/odom passed through)
+    odom_frame: str = "odom"
+    base_frame: str = "base_link"
+
+
+@dataclasses.dataclass
+class LocalizationNodeConfig:
+    frame_id: str = "map"
+
+
+@dataclasses.dataclass
+class PlannerNodeConfig:
+    yaml_filename: str = ""            # the floor plan, Nav2 map_server format
+    frame_id: str = "map"
+    robot_frame: str = "base_link"
+    publish_rate: float = 10.0         # Hz (/plan; and guidance when guidance_on_pose is false)
+    guidance_on_pose: bool = True      # guidance for every /localization/pose, stamped with it
+    pose_timeout: float = 1.0          # s; an older pose is not planned from
+    contact_marks: bool = True         # collisions marked on the plan (cleared per goal)
+    contact_depth: float = 0.5         # m beyond the touched arc that a collision marks
+    collision_topic: str = "/sim/collision"
+
+
+@dataclasses.dataclass
+class PolicyNodeConfig:
+    image_timeout: float = 0.5         # s; an older image is not predicted on
+    pose_timeout: float = 0.5          # s between the image's stamp and the pose used
+    guidance_timeout: float = 1.0      # s; older guidance: hold
+    require_navigating: bool = True    # predict only while the navigator says NAVIGATING
+    image_queue: int = 100             # frames waiting for the worker; the oldest is dropped beyond
+    # a topic of recorded plans (a bag's /glocdiff/waypoints, remapped): instead of predicting
+    # live, remake each recorded plan from the inputs its stamps name ("" = live)
+    replay_plans_topic: str = ""
+
+
+@dataclasses.dataclass
+class ControllerNodeConfig:
+    controller_frequency: float = 20.0
+    waypoint_timeout: float = 0.5      # s; older waypoints: publish zero and warn
+    odom_timeout: float = 0.5
+    use_twist_stamped: bool = False
+    require_navigating: bool = True
+    recovery_angular_speed: float = 1.0   # rad/s while the navigator recovers from a collision
+    odom_topic: str = "/odom"
+
+
+@dataclasses.dataclass
+class NavigatorConfig:
+    goal_tolerance: float = 0.25       # tau_d, m
+    timeout: float = 180.0             # s
+    recovery_angle: float = 0.785398   # rad (45 degrees)
+    recovery_timeout: float = 3.0
+    recovery_stuck_distance: float = 0.1   # m; a collision this close to the last turn's start turns the same way
+    pose_timeout: float = 2.0
+    feedback_rate: float = 2.0
+    status_period: float = 0.05        # s between status heartbeats and between the goal's checks
+    frame_id: str = "map"
+    collision_topic: str = "/sim/collision"
+
+
+@dataclasses.dataclass
+class SimNodeConfig:
+    world_dir: str = ""
+    map_yaml: str = ""
+    furniture_seed: int = -1
+    world_seed: int = -1
+    world_style: str = "apartment"
+    world_out_dir: str = ""
+    episode: int = 0
+    start: tuple = (float("nan"), float("nan"), 0.0)
+    real_time_factor: float = 1.0      # sim seconds per wall second; 0 = as fast as possible
+    cmd_timeout: float = 0.5
+    use_twist_stamped: bool = False
+    camera_rate: float = 10.0          # Hz, sim time
+    scan_rate: float = 10.0
+    odom_rate: float = 50.0
+    clock_rate: float = 50.0
+    publish_depth: bool = True
+
+
+def _policy_config():
+    from glocdiff_ros.core.policy import PolicyConfig   # torch: only where a policy is asked for
+
+    return PolicyConfig
+
+
+def _sim_config():
+    from glocdiff_ros.sim.agv import SimConfig          # mujoco: only where the simulator is asked for
+
+    return SimConfig
+
+
+# node -> (params file, [(dataclass or a function returning it, parameter prefix)])
+NODE_CONFIGS = {
+    "camera_node": ("camera.yaml", [(CameraNodeConfig, "")]),
+    "odometry_node": ("odometry.yaml", [(OdometryNodeConfig, ""), (ScanOdometryConfig, "")]),
+    "localization_node": ("localization.yaml", [(LocalizationConfig, ""), (LocalizationNodeConfig, "")]),
+    "planner_node": ("planner.yaml", [(PlannerNodeConfig, ""), (PlannerConfig, ""), (GuidanceConfig, "guidance.")]),
+    "policy_node": ("policy.yaml", [(_policy_config, ""), (PolicyNodeConfig, "")]),
+    "controller_node": ("controller.yaml", [(ControllerNodeConfig, ""), (ControllerConfig, "")]),
+    "navigator_node": ("navigator.yaml", [(NavigatorConfig, "")]),
+    "sim_agv_node": ("sim_agv.yaml", [(SimNodeConfig, ""), (_sim_config, "")]),
+}
+
+
+def project_root() -> Path:
+    """$GLOCDIFF_ROOT, else the checkout this file lives in (the folder holding params/), else
+    the working directory."""
+    if os.environ.get("GLOCDIFF_ROOT"):
+        return Path(os.environ["GLOCDIFF_ROOT"])
+    for parent in Path(__file__).resolve().parents:
+        if (parent / "params" / "sim_bringup.yaml").is_file():
+            return parent
+    return Path.cwd()
+
+
+def read_params(node: str, params_dir=None) -> dict:
+    """The `ros__parameters` of `node` in its params file, as a flat dict."""
+    import yaml
+
+    if node not in NODE_CONFIGS:
+        raise GlocDiffError(f"settings: unknown node {node!r}; known: {', '.join(NODE_CONFIGS)}")
+    path = Path(params_dir or project_root() / "params") / NODE_CONFIGS[node][0]
+    try:
+        doc = yaml.safe_load(path.read_text()) or {}
+    except OSError as e:
+        raise GlocDiffError(f"settings: cannot read {path}: {e.strerror}") from None
+    except yaml.YAMLError as e:
+        raise GlocDiffError(f"settings: {path} is not valid YAML: {e}") from None
+    values = ((doc.get(node) or {}).get("ros__parameters")) if isinstance(doc, dict) else None
+    if not isinstance(values, dict):
+        raise GlocDiffError(f"settings: {path} has no {node}: ros__parameters: mapping")
+    return values
+
+
+def config_from(cls, values: dict, prefix: str = ""):
+    """A dataclass from parameter values (its fields under `prefix`); fields not given keep
+    their defaults, and keys of other dataclasses are ignored."""
+    kwargs = {}
+    for f in dataclasses.fields(cls):
+        if prefix + f.name in values:
+            v = values[prefix + f.name]
+            default = f.default if f.default is not dataclasses.MISSING else None
+            if isinstance(default, tuple):
+                v = tuple(v)
+            elif isinstance(default, float) and isinstance(v, int) and not isinstance(v, bool):
+                v = float(v)
+            kwargs[f.name] = v
+    return cls(**kwargs)
+
+
+def node_config(node: str, cls, params_dir=None, prefix: str = ""):
+    """One of a node's config dataclasses, as its params file sets it."""
+    return config_from(cls, read_params(node, params_dir), prefix)
