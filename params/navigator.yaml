@@ -8,6 +8,6 @@ navigator_node:
     recovery_stuck_distance: 0.1   # m; a collision this close to the last turn's start turns the same way again
     pose_timeout: 2.0
     feedback_rate: 2.0
-    status_period: 0.05         # s between status heartbeats (policy_node syncs plans on them)
+    status_period: 0.05         # s between status heartbeats and between the goal's checks
     frame_id: map
     collision_topic: /sim/collision

@@ -16,13 +16,14 @@ policy_node:
     camera_height_m: 0.45
     camera_forward_m: 0.108
     robot_radius: 0.18
+    obstacle_memory: 0          # context frames whose seen obstacles clearance also avoids (0: the current depth)
+    clearance_cell: 0.01        # m; clearance is exact to a cell of this size
     threads: 2
     jit: true
     seed: 0
     image_timeout: 0.5          # s; older inputs: hold
-    pose_timeout: 0.5
+    pose_timeout: 0.5           # s between the image's stamp and the newest pose
     guidance_timeout: 1.0
     require_navigating: true    # predict only while the navigator says NAVIGATING
-    sync_timeout: 0.25          # s (wall) to wait for the pose and guidance at an image's stamp
-    predict_every_context_frame: false  # true: a step on every context frame, late or not (offline replay)
     image_queue: 100            # frames waiting for the worker; the oldest is dropped beyond
+    replay_plans_topic: ""      # recorded plans to remake from their inputs (a bag's /glocdiff/waypoints remapped); "" = live

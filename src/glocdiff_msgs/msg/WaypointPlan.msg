@@ -31,10 +31,11 @@ float32 inference_latency
 # Age of the newest input image when inference started, seconds.
 float32 input_age
 
-# Stamps of the pose and the path guidance the plan was made from (provenance for replays).
-# pose_stamp equals header.stamp unless the pose at the image's stamp had not arrived within
-# policy_node's sync_timeout (then it is the newest pose's); guidance_stamp is the newest
-# guidance at or before header.stamp that had arrived. A plan whose three stamps are equal
-# used exactly the inputs a replay of the same messages gives it.
+# What the plan was made from (a replay remakes it from exactly these, core.replay):
+# the stamps of the policy's context frames, oldest first (the first repeated while a new
+# context holds fewer frames), of the pose and of the path guidance used (the newest of each
+# policy_node had; the guidance was re-expressed from the pose at its own stamp), and the goal.
+builtin_interfaces/Time[] context_stamps
 builtin_interfaces/Time pose_stamp
 builtin_interfaces/Time guidance_stamp
+geometry_msgs/Point goal

@@ -66,7 +66,7 @@ class ContextSchedule:
 
 @dataclasses.dataclass
 class RecoveryConfig:
-    angle: float = math.pi / 4        # rad turned on the spot after a collision (navigator_node recovery_angle)
+    angle: float = 0.785398           # rad (45 degrees) turned on the spot after a collision (navigator_node recovery_angle)
     timeout: float = 3.0              # s; the turn ends here even if short (recovery_timeout)
     angular_speed: float = 1.0        # rad/s commanded (controller_node recovery_angular_speed)
     stuck_distance: float = 0.1       # m; a collision this near the last turn's start turns the same way

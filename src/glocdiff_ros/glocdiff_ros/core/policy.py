@@ -73,6 +73,7 @@ class Policy:
         self.depth = depth.eval()
         self.model_config: ModelConfig = net.config
         self.context = collections.deque(maxlen=self.model_config.context)
+        self.context_stamps = collections.deque(maxlen=self.model_config.context)   # what each frame was stamped
         self.last_depth = None
         self._last_input = None   # the newest frame (tensor, latent): its depth is predicted only when a step needs it
         self.memory = collections.deque(maxlen=max(1, cfg.obstacle_memory))   # (N, 2) map-frame points per frame
@@ -122,16 +123,19 @@ class Policy:
 
     def reset(self):
         self.context.clear()
+        self.context_stamps.clear()
         self.memory.clear()
         self.last_depth = None
         self._last_input = None
 
-    def push_frame(self, rgb: np.ndarray, depth: np.ndarray | None = None, pose=None):
+    def push_frame(self, rgb: np.ndarray, depth: np.ndarray | None = None, pose=None, stamp=None):
         """Add a camera frame (H, W, 3) uint8 RGB at the model's size. Its depth feature goes
         into the context queue; its depth (given in RGB-D mode, else predicted by the decoder
         when a step chooses by clearance: not for frames no step uses) is kept for clearance.
         pose (x, y, yaw, map frame, at the frame's stamp): with obstacle_memory, the frame's
-        obstacles are remembered there, so that clearance still avoids what a turn took out of view."""
+        obstacles are remembered there, so that clearance still avoids what a turn took out of view.
+        stamp: anything naming the frame (policy_node: its header stamp), kept in
+        context_stamps beside it, so that a plan can say which frames it was made from."""
         size = self.config.image_size
         if rgb.shape != (size, size, 3) or rgb.dtype != np.uint8:
             raise GlocDiffError(f"policy: image must be ({size}, {size}, 3) uint8, got {rgb.shape} {rgb.dtype}")
@@ -141,7 +145,9 @@ class Policy:
         if not self.context:
             for _ in range(self.model_config.context - 1):
                 self.context.append(z)
+                self.context_stamps.append(stamp)
         self.context.append(z)
+        self.context_stamps.append(stamp)
         self.last_depth = depth
         self._last_input = None if depth is not None else (x, z)
         if pose is not None and self._remembers():   # a frame without a pose is not remembered
@@ -278,6 +284,12 @@ class Policy:
         reach = max(0.5, 2 * (self.config.robot_radius + self.config.safety_margin))
         d = nearest_obstacle_distance(samples.reshape(-1, 2), obs, self.config.clearance_cell, reach)
         return d.reshape(len(samples), -1).min(axis=1)
+
+
+def stamp_seed(seed: int, sec: int, nanosec: int) -> int:
+    """The sampler seed of the plan made on the image stamped (sec, nanosec): a replay of the
+    same inputs draws the same noise."""
+    return (int(seed) * 1_000_003 + int(sec) * 1_000_000_000 + int(nanosec)) % (2 ** 63)
 
 
 class _SamplePath(torch.nn.Module):

@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 
-from glocdiff_ros.core.geometry import agent_to_world, world_to_agent, wrap_angle
+from glocdiff_ros.core.geometry import reexpress, wrap_angle
 
 
 class PoseHistory:
@@ -101,30 +101,35 @@ class StatusTimeline:
         return self.goals[i] if i >= 0 and self.navigating[i] else None
 
 
-def policy_inputs_at(t: float, poses: PoseHistory, guidances, pose_timeout: float, guidance_timeout: float):
-    """The pose and path guidance a policy step for an image stamped t uses, by stamp: the pose
-    at t (else the newest, if within pose_timeout of t), the newest guidance made at or before
-    t (within guidance_timeout), re-expressed from the pose it was made at into that pose's
-    frame. guidances: (stamp, (m, 2) agent-frame points) in stamp order.
-    -> (pose array or None, guidance or None, reason to hold ("" if none), (pose stamp,
-    guidance stamp) used, or None before a guidance was found)."""
-    pose, pose_t = poses.at(t), t
-    if pose is None:
-        latest_t, latest = poses.latest
-        if latest_t is None or abs(latest_t - t) > pose_timeout:
-            return None, None, "no /localization/pose near the image's stamp", None
-        pose, pose_t = latest, latest_t
-    older = [g for g in guidances if g[0] <= t + 1e-9]
-    if not older:
-        have = f"{guidances[0][0]:.2f}..{guidances[-1][0]:.2f} s" if guidances else "none"
-        return None, None, f"no path guidance at or before the image's stamp {t:.2f} s (have {have})", None
-    tg, points = older[-1]
+def newest_inputs(t: float, poses: PoseHistory, guidances, pose_timeout: float, guidance_timeout: float):
+    """The pose and path guidance a live policy step on an image stamped t uses: the newest of
+    each it has (no waiting), the guidance re-expressed from the pose it was made at (planner_node
+    stamps it with that pose) into the frame of the pose used. guidances: (stamp, (m, 2)
+    agent-frame points) in stamp order. -> (pose or None, guidance or None, reason to hold
+    ("" if none), (pose stamp, guidance stamp) used or None)."""
+    pose_t, pose = poses.latest
+    if pose_t is None:
+        return None, None, "no /localization/pose yet", None
+    if abs(pose_t - t) > pose_timeout:
+        return None, None, f"/localization/pose is {t - pose_t:.2f} s away from the image's stamp", None
+    # the newest guidance whose pose is known here (its pose may still be on its way)
+    usable = [g for g in guidances if g[0] <= pose_t + 1e-9]
+    if not usable:
+        return None, None, "no path guidance yet" if not guidances else "no pose at the guidance's stamp yet", None
+    tg, points = usable[-1]
     used = (pose_t, tg)
     if t - tg > guidance_timeout:
         return None, None, f"path guidance {t - tg:.2f} s older than the image", used
-    if abs(tg - t) > 1e-9:
-        made_at = poses.at(tg)
-        if made_at is None:
-            return None, None, "no pose at the guidance's stamp", used
-        points = world_to_agent(agent_to_world(points, made_at), pose)
-    return np.asarray(pose, dtype=float), points, "", used
+    guidance = guidance_in(points, tg, pose, pose_t, poses)
+    if guidance is None:
+        return None, None, "no pose at the guidance's stamp", used
+    return np.asarray(pose, dtype=float), guidance, "", used
+
+
+def guidance_in(points, tg: float, pose, pose_t: float, poses: PoseHistory):
+    """Guidance made at the pose stamped tg, in the frame of `pose` (stamped pose_t); None
+    when the history has no pose at tg."""
+    if abs(tg - pose_t) <= 1e-9:
+        return np.asarray(points, dtype=float)
+    made_at = poses.at(tg)
+    return None if made_at is None else reexpress(points, made_at, pose)

@@ -5,7 +5,6 @@ parameter, as Nav2 Jazzy). Publishes zero and warns when the waypoints are older
 in place while the navigator recovers from a collision."""
 from __future__ import annotations
 
-import math
 import threading
 
 from geometry_msgs.msg import Twist, TwistStamped
@@ -14,7 +13,9 @@ from rclpy.node import Node
 
 from glocdiff_msgs.msg import NavStatus, WaypointPlan
 from glocdiff_ros.core.controller import ControllerConfig, PDController
-from glocdiff_ros.core.geometry import agent_to_world, world_to_agent
+from glocdiff_ros.core.errors import GlocDiffError
+from glocdiff_ros.core.loop import RecoveryConfig, RecoveryTurn, plan_in_base_frame
+from glocdiff_ros.core.settings import ControllerNodeConfig
 from glocdiff_ros.core.timeline import PoseHistory
 from glocdiff_ros.ros.conversions import msg_to_points, pose_msg_xyyaw, stamp_to_sec
 from glocdiff_ros.ros.node import Diagnostics, declare_config, run_node
@@ -23,14 +24,14 @@ from glocdiff_ros.ros.node import Diagnostics, declare_config, run_node
 class ControllerNode(Node):
     def __init__(self):
         super().__init__("controller_node")
-        p = self.declare_parameter
-        self.rate = float(p("controller_frequency", 20.0).value)
-        self.waypoint_timeout = float(p("waypoint_timeout", 0.5).value)
-        self.odom_timeout = float(p("odom_timeout", 0.5).value)
-        self.use_twist_stamped = bool(p("use_twist_stamped", False).value)
-        self.require_navigating = bool(p("require_navigating", True).value)
-        self.recovery_speed = float(p("recovery_angular_speed", 1.0).value)
-        odom_topic = str(p("odom_topic", "/odom").value)
+        self.node_config = nc = declare_config(self, ControllerNodeConfig)
+        self.rate = float(nc.controller_frequency)
+        if not self.rate > 0:
+            raise GlocDiffError(f"controller_node: controller_frequency must be > 0 Hz, got {self.rate}")
+        self.waypoint_timeout, self.odom_timeout = float(nc.waypoint_timeout), float(nc.odom_timeout)
+        self.use_twist_stamped, self.require_navigating = bool(nc.use_twist_stamped), bool(nc.require_navigating)
+        self.recovery = RecoveryConfig(angular_speed=float(nc.recovery_angular_speed))
+        odom_topic = str(nc.odom_topic)
         self.config = declare_config(self, ControllerConfig)
         self.pd = PDController(self.config)
         self._lock = threading.Lock()
@@ -81,10 +82,11 @@ class ControllerNode(Node):
         self.last_time = now
         with self._lock:
             plan, state, turn = self.plan, self.state, self.recovery_direction
-            t_odom, pose_now = self.history.latest
-            pose_then = self.history.at(plan[0]) if plan else None
+            t_odom = self.history.latest[0]
+            wp, why = plan_in_base_frame(plan[1], plan[0], now, self.history, self.waypoint_timeout) if plan else (None, "")
+            age = now - plan[0] if plan else 0.0
         if state == NavStatus.RECOVERING:
-            self._publish(*self.pd._limit(0.0, turn * self.recovery_speed, dt))
+            self._publish(*self.pd.limit(*RecoveryTurn.command(turn, self.recovery), dt))
             return
         if state != NavStatus.NAVIGATING:
             self._stop(dt, None)
@@ -92,16 +94,9 @@ class ControllerNode(Node):
         if t_odom is None or now - t_odom > self.odom_timeout:
             self._stop(dt, "odometry lost" if t_odom is not None else "no odometry yet")
             return
-        if plan is None:
-            self._stop(dt, None)
+        if wp is None:             # no plan yet (none made since the last recovery), or a stale one
+            self._stop(dt, why or None)
             return
-        age = now - plan[0]
-        if age > self.waypoint_timeout:
-            self._stop(dt, f"waypoints are {age:.2f} s old (timeout {self.waypoint_timeout} s)")
-            return
-        if pose_then is None:  # the plan is older than the odometry history: best effort
-            pose_then = pose_now
-        wp = world_to_agent(agent_to_world(plan[1], pose_then), pose_now)
         v, w = self.pd.command(wp, dt)
         self._publish(v, w)
         self.diag.set(Diagnostics.OK, "tracking", v=f"{v:.2f}", w=f"{w:.2f}", plan_age=f"{age:.2f}")

@@ -19,11 +19,12 @@ from rclpy.task import Future
 from glocdiff_msgs.action import NavigateToGoal
 from glocdiff_msgs.msg import CollisionEvent, NavStatus
 from glocdiff_msgs.srv import SetGoal
-from glocdiff_ros.core.controller import RecoveryTurns
-from glocdiff_ros.core.geometry import wrap_angle
+from glocdiff_ros.core.errors import GlocDiffError
+from glocdiff_ros.core.loop import REACHED, TIMEOUT, TOO_MANY_COLLISIONS, RecoveryConfig, RecoveryTurn, episode_end
+from glocdiff_ros.core.settings import NavigatorConfig
 from glocdiff_ros.ros.conversions import pose_msg_xyyaw, stamp_to_sec
 from glocdiff_ros.ros.qos import LATCHED
-from glocdiff_ros.ros.node import Diagnostics, run_node
+from glocdiff_ros.ros.node import Diagnostics, declare_config, run_node
 
 R = NavigateToGoal.Result
 _PLANNER_CODES = {SetGoal.Response.GOAL_OUTSIDE_MAP: R.GOAL_OUTSIDE_MAP,
@@ -34,17 +35,18 @@ _PLANNER_CODES = {SetGoal.Response.GOAL_OUTSIDE_MAP: R.GOAL_OUTSIDE_MAP,
 class NavigatorNode(Node):
     def __init__(self):
         super().__init__("navigator_node")
-        p = self.declare_parameter
-        self.goal_tolerance = float(p("goal_tolerance", 0.25).value)
-        self.default_timeout = float(p("timeout", 180.0).value)
-        self.recovery_angle = float(p("recovery_angle", math.pi / 4).value)
-        self.recovery_timeout = float(p("recovery_timeout", 3.0).value)
-        # which way each recovery turns: away from the touched side, the same way again while wedged
-        self.turns = RecoveryTurns(float(p("recovery_stuck_distance", 0.1).value))
-        self.pose_timeout = float(p("pose_timeout", 2.0).value)
-        self.feedback_period = 1.0 / float(p("feedback_rate", 2.0).value)
-        self.frame_id = str(p("frame_id", "map").value)
-        collision_topic = str(p("collision_topic", "/sim/collision").value)
+        self.config = c = declare_config(self, NavigatorConfig)
+        for name in ("feedback_rate", "status_period"):
+            if not getattr(c, name) > 0:
+                raise GlocDiffError(f"navigator_node: {name} must be > 0, got {getattr(c, name)}")
+        self.goal_tolerance, self.default_timeout = float(c.goal_tolerance), float(c.timeout)
+        # the paper's recovery: turn 45 degrees away from the touched side (the same way again while wedged)
+        self.recovery = RecoveryTurn(RecoveryConfig(angle=float(c.recovery_angle), timeout=float(c.recovery_timeout),
+                                                    stuck_distance=float(c.recovery_stuck_distance)))
+        self.pose_timeout = float(c.pose_timeout)
+        self.feedback_period = 1.0 / float(c.feedback_rate)
+        self.frame_id = str(c.frame_id)
+        collision_topic = str(c.collision_topic)
         self.pose = None
         self.pose_time = None
         self.collision_count = 0     # events seen since start
@@ -64,7 +66,7 @@ class NavigatorNode(Node):
         self.status = NavStatus(state=NavStatus.IDLE)
         # a heartbeat: policy_node decides by the status as of an image's stamp and waits for a
         # status stamped at or after it (a replay must see the same epochs); 20 Hz keeps that wait short
-        self.create_timer(float(p("status_period", 0.05).value),
+        self.create_timer(float(c.status_period),
                           lambda: self.status_pub.publish(self._stamped(self.status)))
 
     # -- inputs ----------------------------------------------------------------------------
@@ -180,10 +182,9 @@ class NavigatorNode(Node):
         self._set_state(NavStatus.NAVIGATING)
         seen_collisions = self.collision_count
         last_pose, last_feedback = self.pose, -1e9
-        recovering_since, recovery_yaw = None, 0.0
-        self.turns.reset()
+        self.recovery.reset()
         while True:
-            await self._sleep(0.05)
+            await self._sleep(self.config.status_period)
             now = self._now()
             if handle.is_cancel_requested:
                 return self._finish(handle, R.CANCELED, "canceled", stats)
@@ -197,27 +198,25 @@ class NavigatorNode(Node):
             self.status.distance_remaining = float(dist)
             self.status.collisions, self.status.recoveries = stats["collisions"], stats["recoveries"]
             self.status.distance_driven = float(stats["driven"])
-            if dist <= tolerance:
+            new_collisions = self.collision_count - seen_collisions
+            stats["collisions"] += new_collisions
+            seen_collisions = self.collision_count
+            end = episode_end(dist, now - stats["t0"], stats["collisions"], tolerance, timeout, req.max_collisions)
+            if end == REACHED:
                 return self._finish(handle, R.NONE, "", stats)
-            if now - stats["t0"] > timeout:
+            if end == TIMEOUT:
                 return self._finish(handle, R.TIMEOUT, f"not there after {timeout:.0f} s ({dist:.2f} m to go)", stats)
-            if self.collision_count > seen_collisions:
-                stats["collisions"] += self.collision_count - seen_collisions
-                seen_collisions = self.collision_count
-                if req.max_collisions and stats["collisions"] >= req.max_collisions:
-                    return self._finish(handle, R.TOO_MANY_COLLISIONS,
-                                        f"{stats['collisions']} collisions (limit {req.max_collisions})", stats)
-                if recovering_since is None:
-                    stats["recoveries"] += 1
-                    recovering_since, recovery_yaw = now, self.pose[2]
-                    self.status.recovery_direction = self.turns.direction(self.collision_bearing, self.pose[:2])
-                    side = "left" if self.status.recovery_direction > 0 else "right"
-                    self._set_state(NavStatus.RECOVERING, f"collision: turning 45 degrees {side}")
-            if recovering_since is not None:
-                turned = abs(float(wrap_angle(self.pose[2] - recovery_yaw)))
-                if turned >= self.recovery_angle or now - recovering_since > self.recovery_timeout:
-                    recovering_since = None
-                    self._set_state(NavStatus.NAVIGATING)
+            if end == TOO_MANY_COLLISIONS:
+                return self._finish(handle, R.TOO_MANY_COLLISIONS,
+                                    f"{stats['collisions']} collisions (limit {req.max_collisions})", stats)
+            if new_collisions and not self.recovery.active:
+                stats["recoveries"] += 1
+                self.status.recovery_direction = self.recovery.start(self.collision_bearing, self.pose, now)
+                side = "left" if self.status.recovery_direction > 0 else "right"
+                self._set_state(NavStatus.RECOVERING,
+                                f"collision: turning {math.degrees(self.recovery.config.angle):.0f} degrees {side}")
+            elif self.recovery.active and not self.recovery.update(self.pose[2], now):
+                self._set_state(NavStatus.NAVIGATING)
             if now - last_feedback >= self.feedback_period:
                 last_feedback = now
                 fb = NavigateToGoal.Feedback(distance_remaining=float(dist), collisions=stats["collisions"],

@@ -1,20 +1,19 @@
 """policy_node: the GlocDiff policy on the camera frames, pose and path guidance.
 
-Every plan is a function of message contents and stamps only, never of arrival timing, so
-that a bag replayed into this node gives the live run's waypoints exactly:
-  - context frames are chosen by image stamp (the model card's spacing) and all of them enter
-    the context, in order; when inference falls behind, only the newest frame is predicted on
-    (unless predict_every_context_frame);
-  - the pose is the one at the image's stamp (waiting, up to sync_timeout, for it to arrive);
-  - the guidance is the newest one stamped at or before the image, re-expressed in the frame of
-    that pose (planner_node stamps guidance with the pose it was made from);
-  - navigating or not, and the goal, are the navigator's status as of the image's stamp; a
-    new goal starts a fresh context, a recovery turn keeps it (as the evaluator does) and
-    puts no frame in it;
-  - the sampler is reseeded per plan from `seed` and the image stamp.
+Live (the default), nothing is waited for: frames enter the context by image stamp
+(core.loop.ContextSchedule: the model card's spacing; a new goal starts a fresh context, a
+recovery turn keeps it and puts no frame in it); the policy predicts on the newest context
+frame with the newest pose and guidance it has (the guidance re-expressed from the pose it was
+made at), while the navigator says NAVIGATING; the sampler is seeded from `seed` and the
+image stamp. Every plan records what it was made from: its context frames' stamps, the pose's
+and the guidance's stamps, and the goal.
+
+Replay (`replay_plans_topic` set, e.g. a bag's /glocdiff/waypoints remapped there): each
+recorded plan is remade from the inputs its stamps name (core.replay.remake_plan), as soon as
+they have all arrived, whatever their order: the live run's waypoints, to the bit.
+
 Inference runs in a worker thread (the executor only stores messages) and publishes
-/glocdiff/waypoints with the image's stamp; it holds (publishes nothing) while an input is
-stale or the navigator is not navigating."""
+/glocdiff/waypoints with the image's stamp."""
 from __future__ import annotations
 
 import collections
@@ -22,6 +21,7 @@ import threading
 import time
 
 import numpy as np
+from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
 from nav_msgs.msg import OccupancyGrid
 from rclpy.node import Node
@@ -29,44 +29,40 @@ from sensor_msgs.msg import Image
 
 from glocdiff_msgs.msg import NavStatus, PathGuidance, WaypointPlan
 from glocdiff_ros.core.errors import GlocDiffError
-from glocdiff_ros.core.policy import Policy, PolicyConfig
-from glocdiff_ros.core.timeline import PoseHistory, StatusTimeline, policy_inputs_at
-from glocdiff_ros.ros.conversions import msg_to_floorplan, msg_to_image, msg_to_points, points_to_msg, pose_msg_xyyaw, sec_to_stamp, stamp_to_sec
-from glocdiff_ros.ros.qos import LATCHED
+from glocdiff_ros.core.loop import ContextSchedule
+from glocdiff_ros.core.policy import Policy, PolicyConfig, stamp_seed
+from glocdiff_ros.core.replay import InputStore, PlanRecord, remake_plan, resolve, stamp_sec
+from glocdiff_ros.core.settings import PolicyNodeConfig
+from glocdiff_ros.core.timeline import PoseHistory, StatusTimeline, newest_inputs
+from glocdiff_ros.ros.conversions import (msg_to_floorplan, msg_to_image, msg_to_points, points_to_msg,
+                                          pose_msg_xyyaw, sec_to_stamp, stamp_to_sec)
 from glocdiff_ros.ros.node import Diagnostics, declare_config, run_node
+from glocdiff_ros.ros.qos import LATCHED
+
+# a recorded plan whose inputs have not all come by the time an image this much newer has is dropped
+REPLAY_PATIENCE = 2.0
 
 
-
-def stamp_seed(seed: int, stamp) -> int:
-    """The sampler seed of the plan made on the image with this stamp."""
-    return (int(seed) * 1_000_003 + int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)) % (2 ** 63)
+def _key(stamp) -> tuple:
+    return (int(stamp.sec), int(stamp.nanosec))
 
 
 class PolicyNode(Node):
     def __init__(self):
         super().__init__("policy_node")
-        p = self.declare_parameter
         self.config = declare_config(self, PolicyConfig)
-        self.image_timeout = float(p("image_timeout", 0.5).value)
-        self.pose_timeout = float(p("pose_timeout", 0.5).value)
-        self.guidance_timeout = float(p("guidance_timeout", 1.0).value)
-        self.sync_timeout = float(p("sync_timeout", 0.25).value)
-        self.require_status = bool(p("require_navigating", True).value)
-        # false (real time): when behind, predict on the newest context frame only; true: on
-        # every context frame, however late, and never hold for an old image (offline replay)
-        self.every_frame = bool(p("predict_every_context_frame", False).value)
+        self.node_config = nc = declare_config(self, PolicyNodeConfig)
+        self.replay = bool(nc.replay_plans_topic)
         self.policy = Policy.load(self.config)
+        self.schedule = ContextSchedule(self.config.frame_spacing)
         self._cv = threading.Condition()
-        self.images = collections.deque(maxlen=int(p("image_queue", 100).value))
-        self.poses = PoseHistory(horizon=30.0)       # an offline replay may lag its input by seconds
-        self.guidances = collections.deque(maxlen=1500)    # (stamp, points in the agent frame then): 30 s at 50 Hz
-        self.status = StatusTimeline(always_navigating=not self.require_status)
+        self.images = collections.deque(maxlen=max(1, int(nc.image_queue)))
+        self.poses = PoseHistory(horizon=5.0)
+        self.guidances = collections.deque(maxlen=250)    # (stamp, points in the agent frame then): 5 s at 50 Hz
+        self.status = StatusTimeline(always_navigating=not nc.require_navigating)
+        self.store = InputStore() if self.replay else None
+        self.recorded = collections.deque(maxlen=2000)
         self.goal = self.floorplan = None
-        self.drive = None            # the drive (StatusTimeline.drive_at) the context belongs to
-        self.last_pushed = -1e9
-        self._degraded = False
-        self._status_degraded = False
-        self.used = (0.0, 0.0)
         self.pub = self.create_publisher(WaypointPlan, "/glocdiff/waypoints", 5)
         self.diag = Diagnostics(self)
         self.create_subscription(OccupancyGrid, "/floorplan", self._on_floorplan, LATCHED)
@@ -77,35 +73,50 @@ class PolicyNode(Node):
         self.create_subscription(PathGuidance, "/glocdiff/path_guidance", self._on_guidance, 200)
         self.create_subscription(PoseStamped, "/glocdiff/goal", self._on_goal, LATCHED)
         self.create_subscription(NavStatus, "/glocdiff/status", self._on_status, 100)
+        if self.replay:
+            self.create_subscription(WaypointPlan, nc.replay_plans_topic, self._on_recorded, 500)
         self._running = True
-        self._worker = threading.Thread(target=self._work, name="policy", daemon=True)
+        self._worker = threading.Thread(target=self._replay_work if self.replay else self._work, name="policy",
+                                        daemon=True)
         self._worker.start()
+        mode = f"replaying the plans on {nc.replay_plans_topic}" if self.replay else "live"
         self.get_logger().info(f"policy {self.config.model_path}: K={self.config.num_samples}, "
-                               f"selection {self.config.selection}, frame spacing {self.config.frame_spacing} s")
+                               f"selection {self.config.selection}, frame spacing {self.config.frame_spacing} s, {mode}")
 
     # -- inputs: store only --------------------------------------------------------------------
     def _on_floorplan(self, msg):
         with self._cv:
             self.floorplan = msg_to_floorplan(msg)
+            self._cv.notify_all()
 
     def _on_image(self, msg):
         with self._cv:
-            if len(self.images) == self.images.maxlen:
-                self.get_logger().warn("image queue full: dropping the oldest frame", throttle_duration_sec=2.0)
-            self.images.append(msg)
+            if self.replay:
+                self.store.add_image(_key(msg.header.stamp), msg_to_image(msg, "rgb8"))
+            else:
+                if len(self.images) == self.images.maxlen:
+                    self.get_logger().warn("image queue full: dropping the oldest frame", throttle_duration_sec=2.0)
+                self.images.append(msg)
             self._cv.notify_all()
 
     def _on_pose(self, msg):
         with self._cv:
-            self.poses.add(stamp_to_sec(msg.header.stamp), pose_msg_xyyaw(msg))
+            if self.replay:
+                self.store.add_pose(_key(msg.header.stamp), pose_msg_xyyaw(msg))
+            else:
+                self.poses.add(stamp_to_sec(msg.header.stamp), pose_msg_xyyaw(msg))
             self._cv.notify_all()
 
     def _on_guidance(self, msg):
         with self._cv:
-            t = stamp_to_sec(msg.header.stamp)
-            if self.guidances and t < self.guidances[-1][0]:
-                self.guidances.clear()
-            self.guidances.append((t, msg_to_points(msg.points)))
+            points = msg_to_points(msg.points)
+            if self.replay:
+                self.store.add_guidance(_key(msg.header.stamp), points)
+            else:
+                t = stamp_to_sec(msg.header.stamp)
+                if self.guidances and t < self.guidances[-1][0]:
+                    self.guidances.clear()
+                self.guidances.append((t, points))
             self._cv.notify_all()
 
     def _on_goal(self, msg):
@@ -117,112 +128,131 @@ class PolicyNode(Node):
             goal = (msg.goal.pose.position.x, msg.goal.pose.position.y) if msg.goal.header.frame_id else None
             self.status.add(stamp_to_sec(msg.header.stamp), msg.state == NavStatus.NAVIGATING, goal,
                             recovering=msg.state == NavStatus.RECOVERING)
+
+    def _on_recorded(self, msg: WaypointPlan):
+        record = PlanRecord(_key(msg.header.stamp), tuple(_key(s) for s in msg.context_stamps),
+                            _key(msg.pose_stamp), _key(msg.guidance_stamp), (float(msg.goal.x), float(msg.goal.y)))
+        with self._cv:
+            if not record.context:
+                self.get_logger().warn("a recorded plan without context_stamps cannot be remade; skipped",
+                                       throttle_duration_sec=5.0)
+                return
+            self.recorded.append(record)
             self._cv.notify_all()
 
-    # -- the worker ------------------------------------------------------------------------
-    def _next_image(self):
-        """The oldest queued image, once what decides its plan has arrived (or sync_timeout)."""
-        with self._cv:
-            if not self._cv.wait_for(lambda: self.images or not self._running, timeout=0.2) or not self._running:
-                return None
-            image = self.images[0]
-            t = stamp_to_sec(image.header.stamp)
-
-            def known():
-                # the navigator's status as of t is known once one stamped at or after t came
-                # (it beats at 20 Hz): a live run and its replay then see the same epochs, and so
-                # the same context frames (a new drive restarts the frame chain)
-                return not self._running or self.status.always or self.status.latest_stamp >= t - 1e-9
-
-            def ready():
-                if not self._running or self.status.epoch_at(t) is None:   # not navigating: nothing more
-                    return True
-                pose_t = self.poses.latest[0]
-                return (pose_t is not None and pose_t >= t - 1e-9
-                        and bool(self.guidances) and self.guidances[-1][0] >= t - 1e-9)
-            # the status is waited for on its own (it decides which frames enter the context).
-            # While an input is missing altogether (no navigator; no pose or guidance), do not
-            # wait for it on every frame (the queue would grow): one wait, then none until it comes
-            self._status_degraded = not self._cv.wait_for(
-                known, timeout=0.0 if self._status_degraded else self.sync_timeout)
-            if self._status_degraded:
-                self.get_logger().warn("no /glocdiff/status at or after the image's stamp: deciding on the "
-                                       "last one (a replay may differ here)", throttle_duration_sec=5.0)
-            self._degraded = not self._cv.wait_for(ready, timeout=0.0 if self._degraded else self.sync_timeout)
-            return self.images.popleft()
-
-    def _inputs_at(self, t):
-        """core.timeline.policy_inputs_at on this node's histories; the stamps used go to self.used."""
-        pose, guidance, why, used = policy_inputs_at(t, self.poses, self.guidances, self.pose_timeout,
-                                                     self.guidance_timeout)
-        if used is not None:
-            self.used = used
-        return pose, guidance, why
-
+    # -- live ------------------------------------------------------------------------------
     def _work(self):
         fp_key = None
         while self._running:
-            image = self._next_image()
-            if image is None:
-                continue
-            t_img = stamp_to_sec(image.header.stamp)
             with self._cv:
-                epoch, drive, floorplan = self.status.epoch_at(t_img), self.status.drive_at(t_img), self.floorplan
-                goal = self.goal if self.status.always else (self.status.goal_at(t_img) or self.goal)
-                newest = self.images[-1] if self.images else None
-                pose, guidance, why = self._inputs_at(t_img) if epoch is not None else (None, None, "")
-                used = self.used
-            now = stamp_to_sec(self.get_clock().now().to_msg())
-            if epoch is None:
-                self.diag.set(Diagnostics.OK, "holding: not navigating")
-                continue
-            try:
-                if drive != self.drive:            # a new goal: a fresh context (a recovery turn keeps it)
-                    self.policy.reset()
-                    self.drive, self.last_pushed = drive, -1e9
-                if not self._is_context_frame(t_img):
-                    continue                       # between context frames
-                # every context frame enters the context, whatever else is missing (a replay
-                # must build the same context even where the live run held)
-                self.policy.push_frame(msg_to_image(image, "rgb8"), pose=pose)   # pose: None when missing
-                self.last_pushed = t_img
-                why = ("no /floorplan" if floorplan is None else "no goal" if goal is None
-                       else f"image {now - t_img:.2f} s old"
-                       if now - t_img > self.image_timeout and not self.every_frame else why)
-                if why:
-                    self.diag.set(Diagnostics.WARN, f"holding: {why}")
+                if not self._cv.wait_for(lambda: self.images or not self._running, timeout=0.2) or not self._running:
                     continue
-                if (not self.every_frame and newest is not None
-                        and self._is_context_frame(stamp_to_sec(newest.header.stamp))):
-                    continue                       # behind: predict on the newest context frame only
+                batch = list(self.images)
+                self.images.clear()
+                latest = self.status.latest_stamp
+                drive = self.status.drive_at(latest)
+                goal = self.goal if self.status.always else (self.status.goal_at(latest) or self.goal)
+                floorplan = self.floorplan
+            for n, image in enumerate(batch):
+                t_img = stamp_to_sec(image.header.stamp)
+                if self.schedule.begin(drive):           # a new goal: a fresh context
+                    self.policy.reset()
+                if drive is None:
+                    self.diag.set(Diagnostics.OK, "holding: not navigating")
+                    continue
+                if not self.schedule.admit(t_img):
+                    continue                             # between context frames
+                try:
+                    # every context frame enters the context, whatever else is missing
+                    self.policy.push_frame(msg_to_image(image, "rgb8"), stamp=image.header.stamp)
+                    if not self.schedule.predict_on(stamp_to_sec(m.header.stamp) for m in batch[n + 1:]):
+                        continue                         # behind: predict on the newest context frame only
+                    fp_key = self._predict(image, t_img, goal, floorplan, fp_key)
+                except (GlocDiffError, ValueError) as e:
+                    self.diag.set(Diagnostics.ERROR, str(e))
+                    self.get_logger().error(str(e), throttle_duration_sec=2.0)
+                except Exception as e:  # noqa: BLE001 - the worker must outlive a bad message
+                    self.diag.set(Diagnostics.ERROR, f"policy step failed: {e!r}")
+                    self.get_logger().error(f"policy step failed: {e!r}", throttle_duration_sec=2.0)
+
+    def _predict(self, image, t_img, goal, floorplan, fp_key):
+        with self._cv:
+            pose, guidance, why, used = newest_inputs(t_img, self.poses, self.guidances, self.node_config.pose_timeout,
+                                                      self.node_config.guidance_timeout)
+        now = stamp_to_sec(self.get_clock().now().to_msg())
+        why = ("no /floorplan" if floorplan is None else "no goal" if goal is None
+               else f"image {now - t_img:.2f} s old" if now - t_img > self.node_config.image_timeout else why)
+        if why:
+            self.diag.set(Diagnostics.WARN, f"holding: {why}")
+            return fp_key
+        if fp_key != id(floorplan):
+            self.policy.set_floorplan(floorplan, key=id(floorplan))
+            fp_key = id(floorplan)
+        t0 = time.perf_counter()
+        out = self.policy.step(pose, goal, guidance, seed=stamp_seed(self.config.seed, *_key(image.header.stamp)))
+        plan = self._plan_msg(image.header.stamp, out, time.perf_counter() - t0, now - t_img)
+        plan.context_stamps = list(self.policy.context_stamps)
+        plan.pose_stamp, plan.guidance_stamp = sec_to_stamp(used[0]), sec_to_stamp(used[1])
+        plan.goal.x, plan.goal.y = float(goal[0]), float(goal[1])
+        self.pub.publish(plan)
+        self.diag.set(Diagnostics.OK, "predicting", latency_ms=f"{1e3 * plan.inference_latency:.1f}")
+        return fp_key
+
+    def _plan_msg(self, stamp, out, latency, input_age):
+        plan = WaypointPlan()
+        plan.header.stamp, plan.header.frame_id = stamp, "base_link"
+        plan.waypoints = points_to_msg(out.chosen)
+        plan.samples = points_to_msg(out.samples.reshape(-1, 2))
+        plan.num_samples, plan.horizon = out.samples.shape[0], out.samples.shape[1]
+        plan.chosen_index = out.index
+        plan.clearance = [float(c) if np.isfinite(c) else 1e9 for c in out.clearance]
+        plan.inference_latency = float(latency)
+        plan.input_age = float(input_age)
+        return plan
+
+    # -- replay ----------------------------------------------------------------------------
+    def _replay_work(self):
+        fp_key = None
+        while self._running:
+            with self._cv:
+                record, inputs, floorplan = self._next_recorded()
+                if record is None:
+                    self._cv.wait(timeout=0.2)
+                    continue
+            try:
                 if fp_key != id(floorplan):
                     self.policy.set_floorplan(floorplan, key=id(floorplan))
                     fp_key = id(floorplan)
                 t0 = time.perf_counter()
-                out = self.policy.step(pose, goal, guidance, seed=stamp_seed(self.config.seed, image.header.stamp))
-            except (GlocDiffError, ValueError) as e:
-                self.diag.set(Diagnostics.ERROR, str(e))
-                self.get_logger().error(str(e), throttle_duration_sec=2.0)
-                continue
-            except Exception as e:  # noqa: BLE001 - the worker must outlive a bad message
-                self.diag.set(Diagnostics.ERROR, f"policy step failed: {e!r}")
-                self.get_logger().error(f"policy step failed: {e!r}", throttle_duration_sec=2.0)
-                continue
-            plan = WaypointPlan()
-            plan.header.stamp, plan.header.frame_id = image.header.stamp, "base_link"
-            plan.waypoints = points_to_msg(out.chosen)
-            plan.samples = points_to_msg(out.samples.reshape(-1, 2))
-            plan.num_samples, plan.horizon = out.samples.shape[0], out.samples.shape[1]
-            plan.chosen_index = out.index
-            plan.clearance = [float(c) if np.isfinite(c) else 1e9 for c in out.clearance]
-            plan.inference_latency = float(time.perf_counter() - t0)
-            plan.input_age = float(now - t_img)
-            plan.pose_stamp, plan.guidance_stamp = sec_to_stamp(used[0]), sec_to_stamp(used[1])
-            self.pub.publish(plan)
-            self.diag.set(Diagnostics.OK, "predicting", latency_ms=f"{1e3 * plan.inference_latency:.1f}")
+                out = remake_plan(self.policy, record, inputs, self.config.seed)
+                plan = self._plan_msg(sec_to_stamp(0.0), out, time.perf_counter() - t0, 0.0)
+                plan.header.stamp.sec, plan.header.stamp.nanosec = record.stamp
+                plan.context_stamps = [Time(sec=s[0], nanosec=s[1]) for s in record.context]
+                plan.pose_stamp, plan.guidance_stamp = Time(sec=record.pose_stamp[0], nanosec=record.pose_stamp[1]), \
+                    Time(sec=record.guidance_stamp[0], nanosec=record.guidance_stamp[1])
+                plan.goal.x, plan.goal.y = record.goal
+                self.pub.publish(plan)
+                self.diag.set(Diagnostics.OK, "replaying", latency_ms=f"{1e3 * plan.inference_latency:.1f}")
+            except Exception as e:  # noqa: BLE001 - one bad record must not end the replay
+                self.diag.set(Diagnostics.ERROR, f"replay step failed: {e!r}")
+                self.get_logger().error(f"replay step failed: {e!r}", throttle_duration_sec=2.0)
 
-    def _is_context_frame(self, t):
-        return t - self.last_pushed >= self.config.frame_spacing - 1e-3
+    def _next_recorded(self):
+        """(record, its inputs, floor plan) of the oldest recorded plan whose inputs have all
+        come (under the lock), else (None, None, None); one that waited past REPLAY_PATIENCE is
+        dropped with a warning naming what it lacked."""
+        while self.recorded and self.floorplan is not None:
+            record = self.recorded[0]
+            missing = self.store.missing(record)
+            if not missing:
+                self.recorded.popleft()
+                return record, resolve(record, self.store), self.floorplan
+            if self.store.newest <= stamp_sec(record.stamp) + REPLAY_PATIENCE:
+                break
+            self.recorded.popleft()
+            self.get_logger().warn(f"recorded plan {stamp_sec(record.stamp):.3f} s not remade: the replay lacks "
+                                   f"{', '.join(missing)}", throttle_duration_sec=2.0)
+        return None, None, None
 
     def destroy_node(self):
         self._running = False

@@ -1,0 +1,92 @@
+"""Remaking a recorded plan from the inputs its stamps name. A live plan
+(/glocdiff/waypoints) records the stamps of its context frames, of the pose and of the path
+guidance it used, and its goal; with those messages from a bag, the same policy gives the same
+waypoints (the sampler is seeded from the image stamp), with no waiting and whatever order the
+messages come in. policy_node's replay mode and `glocdiff bag eval` both call resolve and remake_plan."""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from glocdiff_ros.core.policy import stamp_seed
+from glocdiff_ros.core.timeline import PoseHistory, guidance_in
+
+Stamp = tuple   # (sec, nanosec)
+
+
+def stamp_sec(stamp: Stamp) -> float:
+    return stamp[0] + stamp[1] * 1e-9
+
+
+@dataclasses.dataclass(frozen=True)
+class PlanRecord:
+    stamp: Stamp                     # the image predicted on (the plan's header stamp)
+    context: tuple                   # the context frames' stamps, oldest first (the first repeated while few)
+    pose_stamp: Stamp
+    guidance_stamp: Stamp
+    goal: tuple                      # (x, y) map frame
+
+
+class InputStore:
+    """The messages a replay may need, by exact stamp: images, poses, path guidance."""
+
+    def __init__(self, max_images: int = 600, horizon: float = 120.0):
+        self.images: dict = {}           # stamp -> (H, W, 3) uint8
+        self.max_images = max_images
+        self.poses = PoseHistory(horizon=horizon)
+        self.pose_stamps: set = set()
+        self.guidances: dict = {}        # stamp -> (m, 2)
+        self.newest = -np.inf            # the newest image stamp seen (s)
+
+    def add_image(self, stamp: Stamp, rgb):
+        self.images[stamp] = rgb
+        self.newest = max(self.newest, stamp_sec(stamp))
+        while len(self.images) > self.max_images:
+            self.images.pop(min(self.images))
+
+    def add_pose(self, stamp: Stamp, pose):
+        self.poses.add(stamp_sec(stamp), pose)
+        self.pose_stamps.add(stamp)
+        if len(self.pose_stamps) > 20000:
+            oldest = self.poses.times[0] if self.poses.times else 0.0
+            self.pose_stamps = {s for s in self.pose_stamps if stamp_sec(s) >= oldest}
+
+    def add_guidance(self, stamp: Stamp, points):
+        self.guidances[stamp] = np.asarray(points, dtype=float)
+        while len(self.guidances) > 20000:
+            self.guidances.pop(min(self.guidances))
+
+    def missing(self, record: PlanRecord) -> list[str]:
+        """What the store still lacks to remake the plan (empty: everything is here)."""
+        out = [f"image {stamp_sec(s):.3f}" for s in dict.fromkeys(record.context) if s not in self.images]
+        if record.pose_stamp not in self.pose_stamps:
+            out.append(f"pose {stamp_sec(record.pose_stamp):.3f}")
+        if record.guidance_stamp not in self.guidances:
+            out.append(f"guidance {stamp_sec(record.guidance_stamp):.3f}")
+        elif record.guidance_stamp != record.pose_stamp and record.guidance_stamp not in self.pose_stamps:
+            out.append(f"pose {stamp_sec(record.guidance_stamp):.3f} (the guidance's)")
+        return out
+
+
+def resolve(record: PlanRecord, store: InputStore):
+    """The recorded plan's inputs from the store -> (frames, pose, guidance in the pose's
+    frame). Raises KeyError naming what the store lacks."""
+    missing = store.missing(record)
+    if missing:
+        raise KeyError(", ".join(missing))
+    pose_t = stamp_sec(record.pose_stamp)
+    pose = store.poses.at(pose_t)
+    guidance = guidance_in(store.guidances[record.guidance_stamp], stamp_sec(record.guidance_stamp), pose, pose_t,
+                           store.poses)
+    return [store.images[s] for s in record.context], np.asarray(pose, dtype=float), guidance
+
+
+def remake_plan(policy, record: PlanRecord, inputs, seed: int):
+    """The policy's step on a recorded plan's inputs (resolve()) -> PolicyOutput. The context
+    is rebuilt from the recorded frames (the policy's own is replaced)."""
+    frames, pose, guidance = inputs
+    policy.reset()
+    for s, rgb in zip(record.context, frames):
+        policy.push_frame(rgb, stamp=s)
+    return policy.step(pose, record.goal, guidance, seed=stamp_seed(seed, *record.stamp))

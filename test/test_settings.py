@@ -1,0 +1,70 @@
+"""One source of settings: every parameter in params/ is a field of the node's config
+dataclasses with that default, and the benchmark reads the same files."""
+import dataclasses
+from pathlib import Path
+
+import pytest
+import yaml
+
+from glocdiff_ros.core.errors import GlocDiffError
+from glocdiff_ros.core.settings import NODE_CONFIGS, config_from, read_params
+
+PARAMS = Path(__file__).resolve().parents[1] / "params"
+
+
+def _fields(node):
+    out = {}
+    for cls, prefix in NODE_CONFIGS[node][1]:
+        cls = cls if dataclasses.is_dataclass(cls) else cls()
+        for f in dataclasses.fields(cls):
+            default = f.default if f.default is not dataclasses.MISSING else f.default_factory()
+            out[prefix + f.name] = (cls.__name__, default)
+    return out
+
+
+@pytest.mark.parametrize("node", sorted(NODE_CONFIGS))
+def test_every_default_in_code_is_the_value_in_params(node):
+    values = read_params(node, PARAMS)
+    fields = _fields(node)
+    assert sorted(set(values) - set(fields)) == [], f"params/{NODE_CONFIGS[node][0]} sets what {node} does not declare"
+    assert sorted(set(fields) - set(values)) == [], f"{node} declares what params/{NODE_CONFIGS[node][0]} leaves out"
+    for name, value in values.items():
+        cls, default = fields[name]
+        if isinstance(default, tuple):
+            value = tuple(value)
+        same = (value == default or (isinstance(default, float) and isinstance(value, (int, float))
+                                     and abs(value - default) < 1e-9)
+                or (isinstance(default, tuple) and all(a == b or (a != a and b != b) for a, b in zip(value, default))))
+        assert same, f"{node}.{name}: params/ says {value!r}, {cls} says {default!r}"
+
+
+def test_the_benchmark_reads_the_graphs_rates_and_limits_from_params(tmp_path):
+    from glocdiff_ros.benchmark.episode import EvalConfig
+
+    assert EvalConfig.from_params(PARAMS) == EvalConfig()          # the defaults are params/'s
+    for f in PARAMS.glob("*.yaml"):
+        (tmp_path / f.name).write_text(f.read_text())
+    doc = yaml.safe_load((tmp_path / "controller.yaml").read_text())
+    doc["controller_node"]["ros__parameters"]["controller_frequency"] = 40.0
+    doc["controller_node"]["ros__parameters"]["recovery_angular_speed"] = 0.5
+    (tmp_path / "controller.yaml").write_text(yaml.safe_dump(doc))
+    cfg = EvalConfig.from_params(tmp_path)
+    assert cfg.controller_frequency == 40.0 and cfg.recovery.angular_speed == 0.5
+
+
+def test_a_params_file_without_the_node_is_a_named_error(tmp_path):
+    (tmp_path / "navigator.yaml").write_text("other_node: {ros__parameters: {a: 1}}\n")
+    with pytest.raises(GlocDiffError, match="no navigator_node: ros__parameters"):
+        read_params("navigator_node", tmp_path)
+    with pytest.raises(GlocDiffError, match="cannot read"):
+        read_params("planner_node", tmp_path)
+    (tmp_path / "planner.yaml").write_text("planner_node: [unclosed\n")
+    with pytest.raises(GlocDiffError, match="not valid YAML"):
+        read_params("planner_node", tmp_path)
+
+
+def test_config_from_takes_prefixed_fields_and_keeps_other_defaults():
+    from glocdiff_ros.core.guidance import GuidanceConfig
+
+    g = config_from(GuidanceConfig, {"guidance.horizon": 16, "horizon": 99, "robot_radius": 1.0}, "guidance.")
+    assert g.horizon == 16 and g.spacing == GuidanceConfig().spacing
