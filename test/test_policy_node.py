@@ -1,5 +1,6 @@
-"""policy_node at the topic level: its plans depend on message contents and stamps, not on
-when the messages arrive (what makes a replayed bag reproduce a live run)."""
+"""policy_node at the topic level: live, it predicts on the newest inputs without waiting and
+records what each plan was made from; in replay mode it remakes every recorded plan from those
+inputs to the bit, whatever order they arrive in."""
 import time
 from pathlib import Path
 
@@ -43,151 +44,145 @@ def _stream(frames=12, seed=3):
     return poses, guidance, images
 
 
-def _run(ros_graph, name, order):
-    ros_graph.start(name, executable="policy_node", timeout=60, parameters={
-        "model_path": str(ROOT / "models" / "glocdiff.safetensors"),
-        "depth_path": str(ROOT / "models" / "depth_rgb.safetensors"),
-        "require_navigating": False, "image_timeout": 1e12, "pose_timeout": 1e12, "sync_timeout": 10.0,
-        "seed": 5})
+PARAMS = {"model_path": str(ROOT / "models" / "glocdiff.safetensors"),
+          "depth_path": str(ROOT / "models" / "depth_rgb.safetensors"),
+          "image_timeout": 1e12, "pose_timeout": 1e12, "seed": 5}
+GOAL = (4.5, -0.5)
+
+
+def _publishers(ros_graph, status=False):
+    from glocdiff_msgs.msg import NavStatus
+
     node = ros_graph.node
     pubs = {"pose": node.create_publisher(PoseWithCovarianceStamped, "/localization/pose", 100),
             "guidance": node.create_publisher(PathGuidance, "/glocdiff/path_guidance", 100),
             "image": node.create_publisher(Image, "/glocdiff/image", 100)}
+    if status:
+        pubs["status"] = node.create_publisher(NavStatus, "/glocdiff/status", 100)
     node.create_publisher(OccupancyGrid, "/floorplan", LATCHED).publish(floorplan_to_msg(three_rooms(), sec_to_stamp(T0)))
     goal = PoseStamped()
     goal.header.frame_id = "map"
-    goal.pose.position.x, goal.pose.position.y = 4.5, -0.5
+    goal.pose.position.x, goal.pose.position.y = GOAL
     node.create_publisher(PoseStamped, "/glocdiff/goal", LATCHED).publish(goal)
-    plans = ros_graph.collect(WaypointPlan, "/glocdiff/waypoints", qos=50)
-    while any(p.get_subscription_count() == 0 for p in pubs.values()):
+    return pubs
+
+
+def _wait_subscribed(pubs):
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline and any(p.get_subscription_count() == 0 for p in pubs.values()):
         time.sleep(0.05)
     time.sleep(0.5)                      # the latched floor plan and goal reach the node
+
+
+def _drive(pubs, plans, status=()):
+    """As a robot produces them: status, pose, guidance, then the frame; each context frame's
+    step is let finish (a robot whose policy keeps up)."""
     poses, guidance, images = _stream()
-    if order == "live":                  # as a robot produces them: pose, guidance, then the frame
-        for k, (p, g) in enumerate(zip(poses, guidance)):
-            pubs["pose"].publish(p)
-            pubs["guidance"].publish(g)
-            if k % 5 == 0:
-                pubs["image"].publish(images[k // 5])
-                if k % 10 == 0:          # a context frame: let its step finish (a robot that keeps up)
-                    deadline = time.monotonic() + 10
-                    while time.monotonic() < deadline and not any(m.header.stamp == p.header.stamp for m in plans):
-                        time.sleep(0.01)
-    else:                                # every frame first, then what they need, in a rush
-        for im in images:
-            pubs["image"].publish(im)
-        time.sleep(0.3)
-        for p, g in zip(poses, guidance):
-            pubs["pose"].publish(p)
-            pubs["guidance"].publish(g)
-    deadline = time.monotonic() + 20
-    last = images[-2].header.stamp       # the last context frame
-    while time.monotonic() < deadline and not any(p.header.stamp == last for p in plans):
-        time.sleep(0.05)
+    status = list(status)
+    for k, (p, g) in enumerate(zip(poses, guidance)):
+        t = stamp_to_sec(p.header.stamp)
+        while status and stamp_to_sec(status[0].header.stamp) <= t + 1e-9:
+            pubs["status"].publish(status.pop(0))
+        pubs["pose"].publish(p)
+        pubs["guidance"].publish(g)
+        if k % 5 == 0:
+            time.sleep(0.02)             # the pose and guidance are the newest when the frame comes
+            pubs["image"].publish(images[k // 5])
+            deadline = time.monotonic() + 5
+            n = len(plans)
+            while time.monotonic() < deadline and len(plans) == n and k % 10 == 0:
+                time.sleep(0.01)
+            time.sleep(0.05)
+    time.sleep(1.0)
+    return poses, guidance, images
+
+
+def _live(ros_graph, name, status=(), **extra):
+    ros_graph.start(name, executable="policy_node", timeout=60,
+                    parameters={**PARAMS, "require_navigating": bool(status), **extra})
+    pubs = _publishers(ros_graph, status=bool(status))
+    plans = ros_graph.collect(WaypointPlan, "/glocdiff/waypoints", qos=50)
+    _wait_subscribed(pubs)
+    inputs = _drive(pubs, plans, status)
     ros_graph.stop(name)
-    return {stamp_to_sec(p.header.stamp): p for p in plans}
+    return {round(stamp_to_sec(p.header.stamp), 3): p for p in plans}, inputs
 
 
-def test_plans_depend_on_stamps_and_contents_not_on_arrival_order(ros_graph):
-    live = _run(ros_graph, "policy_live", "live")
-    rushed = _run(ros_graph, "policy_rushed", "rushed")
-    frames = [T0 + 0.1 * k for k in range(12)]
-    # live: one plan per context frame (spacing 0.2 s), stamped with its image
-    assert sorted(round(t, 3) for t in live) == [round(t, 3) for t in frames[::2]]
-    # rushed: behind from the start, it predicts on the newest context frame only, but every
-    # frame went into the context: that plan is the live one, to the bit
-    assert rushed and set(rushed) <= set(live)
-    for t, plan in rushed.items():
-        assert np.array_equal(msg_to_points(plan.samples), msg_to_points(live[t].samples))
-        assert plan.chosen_index == live[t].chosen_index
-    # and the plans do differ between frames (the samples are not one constant)
+def _stamps(times):
+    return [round(stamp_to_sec(s), 3) for s in times]
+
+
+def test_live_plans_use_the_newest_inputs_and_say_which(ros_graph):
+    live, _ = _live(ros_graph, "policy_live")
+    frames = [round(T0 + 0.1 * k, 3) for k in range(12)]
+    assert sorted(live) == frames[::2]            # one plan per context frame (spacing 0.2 s)
+    for t, plan in live.items():
+        # its context: the frames 0.2 s apart up to this one, the first repeated while fewer than 5
+        context = _stamps(plan.context_stamps)
+        expected = [max(T0, round(t - 0.2 * k, 3)) for k in range(4, -1, -1)]
+        assert context == expected, (t, context)
+        assert round(stamp_to_sec(plan.pose_stamp), 3) == t      # the newest pose: the one at the frame
+        assert round(stamp_to_sec(plan.guidance_stamp), 3) == t
+        assert (plan.goal.x, plan.goal.y) == GOAL
     a, b = (msg_to_points(live[t].waypoints) for t in sorted(live)[-2:])
-    assert not np.array_equal(a, b)
+    assert not np.array_equal(a, b)               # the plans differ between frames
 
 
-def _status_stream(pause=None):
-    """The navigator's 20 Hz status: navigating, a recovery turn (or `pause`) at T0+0.5..0.7, navigating."""
+def test_a_replay_remakes_every_recorded_plan_to_the_bit_whatever_order_its_inputs_come_in(ros_graph):
+    live, (poses, guidance, images) = _live(ros_graph, "policy_live")
+    ros_graph.start("policy_replay", executable="policy_node", timeout=60,
+                    parameters={**PARAMS, "require_navigating": False, "replay_plans_topic": "/recorded/waypoints"})
+    pubs = _publishers(ros_graph)
+    pubs["recorded"] = ros_graph.node.create_publisher(WaypointPlan, "/recorded/waypoints", 100)
+    replayed = ros_graph.collect(WaypointPlan, "/glocdiff/waypoints", qos=50)
+    _wait_subscribed(pubs)
+    # the recorded plans first, then the frames, then the poses and guidance newest first
+    for t in sorted(live):
+        pubs["recorded"].publish(live[t])
+    for im in images:
+        pubs["image"].publish(im)
+    time.sleep(0.3)
+    for p, g in zip(reversed(poses), reversed(guidance)):
+        pubs["guidance"].publish(g)
+        pubs["pose"].publish(p)
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and len(replayed) < len(live):
+        time.sleep(0.05)
+    ros_graph.stop("policy_replay")
+    again = {round(stamp_to_sec(p.header.stamp), 3): p for p in replayed}
+    assert sorted(again) == sorted(live)
+    for t, plan in again.items():
+        assert np.array_equal(msg_to_points(plan.samples), msg_to_points(live[t].samples)), t
+        assert plan.chosen_index == live[t].chosen_index
+        assert _stamps(plan.context_stamps) == _stamps(live[t].context_stamps)
+
+
+def _status_stream(pause):
+    """The navigator's 20 Hz status: navigating, `pause` at T0+0.5..0.7, navigating."""
     from glocdiff_msgs.msg import NavStatus
 
-    pause = NavStatus.RECOVERING if pause is None else pause
     out = []
     for k in range(26):
         t = T0 + 0.05 * k
         s = NavStatus(state=pause if T0 + 0.5 - 1e-9 <= t < T0 + 0.7 - 1e-9 else NavStatus.NAVIGATING)
         s.header.stamp, s.header.frame_id = sec_to_stamp(t), "map"
         s.goal.header.frame_id = "map"
-        s.goal.pose.position.x, s.goal.pose.position.y = 4.5, -0.5
+        s.goal.pose.position.x, s.goal.pose.position.y = GOAL
         out.append(s)
     return out
 
 
-def _run_with_status(ros_graph, name, order, pause=None):
+def test_a_recovery_turn_keeps_the_context_and_a_new_goal_starts_a_fresh_one(ros_graph):
     from glocdiff_msgs.msg import NavStatus
 
-    ros_graph.start(name, executable="policy_node", timeout=60, parameters={
-        "model_path": str(ROOT / "models" / "glocdiff.safetensors"),
-        "depth_path": str(ROOT / "models" / "depth_rgb.safetensors"),
-        "require_navigating": True, "image_timeout": 1e12, "pose_timeout": 1e12, "sync_timeout": 10.0,
-        "predict_every_context_frame": True, "seed": 5})
-    node = ros_graph.node
-    pubs = {"pose": node.create_publisher(PoseWithCovarianceStamped, "/localization/pose", 100),
-            "guidance": node.create_publisher(PathGuidance, "/glocdiff/path_guidance", 100),
-            "image": node.create_publisher(Image, "/glocdiff/image", 100),
-            "status": node.create_publisher(NavStatus, "/glocdiff/status", 100)}
-    node.create_publisher(OccupancyGrid, "/floorplan", LATCHED).publish(floorplan_to_msg(three_rooms(), sec_to_stamp(T0)))
-    plans = ros_graph.collect(WaypointPlan, "/glocdiff/waypoints", qos=50)
-    while any(p.get_subscription_count() == 0 for p in pubs.values()):
-        time.sleep(0.05)
-    time.sleep(0.5)
-    poses, guidance, images = _stream()
-    status = _status_stream(pause)
-    if order == "late status":           # each status reaches the node after the next frame does
-        sent = 0
-        for k, (p, g) in enumerate(zip(poses, guidance)):
-            pubs["pose"].publish(p)
-            pubs["guidance"].publish(g)
-            if k % 5 == 0:
-                pubs["image"].publish(images[k // 5])
-                time.sleep(0.15)             # the node has the frame, pose and guidance, not the status
-                t_img = stamp_to_sec(images[k // 5].header.stamp)
-                while sent < len(status) and stamp_to_sec(status[sent].header.stamp) <= t_img + 1e-9:
-                    pubs["status"].publish(status[sent])
-                    sent += 1
-        for s in status[sent:]:
-            pubs["status"].publish(s)
-    else:                                # status first, then everything else
-        for s in status:
-            pubs["status"].publish(s)
-        time.sleep(0.3)
-        for k, (p, g) in enumerate(zip(poses, guidance)):
-            pubs["pose"].publish(p)
-            pubs["guidance"].publish(g)
-            if k % 5 == 0:
-                pubs["image"].publish(images[k // 5])
-    deadline = time.monotonic() + 30
-    last = images[-1].header.stamp
-    while time.monotonic() < deadline and not any(p.header.stamp == last for p in plans):
-        time.sleep(0.05)
-    ros_graph.stop(name)
-    return {round(stamp_to_sec(p.header.stamp), 3): p for p in plans}
-
-
-def test_plans_follow_the_navigators_epochs_by_stamp_even_when_the_status_comes_late(ros_graph):
-    late = _run_with_status(ros_graph, "policy_late_status", "late status")
-    early = _run_with_status(ros_graph, "policy_early_status", "status first")
-    # context frames 0.2 s apart; the recovery turn (0.5-0.7 s) puts none in the context (which
-    # it keeps), and the first frame after it is the next one
+    turned, _ = _live(ros_graph, "policy_recovery", status=_status_stream(NavStatus.RECOVERING))
+    # context frames 0.2 s apart; the turn (0.5-0.7 s) puts none in the context, the first after it is 0.7
     expected = [round(T0 + dt, 3) for dt in (0.0, 0.2, 0.4, 0.7, 0.9, 1.1)]
-    assert sorted(late) == expected
-    assert sorted(early) == expected
-    for t in expected:
-        assert np.array_equal(msg_to_points(late[t].samples), msg_to_points(early[t].samples))
-    # the context outlives the recovery turn: a pause that is not one (the goal ended and
-    # was sent again) starts a fresh one, and the plans after it differ
-    from glocdiff_msgs.msg import NavStatus
-
-    restarted = _run_with_status(ros_graph, "policy_restarted", "status first", pause=NavStatus.IDLE)
+    assert sorted(turned) == expected
+    assert _stamps(turned[expected[3]].context_stamps) == [T0, T0, round(T0 + 0.2, 3), round(T0 + 0.4, 3),
+                                                           round(T0 + 0.7, 3)]
+    restarted, _ = _live(ros_graph, "policy_restarted", status=_status_stream(NavStatus.IDLE))
     assert sorted(restarted) == expected
+    assert _stamps(restarted[expected[3]].context_stamps) == [round(T0 + 0.7, 3)] * 5   # the goal was sent again
     for t in expected[:3]:
-        assert np.array_equal(msg_to_points(restarted[t].samples), msg_to_points(early[t].samples))
-    assert not np.array_equal(msg_to_points(restarted[expected[3]].samples), msg_to_points(early[expected[3]].samples))
+        assert np.array_equal(msg_to_points(restarted[t].samples), msg_to_points(turned[t].samples))

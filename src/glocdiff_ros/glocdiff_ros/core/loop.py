@@ -40,13 +40,14 @@ class ContextSchedule:
         self.last = -math.inf
 
     def begin(self, drive) -> bool:
-        """The drive an image belongs to (any key; None: not navigating). True when it is a
-        new drive: the caller clears the policy's context before the next frame."""
+        """The drive an image belongs to (any key naming one goal's drive; a recovery turn
+        does not end it). True when it is a new drive: the caller clears the policy's context
+        before the next frame."""
         if drive == self.drive:
             return False
         self.drive = drive
         self.reset()
-        return drive is not None
+        return True
 
     def is_context_frame(self, t: float) -> bool:
         return t - self.last >= self.frame_spacing - STAMP_TOLERANCE

@@ -9,8 +9,8 @@ import dataclasses
 
 import numpy as np
 
+from glocdiff_ros.core.geometry import reexpress
 from glocdiff_ros.core.policy import stamp_seed
-from glocdiff_ros.core.timeline import PoseHistory, guidance_in
 
 Stamp = tuple   # (sec, nanosec)
 
@@ -31,12 +31,11 @@ class PlanRecord:
 class InputStore:
     """The messages a replay may need, by exact stamp: images, poses, path guidance."""
 
-    def __init__(self, max_images: int = 600, horizon: float = 120.0):
+    def __init__(self, max_images: int = 600, max_poses: int = 20000):
         self.images: dict = {}           # stamp -> (H, W, 3) uint8
-        self.max_images = max_images
-        self.poses = PoseHistory(horizon=horizon)
-        self.pose_stamps: set = set()
+        self.poses: dict = {}            # stamp -> (x, y, yaw)
         self.guidances: dict = {}        # stamp -> (m, 2)
+        self.max_images, self.max_poses = max_images, max_poses
         self.newest = -np.inf            # the newest image stamp seen (s)
 
     def add_image(self, stamp: Stamp, rgb):
@@ -46,25 +45,23 @@ class InputStore:
             self.images.pop(min(self.images))
 
     def add_pose(self, stamp: Stamp, pose):
-        self.poses.add(stamp_sec(stamp), pose)
-        self.pose_stamps.add(stamp)
-        if len(self.pose_stamps) > 20000:
-            oldest = self.poses.times[0] if self.poses.times else 0.0
-            self.pose_stamps = {s for s in self.pose_stamps if stamp_sec(s) >= oldest}
+        self.poses[stamp] = tuple(float(v) for v in pose)
+        while len(self.poses) > self.max_poses:
+            self.poses.pop(min(self.poses))
 
     def add_guidance(self, stamp: Stamp, points):
         self.guidances[stamp] = np.asarray(points, dtype=float)
-        while len(self.guidances) > 20000:
+        while len(self.guidances) > self.max_poses:
             self.guidances.pop(min(self.guidances))
 
     def missing(self, record: PlanRecord) -> list[str]:
         """What the store still lacks to remake the plan (empty: everything is here)."""
         out = [f"image {stamp_sec(s):.3f}" for s in dict.fromkeys(record.context) if s not in self.images]
-        if record.pose_stamp not in self.pose_stamps:
+        if record.pose_stamp not in self.poses:
             out.append(f"pose {stamp_sec(record.pose_stamp):.3f}")
         if record.guidance_stamp not in self.guidances:
             out.append(f"guidance {stamp_sec(record.guidance_stamp):.3f}")
-        elif record.guidance_stamp != record.pose_stamp and record.guidance_stamp not in self.pose_stamps:
+        elif record.guidance_stamp != record.pose_stamp and record.guidance_stamp not in self.poses:
             out.append(f"pose {stamp_sec(record.guidance_stamp):.3f} (the guidance's)")
         return out
 
@@ -75,10 +72,10 @@ def resolve(record: PlanRecord, store: InputStore):
     missing = store.missing(record)
     if missing:
         raise KeyError(", ".join(missing))
-    pose_t = stamp_sec(record.pose_stamp)
-    pose = store.poses.at(pose_t)
-    guidance = guidance_in(store.guidances[record.guidance_stamp], stamp_sec(record.guidance_stamp), pose, pose_t,
-                           store.poses)
+    pose = store.poses[record.pose_stamp]
+    guidance = store.guidances[record.guidance_stamp]
+    if record.guidance_stamp != record.pose_stamp:       # as core.timeline.guidance_in re-expresses it live
+        guidance = reexpress(guidance, store.poses[record.guidance_stamp], pose)
     return [store.images[s] for s in record.context], np.asarray(pose, dtype=float), guidance
 
 

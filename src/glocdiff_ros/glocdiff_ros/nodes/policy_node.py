@@ -155,11 +155,11 @@ class PolicyNode(Node):
                 floorplan = self.floorplan
             for n, image in enumerate(batch):
                 t_img = stamp_to_sec(image.header.stamp)
-                if self.schedule.begin(drive):           # a new goal: a fresh context
-                    self.policy.reset()
-                if drive is None:
+                if drive is None:                        # not navigating (or turning): no frame enters
                     self.diag.set(Diagnostics.OK, "holding: not navigating")
                     continue
+                if self.schedule.begin(drive):           # a new goal: a fresh context
+                    self.policy.reset()
                 if not self.schedule.admit(t_img):
                     continue                             # between context frames
                 try:
