@@ -3,10 +3,10 @@ two held-out worlds and prints the largest position and yaw errors of the LiDAR 
 Run: source env.sh && python scripts/lidar_odometry_voxel_sweep.py  (why voxel_size is 0.1)"""
 import numpy as np, math
 from glocdiff_ros.sim.agv import AgvSim
-from glocdiff_ros.tools.evaluate import scene_world
+from glocdiff_ros.benchmark.runner import scene_world
 from glocdiff_ros.sim.pose_sources import LidarOdometryPose
 from glocdiff_ros.core.odometry import ScanOdometryConfig
-from glocdiff_ros.sim.evaluate import LocAStar
+from glocdiff_ros.benchmark.method import LocAStar
 from glocdiff_ros.core.controller import PDController, ControllerConfig
 for seed in (900001, 900002):
   w = scene_world(seed, 1)
@@ -16,7 +16,7 @@ for seed in (900001, 900002):
     m = LocAStar(w); m.reset(sim, np.array(ep.goal)); pd = PDController(ControllerConfig())
     errs = []
     for k in range(300):
-        wp = m.waypoints(sim, sim.pose, 0)
+        wp = m.plan(sim.pose, 0)[1]
         v, om = pd.command(wp, 0.1)
         sim.run(v, om, 0.1)
         e = ps.update(sim)

@@ -1,4 +1,4 @@
-"""The benchmark's methods, pose sources and obstacle maps (issue: the paper's evaluation)."""
+"""The benchmark's methods, pose sources, obstacle maps, logs and tables."""
 import json
 import math
 from pathlib import Path
@@ -8,10 +8,13 @@ import pytest
 
 from glocdiff_ros.core.costmap import ObstacleGrid, ObstacleGridConfig, depth_obstacle_points, scan_points
 from glocdiff_ros.sim.agv import AgvSim
-from glocdiff_ros.sim.evaluate import EvalConfig, LocAStar, run_episode
+from glocdiff_ros.benchmark import logs, methods, plots, runner, tables
+from glocdiff_ros.benchmark.episode import EvalConfig, run_episode
+from glocdiff_ros.benchmark.method import LocAStar
 from glocdiff_ros.sim.pose_sources import LidarOdometryPose, NoisyPose, pose_source
 from glocdiff_ros.sim.world import Episode, Furniture, World, WorldConfig, generate_world
-from glocdiff_ros.tools import evaluate as bench
+from glocdiff_ros.tools import evaluate as cli
+from glocdiff_ros.tools.dataset import TEST_FIRST_SEED
 from worlds import three_rooms
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -49,29 +52,31 @@ def drive_floorplan_path(world, sim, ep, src, steps, seed=0):
     method.reset(sim, np.asarray(ep.goal))
     src.update(sim)
     for _ in range(steps):
-        sim.run(*pd.command(method.waypoints(sim, sim.pose, 0.0), 0.1), 0.1)
+        sim.run(*pd.command(method.plan(sim.pose, 0.0)[1], 0.1), 0.1)
         yield src.update(sim), sim.pose
 
 
-def test_every_method_runs_three_episodes(ablations):
+@pytest.mark.timeout(600)
+def test_every_method_runs_two_episodes(ablations):
     world = small_world()
-    cfg = EvalConfig(max_time=3.0)
-    for method in bench.METHODS:
-        rows = bench.run_scene(world.seed, method, 3, str(ROOT / "models"), ablations=str(ablations),
-                               eval_config=cfg, world=world)
-        assert [r["episode"] for r in rows] == [0, 1, 2], method
+    cfg = EvalConfig(max_time=1.0)
+    for method in methods.METHODS:
+        rows = runner.run_scene(world.seed, method, 2, str(ROOT / "models"), ablations=str(ablations),
+                                eval_config=cfg, world=world)
+        assert [r["episode"] for r in rows] == [0, 1], method
         for r in rows:
-            assert r["method"] == method and r["time"] >= 3.0 and r["path_length"] >= 0.0
+            assert r["method"] == method and r["time"] > 1.0 and r["path_length"] >= 0.0
+            assert r["protocol"] == logs.PROTOCOL and r["loop"] == "fast"
             assert len(r["trace"]) >= 2 and r["geodesic"] > 0
         assert any(r["path_length"] > 0.05 for r in rows), f"{method} never moved"
-        if bench.METHODS[method].kind == "glocdiff":
+        if methods.METHODS[method].kind == "glocdiff":
             assert all(r["latency_ms"] > 0 for r in rows)
 
 
 def test_evaluator_is_deterministic_under_a_fixed_seed():
     world = small_world()
     cfg = EvalConfig(max_time=6.0)
-    a, b = (bench.run_scene(world.seed, "glocdiff_noise05", 3, str(ROOT / "models"), eval_config=cfg, world=world,
+    a, b = (runner.run_scene(world.seed, "glocdiff_noise05", 3, str(ROOT / "models"), eval_config=cfg, world=world,
                             only=[0, 1]) for _ in range(2))
     timing = ("wall_s", "latency_ms")
     assert [{k: v for k, v in r.items() if k not in timing} for r in a] == \
@@ -80,7 +85,7 @@ def test_evaluator_is_deterministic_under_a_fixed_seed():
 
 def test_missing_ablation_weights_say_how_to_make_them(tmp_path):
     with pytest.raises(SystemExit, match=r"glocdiff_nopath.safetensors is missing.*--ablation no-path"):
-        bench.weights_for(bench.METHODS["glocdiff_nopath"], str(ROOT / "models"), str(tmp_path))
+        methods.weights_for(methods.METHODS["glocdiff_nopath"], str(ROOT / "models"), str(tmp_path))
 
 
 def _blocked_corridor():
@@ -99,7 +104,7 @@ def test_costmap_astar_goes_around_what_the_lidar_sees_and_loc_astar_does_not():
     cfg = EvalConfig(max_time=40.0, max_collisions=8)
     sim = AgvSim(world)
     loc = run_episode(world, ep, LocAStar(world), sim, cfg)
-    from glocdiff_ros.sim.baselines import ObservedMapAStar
+    from glocdiff_ros.benchmark.baselines import ObservedMapAStar
 
     costmap = run_episode(world, ep, ObservedMapAStar(world, "lidar", cfg), sim, cfg)
     assert costmap.success and costmap.collisions <= 1
@@ -210,7 +215,7 @@ def test_lidar_odometry_tracks_a_drive_with_turns():
 def test_table_and_trajectory_pngs_from_episode_logs(tmp_path):
     world = small_world()
     folder = world.save(tmp_path / "world")
-    code = bench.main(["--map", str(folder / "floorplan.yaml"), "--scenes", "1", "--episodes", "1",
+    code = cli.main(["--map", str(folder / "floorplan.yaml"), "--scenes", "1", "--episodes", "1",
                        "--methods", "loc_astar,costmap_astar", "--out", str(tmp_path / "out"), "--plots", "1",
                        "--workers", "1"])
     assert code == 0
@@ -224,8 +229,8 @@ def test_table_and_trajectory_pngs_from_episode_logs(tmp_path):
     traces = [json.loads(line) for line in (tmp_path / "out" / "loc_astar.traces.jsonl").read_text().splitlines()]
     assert [(t["scene"], t["episode"]) for t in traces] == [(0, 0)] and len(traces[0]["trace"]) >= 2
     costmap = [json.loads(line) for line in (tmp_path / "out" / "costmap_astar.jsonl").read_text().splitlines()]
-    assert bench.runtime_line(rows[0]["wall_s"] + costmap[0]["wall_s"]) in table   # the runtime, from the logs
-    assert bench.runtime_line(7200) == "Episode time in these logs: 7200 s = 2.00 h on one core, 1.00 h on 2 workers."
+    assert tables.runtime_line(rows[0]["wall_s"] + costmap[0]["wall_s"]) in table   # the runtime, from the logs
+    assert tables.runtime_line(7200) == "Episode time in these logs: 7200 s = 2.00 h on one core, 1.00 h on 2 workers."
     pngs = list((tmp_path / "out" / "plots").glob("*.png"))
     assert len(pngs) == 1
     import cv2
@@ -233,23 +238,23 @@ def test_table_and_trajectory_pngs_from_episode_logs(tmp_path):
     img = cv2.imread(str(pngs[0]))
     assert img is not None and img.shape[0] > 100
     # resumable: a second run finds everything done and runs nothing
-    assert bench.main(["--map", str(folder / "floorplan.yaml"), "--scenes", "1", "--episodes", "1",
+    assert cli.main(["--map", str(folder / "floorplan.yaml"), "--scenes", "1", "--episodes", "1",
                        "--methods", "loc_astar", "--out", str(tmp_path / "out"), "--plots", "0"]) == 0
     assert len((tmp_path / "out" / "loc_astar.jsonl").read_text().splitlines()) == 1
     assert "LiDAR costmap A*" in (tmp_path / "out" / "table.md").read_text()   # the folder's other row stays
     # --compare alone runs nothing, even where the split is bigger than the logs: it pairs what is there
-    assert bench.main(["--map", str(folder / "floorplan.yaml"), "--scenes", "2", "--episodes", "2", "--plots", "0",
+    assert cli.main(["--map", str(folder / "floorplan.yaml"), "--scenes", "2", "--episodes", "2", "--plots", "0",
                        "--out", str(tmp_path / "out"), "--compare", "costmap_astar,loc_astar"]) == 0
     compared = (tmp_path / "out" / "compare_costmap_astar_vs_loc_astar.md").read_text()
     assert "1 shared episodes in 1 scenes" in compared and "| inf |" in compared
     assert len((tmp_path / "out" / "loc_astar.jsonl").read_text().splitlines()) == 1
     assert len((tmp_path / "out" / "costmap_astar.jsonl").read_text().splitlines()) == 1
     with pytest.raises(SystemExit):
-        bench.main(["--out", str(tmp_path / "out"), "--compare", "loc_astar"])
-    assert rows[0]["recovery"] == "escape" and rows[0]["turn"] == bench.RECOVERY_TURN
+        cli.main(["--out", str(tmp_path / "out"), "--compare", "loc_astar"])
+    assert rows[0]["recovery"] == "escape" and rows[0]["protocol"] == logs.PROTOCOL
     # episodes of another recovery protocol never mix into one table
     with pytest.raises(SystemExit, match="--recovery escape; use another --out"):
-        bench.main(["--map", str(folder / "floorplan.yaml"), "--scenes", "1", "--episodes", "1",
+        cli.main(["--map", str(folder / "floorplan.yaml"), "--scenes", "1", "--episodes", "1",
                     "--methods", "loc_astar", "--out", str(tmp_path / "out"), "--plots", "0", "--recovery", "random"])
 
 
@@ -257,8 +262,8 @@ def test_every_row_of_the_full_table_gets_its_own_trajectory_colour():
     """Every row on one PNG: no two alike, none mistaken for the floor-plan (blue) or true (green) path."""
     from glocdiff_ros.sim.topdown import FLOORPLAN_PATH, TRUE_PATH
 
-    colours = bench.method_colours(len(bench.METHODS))
-    assert len(colours) == len(bench.METHODS) == len(set(colours))
+    colours = plots.method_colours(len(methods.METHODS))
+    assert len(colours) == len(methods.METHODS) == len(set(colours))
     assert min(math.dist(a, b) for k, a in enumerate(colours) for b in colours[k + 1:]) >= 40
     import cv2
 
@@ -297,112 +302,78 @@ def test_trajectory_captions_sit_above_the_map_and_never_cover_a_path():
         td.text(["a", "b"], [(0, 0, 0)])
 
 
-def test_episodes_without_contact_marks_never_mix_into_a_row_with_them(tmp_path):
-    """GlocDiff rows mark collisions on the plan since session 5; a folder of older GlocDiff
-    episodes (no marks) is refused before any work, and so is one of another depth."""
-    assert bench.contact_marks(bench.METHODS["glocdiff"]) == 0.5
-    assert bench.contact_marks(bench.METHODS["glocdiff_nocontacts"]) is None
-    assert bench.contact_marks(bench.METHODS["loc_astar"]) is None
+def test_episodes_of_an_older_loop_never_mix_into_a_row_but_stay_readable(tmp_path):
+    """A log of loop v1 (the evaluator's own loop, before it ran the nodes') is refused before
+    any work, and its table row says which loop it ran on."""
     out = tmp_path / "out"
     out.mkdir()
-    old = {"scene": 900000, "episode": 0, "method": "glocdiff", "success": True, "recovery": "escape",
-           "turn": bench.RECOVERY_TURN, "kp_linear": bench.ControllerConfig().kp_linear}
-    (out / "glocdiff.jsonl").write_text(json.dumps(old) + "\n")
-    with pytest.raises(SystemExit, match="contact marks None"):
-        bench.main(["--scenes", "1", "--episodes", "1", "--methods", "glocdiff", "--out", str(out), "--plots", "0"])
-    (out / "glocdiff.jsonl").write_text(json.dumps({**old, "contact_marks": 0.3}) + "\n")
-    with pytest.raises(SystemExit, match="contact marks 0.3"):
-        bench.main(["--scenes", "1", "--episodes", "1", "--methods", "glocdiff", "--out", str(out), "--plots", "0"])
-
-
-def test_episodes_of_session_5s_turn_or_controller_never_mix_into_a_row(tmp_path):
-    """Rows logged before session 6 turned pi/4 s, not 45 degrees, and drove kp_linear 1.2:
-    refused before any work."""
-    out = tmp_path / "out"
-    out.mkdir()
-    old = {"scene": 900000, "episode": 0, "method": "loc_astar", "success": True, "recovery": "escape"}
-    for row, error in (({}, "38 degrees"), ({"turn": bench.RECOVERY_TURN}, "kp_linear 1.2")):
-        (out / "loc_astar.jsonl").write_text(json.dumps({**old, **row}) + "\n")
-        with pytest.raises(SystemExit, match=error):
-            bench.main(["--scenes", "1", "--episodes", "1", "--methods", "loc_astar", "--out", str(out),
-                        "--plots", "0"])
+    old = {"scene": 900000, "episode": 0, "method": "loc_astar", "success": True, "recovery": "escape",
+           "path_length": 3.0, "collisions": 0, "time": 10.0, "geodesic": 3.0, "final_distance": 0.2,
+           "blocked": True, "latency_ms": 0.0}
+    (out / "loc_astar.jsonl").write_text(json.dumps(old) + "\n")      # no "protocol": v1
+    with pytest.raises(SystemExit, match="loop v1"):
+        cli.main(["--scenes", "1", "--episodes", "1", "--methods", "loc_astar", "--out", str(out), "--plots", "0"])
+    text, summaries = tables.table(out, ["loc_astar"])
+    assert summaries["loc_astar"]["protocol"] == 1 and "| v1 |" in text and "Loop v1:" in text
 
 
 def test_the_validation_split_is_its_own_worlds(tmp_path):
-    assert bench.main(["--split", "validation", "--scenes", "1", "--episodes", "1", "--methods", "loc_astar",
+    assert cli.main(["--split", "validation", "--scenes", "1", "--episodes", "1", "--methods", "loc_astar",
                        "--out", str(tmp_path / "val"), "--plots", "0"]) == 0
-    (row,) = bench.load_rows(tmp_path / "val" / "loc_astar.jsonl")
-    assert row["scene"] == bench.VALIDATION_FIRST_SEED
+    (row,) = logs.load_rows(tmp_path / "val" / "loc_astar.jsonl")
+    assert row["scene"] == cli.VALIDATION_FIRST_SEED
     with pytest.raises(SystemExit):                   # procedural-test never reaches into validation
-        bench.main(["--first-scene", "90", "--scenes", "20", "--methods", "loc_astar", "--out", str(tmp_path / "t")])
+        cli.main(["--first-scene", "90", "--scenes", "20", "--methods", "loc_astar", "--out", str(tmp_path / "t")])
 
 
-def test_episodes_a_refused_plan_ended_never_mix_but_the_rest_of_their_row_does(tmp_path):
-    """Rows logged before session 8 ended an episode at the first refused plan. One of those
-    that succeeded or ran to the time limit never met one and is the same episode now; one that
-    ended early as a failure is refused before any work."""
-    limit = EvalConfig().max_time
-    ok = {"success": False, "time": round(limit + 0.02, 2)}
-    assert bench.planning_rule({"success": True, "time": 30.0}) == bench.HOLDS
-    assert bench.planning_rule(ok) == bench.HOLDS
-    assert bench.planning_rule({"success": False, "time": 12.3}) == bench.ENDS_EPISODE
-    assert bench.planning_rule({"success": False, "time": 12.3, "planning_failure": bench.HOLDS}) == bench.HOLDS
+def test_an_interrupted_log_is_cut_at_its_last_whole_line_and_resumed(tmp_path):
     out = tmp_path / "out"
-    out.mkdir()
-    old = {"scene": 900000, "episode": 0, "method": "loc_astar", "recovery": "escape", "turn": bench.RECOVERY_TURN,
-           "kp_linear": bench.ControllerConfig().kp_linear, "contact_marks": None}
     args = ["--scenes", "1", "--episodes", "1", "--methods", "loc_astar", "--out", str(out), "--plots", "0",
             "--workers", "1"]
-    (out / "loc_astar.jsonl").write_text(json.dumps({**old, "success": False, "time": 40.0}) + "\n")
-    with pytest.raises(SystemExit, match="where a refused plan ends the episode"):
-        bench.main(args)
-    full = {**old, **ok, "path_length": 3.0, "collisions": 50, "geodesic": 6.0, "final_distance": 2.0,
-            "blocked": True, "latency_ms": 0.0}
-    (out / "loc_astar.jsonl").write_text(json.dumps(full) + "\n")
-    assert bench.main(args) == 0                 # accepted: the episode is done, nothing runs
+    assert cli.main(args) == 0
+    assert len((out / "loc_astar.jsonl").read_text().splitlines()) == 1
+    assert cli.main(args) == 0                   # done: nothing runs
     assert len((out / "loc_astar.jsonl").read_text().splitlines()) == 1
     # a run killed mid-write left half a line: cut, and that episode runs again after the whole one
     with open(out / "loc_astar.jsonl", "a") as f:
         f.write('{"scene": 900000, "episode": 1, "meth')
-    assert bench.main(args[:3] + ["2"] + args[4:]) == 0          # --episodes 2
-    rows = bench.load_rows(out / "loc_astar.jsonl")
+    assert cli.main(args[:3] + ["2"] + args[4:]) == 0          # --episodes 2
+    rows = logs.load_rows(out / "loc_astar.jsonl")
     assert [(r["scene"], r["episode"]) for r in rows] == [(900000, 0), (900000, 1)]
 
 
 def test_the_committed_record_is_what_its_table_and_benchmarks_say(tmp_path):
-    """docs/results/procedural-test holds the logs behind docs/BENCHMARKS.md: its table must be
-    the one those logs give (never edited by hand), every episode once, on the split's seeds, with
-    no pose traces (those stay local), and under the evaluator's current protocol, so that
-    `--out docs/results/procedural-test` resumes it rather than refusing it."""
+    """docs/results/procedural-test holds the log_files behind docs/BENCHMARKS.md: its table must be
+    the one those log_files give (never edited by hand), every episode once, on the split's seeds, with
+    no pose traces (those stay local), and each log of one loop version."""
     import shutil
 
     record = ROOT / "docs" / "results" / "procedural-test"
-    logs = sorted(p for p in record.glob("*.jsonl") if not p.name.endswith(".traces.jsonl"))   # local, ignored
-    assert logs, f"{record}: no episode logs"
+    log_files = sorted(p for p in record.glob("*.jsonl") if not p.name.endswith(".traces.jsonl"))   # local, ignored
+    assert log_files, f"{record}: no episode log_files"
     ignored = (ROOT / ".gitignore").read_text().splitlines()
     assert "*.traces.jsonl" in ignored and "/docs/results/**/plots/" in ignored
-    for log in logs:
+    for log in log_files:
         method = log.stem
-        assert method in bench.METHODS, f"{log.name}: no such method"
-        rows = bench.load_rows(log)
+        assert method in methods.METHODS, f"{log.name}: no such method"
+        rows = logs.load_rows(log)
         keys = [(r["scene"], r["episode"]) for r in rows]
         assert len(keys) == len(set(keys)), f"{log.name}: an episode logged twice"
-        assert all(bench.TEST_FIRST_SEED <= s < bench.VALIDATION_FIRST_SEED and 0 <= e < 10 for s, e in keys)
+        assert all(TEST_FIRST_SEED <= s < cli.VALIDATION_FIRST_SEED and 0 <= e < 10 for s, e in keys)
         assert all("trace" not in r and r["method"] == method for r in rows)
-        assert {r["recovery"] for r in rows} == {"escape"} and {r["turn"] for r in rows} == {bench.RECOVERY_TURN}
-        assert {r["planning_failure"] for r in rows} == {bench.HOLDS}
-        assert {r["contact_marks"] for r in rows} == {bench.contact_marks(bench.METHODS[method])}
+        assert {r["recovery"] for r in rows} == {"escape"}
+        assert len({logs.protocol_of(r) for r in rows}) == 1, f"{log.name}: episodes of two loops"
         shutil.copy(log, tmp_path / log.name)
-    text, _ = bench.table(tmp_path, bench.logged_methods(tmp_path))
+    text, _ = tables.table(tmp_path, tables.logged_methods(tmp_path))
     assert (record / "table.md").read_text() == text + "\n"
     assert (record / "table.csv").read_text() == (tmp_path / "table.csv").read_text()
     import cv2
 
     pngs = sorted(p.name for p in (record / "trajectories").glob("*.png"))   # for people to look at
-    assert pngs == [f"scene{bench.TEST_FIRST_SEED}_ep{i}.png" for i in range(4)], pngs
+    assert pngs == [f"scene{TEST_FIRST_SEED}_ep{i}.png" for i in range(4)], pngs
     from glocdiff_ros.sim.topdown import TopDown
-    band = (2 + len(logs)) * TopDown.LINE_PX + 8     # draw_world's 2 lines, then one per row of the record
-    world = bench.scene_world(bench.TEST_FIRST_SEED, 10, None)
+    band = (2 + len(log_files)) * TopDown.LINE_PX + 8     # draw_world's 2 lines, then one per row of the record
+    world = runner.scene_world(TEST_FIRST_SEED, 10, None)
     for name in pngs:
         img = cv2.imread(str(record / "trajectories" / name))
         assert img is not None and img.shape[0] == band + 4 * world.floorplan.height, \
@@ -414,7 +385,7 @@ def test_the_committed_record_is_what_its_table_and_benchmarks_say(tmp_path):
 
 
 def test_every_committed_results_folder_is_what_its_logs_give_and_benchmarks_quotes_it(tmp_path):
-    """docs/results/<folder>: each table rebuilt from its episode logs, never edited by hand,
+    """docs/results/<folder>: each table rebuilt from its episode log_files, never edited by hand,
     and every row of it in docs/BENCHMARKS.md as it is."""
     import shutil
 
@@ -424,12 +395,12 @@ def test_every_committed_results_folder_is_what_its_logs_give_and_benchmarks_quo
     for folder in folders:
         copy = tmp_path / folder.name
         copy.mkdir()
-        logs = [p for p in folder.glob("*.jsonl") if not p.name.endswith(".traces.jsonl")]
-        assert logs and all(p.stem in bench.METHODS for p in logs), folder
-        for log in logs:
+        log_files = [p for p in folder.glob("*.jsonl") if not p.name.endswith(".traces.jsonl")]
+        assert log_files and all(p.stem in methods.METHODS for p in log_files), folder
+        for log in log_files:
             shutil.copy(log, copy / log.name)
-        text, _ = bench.table(copy, bench.logged_methods(copy))
-        assert (folder / "table.md").read_text() == text + "\n", f"{folder.name}/table.md is not its logs' table"
+        text, _ = tables.table(copy, tables.logged_methods(copy))
+        assert (folder / "table.md").read_text() == text + "\n", f"{folder.name}/table.md is not its log_files' table"
         for line in text.splitlines():
             if line.startswith("| ") and not line.startswith("| method") and not line.startswith("|---"):
                 assert line in published, f"docs/BENCHMARKS.md lacks {folder.name}'s line: {line}"

@@ -1,8 +1,9 @@
-"""The fast evaluator: deterministic, and Loc-A* behaves as the baseline should."""
+"""The fast evaluator: deterministic, on the nodes' loop, and Loc-A* behaves as the baseline should."""
 import numpy as np
 
+from glocdiff_ros.benchmark.episode import EvalConfig, run_episode
+from glocdiff_ros.benchmark.method import GlocDiffMethod, LocAStar
 from glocdiff_ros.sim.agv import AgvSim
-from glocdiff_ros.sim.evaluate import EvalConfig, LocAStar, run_episode
 from glocdiff_ros.sim.world import World, WorldConfig, generate_world, make_episodes
 
 
@@ -37,7 +38,8 @@ def _blocked_corridor():
 def test_collision_triggers_the_45_degree_recovery_turn():
     world, ep = _blocked_corridor()
     r = run_episode(world, ep, LocAStar(world), AgvSim(world), EvalConfig(max_time=40.0, max_collisions=5))
-    assert not r.success and r.collisions >= 3     # the plan goes through the block: it keeps hitting it
+    assert not r.success and r.collisions == 5     # the plan goes through the block: it keeps hitting it
+    assert r.time < 40.0                           # ... until the limit ends the episode, as the navigator does
 
 
 def test_the_recovery_turns_the_way_the_protocol_says():
@@ -53,11 +55,11 @@ def test_the_recovery_turns_the_way_the_protocol_says():
         def on_collision(self, pose, bearing):   # before the turn
             self.touched = pose
 
-        def waypoints(self, sim, pose, t):       # the first call after a turn: what it turned
+        def plan(self, pose, t):                 # the first call after a turn: what it turned
             if getattr(self, "touched", None) is not None:
-                self.turns.append(float(wrap_angle(sim.pose[2] - self.touched[2])))
+                self.turns.append(float(wrap_angle(self.sim.pose[2] - self.touched[2])))
                 self.touched = None
-            return super().waypoints(sim, pose, t)
+            return super().plan(pose, t)
 
         def path_bearing(self, pose):            # "guided": the plan leads off to the right
             return -1.0
@@ -70,11 +72,11 @@ def test_the_recovery_turns_the_way_the_protocol_says():
         turned[protocol] = method.turns
     assert all(len(turns) >= 3 for turns in turned.values()), turned
     assert all(a < 0 for a in turned["guided"]), turned   # toward the plan, not escape's way
-    # until 45 degrees, as navigator_node turns (a timed pi/4 s at 1 rad/s made 38 under the
-    # AGV's acceleration limit); within a physics step of it
-    assert all(-math.pi / 4 - 0.02 < a <= -math.pi / 4 for a in turned["clockwise"]), turned
+    # until 45 degrees, checked at the navigator's 20 Hz as navigator_node does, then braked
+    # within the controller's acceleration limit: a few degrees past it
+    assert all(-math.pi / 4 - 0.15 < a <= -math.pi / 4 for a in turned["clockwise"]), turned
     # escape: head-on, counter-clockwise; wedged at the block, the same way again and again
-    assert all(math.pi / 4 <= a < math.pi / 4 + 0.02 for a in turned["escape"]), turned
+    assert all(math.pi / 4 <= a < math.pi / 4 + 0.15 for a in turned["escape"]), turned
     with pytest.raises(ValueError, match="recovery_direction"):
         run_episode(world, ep, LocAStar(world), AgvSim(world), EvalConfig(recovery_direction="left"))
 
@@ -90,14 +92,13 @@ def _shipped_policy():
 
 
 def test_glocdiff_marks_each_collision_on_the_plan_it_is_guided_by():
-    from glocdiff_ros.sim.evaluate import GlocDiffMethod
-
     world = generate_world(77, WorldConfig(size=(8.0, 9.0), episodes=1))
     policy = _shipped_policy()
     sim = AgvSim(world)
     start = world.episodes[0].start
     marked = {}
-    for name, kw in {"off": {}, "thin": {"contact_map": True}, "deep": {"contact_map": True, "contact_depth": 0.5}}.items():
+    for name, kw in {"off": {}, "thin": {"contact_map": True, "contact_depth": 0.0},
+                     "deep": {"contact_map": True, "contact_depth": 0.5}}.items():
         m = GlocDiffMethod(world, policy, EvalConfig(), **kw)
         m.reset(sim, np.asarray(world.episodes[0].goal))
         m.on_collision(start, 0.0)
@@ -109,36 +110,69 @@ def test_glocdiff_marks_each_collision_on_the_plan_it_is_guided_by():
 
 
 def test_a_refused_plan_holds_the_robot_and_the_episode_goes_on():
-    """As the nodes do (planner_node publishes nothing, the robot stops): a pose the planner
-    refuses (a noisy reading in a wall) no longer ends the episode as a failure at once."""
+    """As the nodes do (planner_node publishes nothing, the controller stops): a pose the
+    planner refuses (a noisy reading in a wall) does not end the episode."""
     from glocdiff_ros.core.errors import PlanningError
 
     world, ep = _blocked_corridor()
     world.furniture = []
 
     class RefusesAtFirst(LocAStar):
-        def waypoints(self, sim, pose, t):
+        def plan(self, pose, t):
             if t < 1.0 - 1e-9:
-                self.held.append(sim.pose)
+                self.held.append(self.sim.pose)
                 raise PlanningError(PlanningError.NO_PATH, "start inside a wall")
-            return super().waypoints(sim, pose, t)
+            return super().plan(pose, t)
 
+    sim = AgvSim(world)
     method = RefusesAtFirst(world)
-    method.held = []
-    r = run_episode(world, ep, method, AgvSim(world), EvalConfig(max_time=40.0))
-    assert len(method.held) == 10                                    # 1 s of 0.1 s control periods
+    method.held, method.sim = [], sim
+    r = run_episode(world, ep, method, sim, EvalConfig(max_time=40.0))
+    assert len(method.held) == 20                                    # 1 s of the controller's 20 Hz
     assert np.allclose(np.array(method.held)[:, :2], ep.start[:2], atol=1e-3)   # held still
     assert r.success and r.time > 1.0                                 # then drove there
 
 
+def test_a_plan_older_than_the_waypoint_timeout_is_not_followed():
+    world, ep = _blocked_corridor()
+    world.furniture = []
+
+    class OnePlan(LocAStar):
+        def plan(self, pose, t):
+            self.first = getattr(self, "first", None) or super().plan(pose, t)
+            return self.first                                        # never renewed: stamped t = 0
+
+    sim = AgvSim(world)
+    r = run_episode(world, ep, OnePlan(world), sim, EvalConfig(max_time=5.0, waypoint_timeout=0.5))
+    # followed for 0.5 s (accelerating at 1 m/s^2), then stopped: the robot moved a few cm
+    assert not r.success and 0.01 < r.path_length < 0.3, r.path_length
+
+
+def test_glocdiff_predicts_on_every_context_frame_and_drops_its_plan_at_a_collision():
+    world = generate_world(77, WorldConfig(size=(8.0, 9.0), episodes=1))
+    policy = _shipped_policy()
+    sim = AgvSim(world)
+    sim.reset(world.episodes[0].start)
+    m = GlocDiffMethod(world, policy, EvalConfig())
+    m.reset(sim, np.asarray(world.episodes[0].goal))
+    pose = tuple(sim.pose)
+    for t in (0.0, 0.1, 0.2, 0.3, 0.4):                            # the camera at 10 Hz
+        m.on_frame(sim, pose, t)
+    assert len(m.latencies) == 3 and m.plan(pose, 0.4)[0] == 0.4     # context frames 0.2 s apart: a step on each
+    m.on_collision(pose, 0.0)
+    assert m.plan(pose, 0.45) is None                                # re-predicted only after the turn
+    m.on_frame(sim, pose, 0.9)
+    assert m.plan(pose, 0.9)[0] == 0.9
+    sim.close()
+
+
 def test_glocdiff_goes_on_with_the_last_guidance_while_it_is_young():
     """planner_node refuses a plan -> policy_node uses the last guidance, re-expressed at the new
-    pose, for guidance_timeout; past it the refusal reaches run_episode (which holds)."""
+    pose, for guidance_timeout; past it no plan is made (the old one goes stale, the robot stops)."""
     import pytest
 
     from glocdiff_ros.core.errors import PlanningError
     from glocdiff_ros.core.geometry import world_to_agent
-    from glocdiff_ros.sim.evaluate import GlocDiffMethod
 
     world = generate_world(77, WorldConfig(size=(8.0, 9.0), episodes=1))
     policy = _shipped_policy()
@@ -147,7 +181,7 @@ def test_glocdiff_goes_on_with_the_last_guidance_while_it_is_young():
     m = GlocDiffMethod(world, policy, EvalConfig())
     m.reset(sim, np.asarray(world.episodes[0].goal))
     pose = tuple(sim.pose)
-    m.waypoints(sim, pose, 0.0)
+    m.on_frame(sim, pose, 0.0)
     made = m.guidance_map.copy()
     seen, real_step = [], policy.step
 
@@ -162,8 +196,9 @@ def test_glocdiff_goes_on_with_the_last_guidance_while_it_is_young():
 
     m.planner.plan = refuse
     moved = (pose[0] + 0.2, pose[1], pose[2])
-    m.waypoints(sim, moved, 0.4)                                       # 0.4 s old: used
+    m.on_frame(sim, moved, 0.4)                                       # 0.4 s old: used
     assert np.allclose(seen[-1], world_to_agent(made, moved))
     with pytest.raises(PlanningError):
-        m.waypoints(sim, moved, 1.6)                                   # 1.6 s old: refused on
+        m.on_frame(sim, moved, 1.6)                                   # 1.6 s old: refused on
+    assert m.plan(moved, 1.6)[0] == 0.4                               # the last plan stays, and ages
     sim.close()

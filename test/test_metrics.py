@@ -3,7 +3,8 @@ import math
 
 import pytest
 
-from glocdiff_ros.sim.evaluate import EpisodeResult, paired_comparison, summarise
+from glocdiff_ros.benchmark.episode import EpisodeResult
+from glocdiff_ros.benchmark.metrics import paired_comparison, summarise
 
 
 def ep(success, path, collisions, geodesic=10.0, blocked=True):

@@ -177,7 +177,10 @@ def run_episode(world, episode, method, sim: AgvSim, cfg: EvalConfig | None = No
             if recovery.active:
                 v, w = pd.limit(*RecoveryTurn.command(recovery.direction, cfg.recovery), control_dt)
             else:
-                plan = method.plan(told, t)
+                try:
+                    plan = method.plan(told, t)
+                except PlanningError:         # no path from the pose told: stop (controller_node's stale plan)
+                    plan = None
                 wp = None
                 if plan is not None:
                     wp, _ = plan_in_base_frame(plan[1], plan[0], t, odom, cfg.waypoint_timeout)

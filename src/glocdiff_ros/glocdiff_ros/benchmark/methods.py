@@ -110,13 +110,13 @@ def make_method(name, world, cfg, models, ablations, params_dir=None):
         return LocAStar(world, guidance, planner)
     from glocdiff_ros.core.policy import Policy, PolicyConfig
 
-    key = (name, models, ablations, params_dir)
+    model, depth = weights_for(spec, models, ablations)
+    base = config_from(PolicyConfig, read_params("policy_node", params_dir))
+    pc = dataclasses.replace(base, model_path=model, depth_path=depth, threads=1, selection=spec.selection,
+                             jit=spec.kind == "glocdiff", obstacle_memory=spec.obstacle_memory,
+                             diffusion_steps=spec.diffusion_steps)
+    key = tuple(sorted(dataclasses.asdict(pc).items()))    # rows on the same weights and settings share one
     if key not in _POLICIES:
-        model, depth = weights_for(spec, models, ablations)
-        base = config_from(PolicyConfig, read_params("policy_node", params_dir))
-        pc = dataclasses.replace(base, model_path=model, depth_path=depth, threads=1, selection=spec.selection,
-                                 jit=spec.kind == "glocdiff", obstacle_memory=spec.obstacle_memory,
-                                 diffusion_steps=spec.diffusion_steps)
         _POLICIES[key] = Policy.load(pc)
     policy = _POLICIES[key]
     if spec.kind in ("map_astar", "costmap_astar"):
