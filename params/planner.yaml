@@ -5,7 +5,7 @@ planner_node:
     frame_id: map
     robot_frame: base_link
     publish_rate: 10.0       # Hz (/plan; and guidance when guidance_on_pose is false)
-    guidance_on_pose: true   # guidance for every /localization/pose, stamped with it
+    guidance_on_pose: false  # true: guidance for every /localization/pose; false: at publish_rate, stamped with the pose planned from
     pose_timeout: 1.0        # s; an older /localization/pose is not planned from
     contact_marks: true      # collisions are marked on the plan (cleared per goal), guidance goes around them
     contact_depth: 0.5       # m beyond the touched arc that a collision marks (furniture has depth)

@@ -48,7 +48,7 @@ class PlannerNodeConfig:
     frame_id: str = "map"
     robot_frame: str = "base_link"
     publish_rate: float = 10.0         # Hz (/plan; and guidance when guidance_on_pose is false)
-    guidance_on_pose: bool = True      # guidance for every /localization/pose, stamped with it
+    guidance_on_pose: bool = False     # true: guidance for every /localization/pose (false: at publish_rate)
     pose_timeout: float = 1.0          # s; an older pose is not planned from
     contact_marks: bool = True         # collisions marked on the plan (cleared per goal)
     contact_depth: float = 0.5         # m beyond the touched arc that a collision marks

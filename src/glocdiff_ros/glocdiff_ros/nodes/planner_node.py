@@ -2,8 +2,9 @@
 
 Loads the map YAML (`yaml_filename`, as Nav2's map_server), latches /floorplan, takes the
 goal from /planner/set_goal (the navigator) or /goal_pose (RViz), the pose from
-/localization/pose, and publishes /plan at `publish_rate` and /glocdiff/path_guidance for
-every pose (`guidance_on_pose`, stamped with the pose's stamp) or at `publish_rate`. With
+/localization/pose, and publishes /plan and /glocdiff/path_guidance at `publish_rate` (the
+guidance stamped with the pose it was planned from), or the guidance for every pose
+(`guidance_on_pose`). With
 `contact_marks` (default on), every collision (/sim/collision, or a bumper driver's) is marked
 on the plan at the current pose, `contact_depth` deep beyond the touched arc
 (core.planner.MarkedPlanner; cleared for each new goal), so that the guidance goes around what
@@ -26,6 +27,7 @@ from glocdiff_ros.core.floorplan import load_floorplan
 from glocdiff_ros.core.geometry import world_to_agent
 from glocdiff_ros.core.guidance import GuidanceConfig, path_guidance
 from glocdiff_ros.core.planner import MarkedPlanner, PlannerConfig
+from glocdiff_ros.core.settings import PlannerNodeConfig
 from glocdiff_ros.ros.conversions import finite_pose, floorplan_to_msg, points_to_msg, pose_msg_xyyaw, stamp_to_sec, xyyaw_to_pose
 from glocdiff_ros.ros.qos import LATCHED
 from glocdiff_ros.ros.node import Diagnostics, declare_config, run_node
@@ -41,22 +43,23 @@ _CODES = {
 class PlannerNode(Node):
     def __init__(self):
         super().__init__("planner_node")
-        yaml_filename = self.declare_parameter("yaml_filename", "").value
-        self.frame_id = self.declare_parameter("frame_id", "map").value
-        self.robot_frame = self.declare_parameter("robot_frame", "base_link").value
-        rate = float(self.declare_parameter("publish_rate", 10.0).value)
-        self.pose_timeout = float(self.declare_parameter("pose_timeout", 1.0).value)
-        # guidance for every pose (stamped with it): policy_node then finds guidance made at its
-        # image's stamp, and a replayed bag feeds it the same inputs as the live run
-        self.guidance_on_pose = bool(self.declare_parameter("guidance_on_pose", True).value)
+        self.node_config = nc = declare_config(self, PlannerNodeConfig)
+        yaml_filename, self.frame_id, self.robot_frame = nc.yaml_filename, nc.frame_id, nc.robot_frame
+        rate = float(nc.publish_rate)
+        if not rate > 0:
+            raise FloorPlanError(f"planner_node: publish_rate must be > 0 Hz, got {rate}")
+        self.pose_timeout = float(nc.pose_timeout)
+        # guidance for every pose (stamped with it), or at publish_rate (stamped with the pose it
+        # was planned from): policy_node re-expresses the newest guidance into its newest pose either way
+        self.guidance_on_pose = bool(nc.guidance_on_pose)
         self.planner_config = declare_config(self, PlannerConfig)
         self.guidance_config = declare_config(self, GuidanceConfig, "guidance.")
         if not yaml_filename:
             raise FloorPlanError("planner_node: parameter 'yaml_filename' (the map YAML) is not set")
         self.floorplan = load_floorplan(yaml_filename)
-        self.contact_marks = bool(self.declare_parameter("contact_marks", True).value)
-        contact_depth = float(self.declare_parameter("contact_depth", 0.5).value)   # MarkedPlanner checks it
-        collision_topic = str(self.declare_parameter("collision_topic", "/sim/collision").value)
+        self.contact_marks = bool(nc.contact_marks)
+        contact_depth = float(nc.contact_depth)   # MarkedPlanner checks it
+        collision_topic = str(nc.collision_topic)
         self.planner = MarkedPlanner(self.floorplan, self.planner_config,   # marked only with contact_marks
                                      contact_depth=contact_depth)
         self.get_logger().info(

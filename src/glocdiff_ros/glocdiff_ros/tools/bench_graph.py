@@ -2,7 +2,9 @@
 real graph of separate processes (params/sim_bringup.yaml, 10 Hz camera, ground-truth
 localization, real time), and the CPU each node uses. The frame's arrival is timed where
 camera_node reads it (/camera/image_raw), the cmd_vel is the first after the waypoint set
-made from that frame (stamped with it). Last line: JSON."""
+made from that frame (stamped with it). From the same run, the policy step as policy_node
+times it (WaypointPlan.inference_latency): the graph's latency beyond the step is what the
+graph adds (transport, the executors, the processes sharing the cores). Last line: JSON."""
 from __future__ import annotations
 
 import argparse
@@ -28,7 +30,14 @@ def main(argv=None) -> int:
     ap.add_argument("--seconds", type=float, default=60.0, help="wall seconds measured")
     ap.add_argument("--seed", type=int, default=7)
     ap.add_argument("--models", default="models")
+    ap.add_argument("--set", action="append", metavar="NODE.PARAM=VALUE", help="override a node parameter")
     args = ap.parse_args(argv)
+    from glocdiff_ros.tools.cli import parse_sets
+
+    try:
+        extra = parse_sets(args.set)
+    except ValueError as e:
+        ap.error(str(e))
     from geometry_msgs.msg import Twist
     from sensor_msgs.msg import Image
 
@@ -37,27 +46,31 @@ def main(argv=None) -> int:
     from glocdiff_ros.ros.conversions import stamp_to_sec
     from glocdiff_ros.sim.world import WorldConfig, generate_world
     from glocdiff_ros.tools.bringup import graph_session, load_graph, wait_for_graph
-    from glocdiff_ros.tools.demo import _root
+    from glocdiff_ros.core.settings import project_root
 
-    root = _root()
+    root = project_root()
     world = generate_world(args.seed, WorldConfig(style="apartment", size=(8.0, 14.0)))
     folder = world.save(root / "out" / "bench_graph" / "world")
     ep = max(world.episodes, key=lambda e: e.geodesic)
     models = Path(args.models).resolve()
-    specs = load_graph(root / "params" / "sim_bringup.yaml", overrides={
+    overrides = {
         "sim_agv_node": {"world_dir": str(folder), "episode": world.episodes.index(ep), "real_time_factor": 1.0},
         "planner_node": {"yaml_filename": str(folder / "floorplan.yaml")},
         "localization_node": {"mode": "ground_truth"},
         "navigator_node": {"timeout": 1000.0},
         "policy_node": {"model_path": str(models / "glocdiff.safetensors"),
-                        "depth_path": str(models / "depth_rgb.safetensors")}})
-    frames, lat, pending = {}, [], []
+                        "depth_path": str(models / "depth_rgb.safetensors")}}
+    for node, values in extra.items():
+        overrides.setdefault(node, {}).update(values)
+    specs = load_graph(root / "params" / "sim_bringup.yaml", overrides=overrides)
+    frames, lat, pending, steps = {}, [], [], []
 
     def on_image(msg):
         frames[stamp_to_sec(msg.header.stamp)] = time.perf_counter()
 
     def on_plan(msg):
         t = stamp_to_sec(msg.header.stamp)
+        steps.append(float(msg.inference_latency))
         if t in frames:
             pending.append(frames[t])
 
@@ -79,6 +92,7 @@ def main(argv=None) -> int:
             nav.go_to_pose(*ep.goal)
             time.sleep(5.0)                       # warm-up: JIT, first plans
             lat.clear()
+            steps.clear()
             cpu0 = {n: _cpu_seconds(p.pid) for n, p in graph.procs.items()}
             t0 = time.perf_counter()
             time.sleep(args.seconds)
@@ -86,14 +100,17 @@ def main(argv=None) -> int:
             cpu = {n: round(100 * (_cpu_seconds(p.pid) - cpu0[n]) / wall, 1) for n, p in graph.procs.items()}
         finally:
             nav.destroy()
-    ms = np.array(lat) * 1e3
-    if len(ms) == 0:
+    ms, step = np.array(lat) * 1e3, np.array(steps) * 1e3
+    if len(ms) == 0 or len(step) == 0:
         print("bench graph: no frame reached cmd_vel")
         return 1
-    print(f"frame -> cmd_vel: p50 {np.percentile(ms, 50):.1f} ms, p95 {np.percentile(ms, 95):.1f} ms over {len(ms)} "
-          f"frames in {wall:.0f} s")
+    p95, step95 = float(np.percentile(ms, 95)), float(np.percentile(step, 95))
+    print(f"frame -> cmd_vel: p50 {np.percentile(ms, 50):.1f} ms, p95 {p95:.1f} ms over {len(ms)} frames in {wall:.0f} s")
+    print(f"policy step (inside policy_node): p50 {np.percentile(step, 50):.1f} ms, p95 {step95:.1f} ms over "
+          f"{len(step)} plans; frame -> cmd_vel p95 is {p95 / step95:.2f} x the step's p95 "
+          f"(target: at most 1.3 x + 25 ms = {1.3 * step95 + 25:.0f} ms: {'met' if p95 <= 1.3 * step95 + 25 else 'missed'})")
     print("CPU per node (% of one core): " + ", ".join(f"{n} {c}" for n, c in cpu.items()))
-    print(json.dumps({"latency_p50_ms": round(float(np.percentile(ms, 50)), 1),
-                      "latency_p95_ms": round(float(np.percentile(ms, 95)), 1), "frames": int(len(ms)),
-                      "cpu_percent": cpu}))
+    print(json.dumps({"latency_p50_ms": round(float(np.percentile(ms, 50)), 1), "latency_p95_ms": round(p95, 1),
+                      "step_p50_ms": round(float(np.percentile(step, 50)), 1), "step_p95_ms": round(step95, 1),
+                      "frames": int(len(ms)), "plans": int(len(step)), "cpu_percent": cpu}))
     return 0

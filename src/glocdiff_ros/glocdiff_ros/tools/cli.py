@@ -9,22 +9,27 @@ import sys
 def _bringup(args) -> int:
     from glocdiff_ros.tools.bringup import load_graph, run_graph
 
+    try:
+        overrides = parse_sets(args.set)
+    except ValueError as e:
+        print(f"glocdiff bringup: {e}", file=sys.stderr)
+        return 2
+    return run_graph(load_graph(args.graph, overrides))
+
+
+def parse_sets(items) -> dict:
+    """--set NODE.PARAM=VALUE items -> {node: {param: value}} (values read as YAML)."""
+    import yaml
+
     overrides = {}
-    for item in args.set or []:
+    for item in items or []:
         try:
             target, value = item.split("=", 1)
             node, param = target.split(".", 1)
         except ValueError:
-            print(f"glocdiff bringup: --set wants node.param=value, got {item!r}", file=sys.stderr)
-            return 2
-        overrides.setdefault(node, {})[param] = _parse_value(value)
-    return run_graph(load_graph(args.graph, overrides))
-
-
-def _parse_value(text: str):
-    import yaml
-
-    return yaml.safe_load(text)
+            raise ValueError(f"--set wants node.param=value, got {item!r}") from None
+        overrides.setdefault(node, {})[param] = yaml.safe_load(value)
+    return overrides
 
 
 def _bench(args) -> int:
