@@ -102,79 +102,55 @@ def test_whole_graph_reaches_a_goal_its_bag_opens_in_rosbags_and_replays_to_the_
         # the inputs the bag holds: a plan can be made from exact inputs only where both exist
         pose_stamps = stamps_of(reader, topics, "/localization/pose", "geometry_msgs/msg/PoseWithCovarianceStamped")
         guidance_stamps = stamps_of(reader, topics, "/glocdiff/path_guidance", "glocdiff_msgs/msg/PathGuidance")
-        in_bag = pose_stamps & guidance_stamps
     # nothing lost: every pose and guidance a live plan was made from is in the bag
     lost = [(p.header.stamp.sec, p.header.stamp.nanosec) for p in plans
             if (p.pose_stamp.sec, p.pose_stamp.nanosec) not in pose_stamps
             or (p.guidance_stamp.sec, p.guidance_stamp.nanosec) not in guidance_stamps]
     assert not lost, f"{len(lost)} live plans were made from inputs the bag lacks: {lost[:10]}"
     assert len(plans) > 5 and plans[0].num_samples == 8 and len(plans[0].waypoints) == 32
-    # the bag replayed into a fresh policy_node (the rest of the graph gone): the same waypoints
+    # the bag replayed into a fresh policy_node in replay mode (the rest of the graph gone): each
+    # recorded plan is remade from the inputs its stamps name, with no waiting: the same waypoints
     for name in list(ros_graph.graph.procs):
         ros_graph.stop(name)
     from glocdiff_ros.tools.bringup import NodeSpec
 
-    ros_graph.graph.start(NodeSpec("policy_replay", [*specs["policy_node"].argv, "-p",   # offline: every frame,
-                                                     "predict_every_context_frame:=true", "-p",  # inputs waited for
-                                                     "sync_timeout:=10.0"]))
+    ros_graph.graph.start(NodeSpec("policy_replay", [*specs["policy_node"].argv, "-p",
+                                                     "replay_plans_topic:=/glocdiff/recorded_waypoints"]))
     ros_graph.wait_for_node("policy_node", timeout=60, process="policy_replay")
     replayed = ros_graph.collect(WaypointPlan, "/glocdiff/waypoints", qos=50)
     import sys
 
     code, out = ros_graph.run_to_exit("bag_play", timeout=300, command=[
         sys.executable, "-m", "glocdiff_ros", "bag", "play", str(tmp_path / "bag"), "--topics", *REPLAYED,
-        "--wait-subscribers", "10", "--rate", "0.5"])
+        "/glocdiff/waypoints", "--remap", "/glocdiff/waypoints:=/glocdiff/recorded_waypoints",
+        "--wait-subscribers", "10", "--rate", "2"])
     assert code == 0, out
     live = {(p.header.stamp.sec, p.header.stamp.nanosec): p for p in plans}
-    last = max(live)
     deadline, seen, quiet_since = time.monotonic() + 120, 0, time.monotonic()
-    while time.monotonic() < deadline and time.monotonic() - quiet_since < 5.0:   # offline: it may lag
-        if any((p.header.stamp.sec, p.header.stamp.nanosec) >= last for p in replayed):
-            break
+    while time.monotonic() < deadline and len(replayed) < len(live) and time.monotonic() - quiet_since < 10.0:
         if len(replayed) != seen:
             seen, quiet_since = len(replayed), time.monotonic()
         time.sleep(0.1)
     again = {(p.header.stamp.sec, p.header.stamp.nanosec): p for p in replayed}
-    common = sorted(set(live) & set(again))
-    # the live node skips a step when it falls behind, the replay predicts on every context
-    # frame: every live plan is replayed. A live plan made from the pose and guidance at its
-    # image's stamp is the same to the bit; where the live node's input wait timed out (it
-    # used older guidance, its stamps say so) the replay, which waits, used the exact one.
-    # Not yet always every one: in one long live run (195 plans, the robot slowed by a loaded
-    # CPU) 10 were not replayed (cause open, see the bag issue's note); most must be, the rest print
-    live_only = sorted(set(live) - set(again))
-    assert len(live) > 5 and len(common) >= 0.9 * len(live), (
-        f"{len(common)} of {len(live)} live plans replayed ({len(again)} replayed); live only {live_only[:20]}")
 
-    def exact(p):
-        t = p.header.stamp.sec + 1e-9 * p.header.stamp.nanosec
-        return all(abs(t - (s.sec + 1e-9 * s.nanosec)) < 1e-6 for s in (p.pose_stamp, p.guidance_stamp))
+    def stamps(p):
+        return [(s.sec, s.nanosec) for s in p.context_stamps]
 
-    def xy(points):
-        return [(q.x, q.y) for q in points]
+    # every live plan was made from inputs the bag holds (checked above): every one is remade,
+    # from the same recorded inputs, to the bit
+    assert sorted(again) == sorted(live), f"live only: {sorted(set(live) - set(again))[:10]}"
+    for k, p in again.items():
+        assert stamps(p) == stamps(live[k]) and len(stamps(p)) == 5
+        assert np.array_equal(np.array([(q.x, q.y) for q in p.samples]),
+                              np.array([(q.x, q.y) for q in live[k].samples])), k
+        assert p.chosen_index == live[k].chosen_index
+    # and `glocdiff bag eval` remakes them the same way, offline
+    code, out = ros_graph.run_to_exit("bag_eval", timeout=300, command=[
+        sys.executable, "-m", "glocdiff_ros", "bag", "eval", str(tmp_path / "bag"), "--models", str(ROOT / "models")])
+    assert code == 0, out
+    import json
 
-    exact_keys = [k for k in common if exact(live[k])]
-    assert len(exact_keys) >= 0.5 * len(common), f"only {len(exact_keys)} of {len(common)} live plans had exact inputs"
-    # same inputs, same seed: the same waypoints, to the bit. Not yet always: in some runs a
-    # few plans differ (seen: 1e-5 and 4e-3 m; cause not found yet, see the closing note of
-    # the bag issue), so the test asks for most, and prints the rest
-    gaps = {k: float(np.abs(np.array(xy(again[k].samples)) - np.array(xy(live[k].samples))).max()) for k in exact_keys}
-    identical = [k for k in exact_keys if gaps[k] == 0.0]
-    for k in identical:
-        assert again[k].chosen_index == live[k].chosen_index
-    assert len(identical) >= 0.75 * len(exact_keys), f"only {len(identical)} of {len(exact_keys)} bit-identical"
-    # the replay waits for its inputs: exact wherever the bag holds them, never older than live's
-    assert all(exact(again[k]) for k in common if k in in_bag), \
-        f"replay not exact although the bag holds its inputs: {[k for k in common if k in in_bag and not exact(again[k])]}"
-
-    def provenance(p):
-        return [(s.sec, s.nanosec) for s in (p.pose_stamp, p.guidance_stamp)]
-
-    older = [(k, provenance(live[k]), provenance(again[k])) for k in common
-             if any(a < b for a, b in zip(provenance(again[k]), provenance(live[k])))]
-    assert not older, f"replayed plans made from older inputs than live (stamp, live, replay): {older}"
-    print(f"replay: {len(common)} of {len(live)} live plans replayed (not: {live_only}), "
-          f"{len(exact_keys)} made from exact inputs, "
-          f"{len(identical)} of them bit-identical; {len(again) - len(common)} more in the replay; "
-          f"{sum(k not in in_bag for k in common)} without their inputs in the bag; differing: "
-          f"{[(k, round(g, 6)) for k, g in gaps.items() if g > 0]}")
+    summary = json.loads(out.strip().splitlines()[-1])
+    assert summary["live_plans"] == len(live) and summary["remade"] == len(live)
+    assert summary["identical"] == len(live), summary
+    print(f"replay: {len(live)} live plans, all remade to the bit by policy_node and by bag eval")

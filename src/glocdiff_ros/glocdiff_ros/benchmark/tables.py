@@ -12,8 +12,9 @@ from glocdiff_ros.benchmark.methods import METHODS
 
 def comparison(out_dir, a, b):
     """`--compare a,b`: a minus b, paired on the episodes both rows of out_dir hold -> Markdown."""
-    rows = {m: {(r["scene"], r["episode"]): episode_result(r) for r in load_rows(Path(out_dir) / f"{m}.jsonl")}
-            for m in (a, b)}
+    logged = {m: load_rows(Path(out_dir) / f"{m}.jsonl") for m in (a, b)}
+    rows = {m: {(r["scene"], r["episode"]): episode_result(r) for r in logged[m]} for m in (a, b)}
+    loops = {m: max((protocol_of(r) for r in logged[m]), default=PROTOCOL) for m in (a, b)}
     for m in (a, b):
         if not rows[m]:
             raise SystemExit(f"eval: --compare: {Path(out_dir) / f'{m}.jsonl'} holds no episodes")
@@ -25,6 +26,9 @@ def comparison(out_dir, a, b):
     lines = [f"a = {la}, b = {lb}: a minus b on {diffs[0]['episodes']} shared episodes in {diffs[0]['scenes']} "
              "scenes; 95% intervals from resampling scenes", "",
              "| tau_c | SR a-b | SR 95% | SPL a-b | SPL 95% | reached by a only | by b only |", "|" + "---|" * 7]
+    if loops[a] != loops[b]:
+        lines[1:1] = ["", f"Note: a ran on loop v{loops[a]}, b on loop v{loops[b]}: the difference is of the loop "
+                          "as well as of the method."]
     for d in diffs:
         lines.append(f"| {d['tau_c']} | {d['SR']:+.1f} | [{d['SR_low']:+.1f}, {d['SR_high']:+.1f}] | "
                      f"{d['SPL']:+.1f} | [{d['SPL_low']:+.1f}, {d['SPL_high']:+.1f}] | {d['a_only']} | {d['b_only']} |")
@@ -88,3 +92,32 @@ def _cell(v, digits=1):
     logs from before the figure was logged)."""
     return "-" if not math.isfinite(v) or v == 0 else f"{v:.{digits}f}"
 
+
+
+def agreement(out_dir, other_dir, method) -> str:
+    """The same row in two folders (the graph's and the fast evaluator's logs of the same
+    episodes) -> Markdown: SR@inf of each on the episodes both hold, the share of episodes
+    whose outcome (reached or not, tau_c = inf) agrees, and each episode where it does not."""
+    a = {(r["scene"], r["episode"]): r for r in load_rows(Path(out_dir) / f"{method}.jsonl")}
+    b = {(r["scene"], r["episode"]): r for r in load_rows(Path(other_dir) / f"{method}.jsonl")}
+    keys = sorted(set(a) & set(b))
+    if not keys:
+        raise SystemExit(f"eval: --agreement: {out_dir} and {other_dir} share no episode of {method}")
+    sr_a = 100.0 * np.mean([a[k]["success"] for k in keys])
+    sr_b = 100.0 * np.mean([b[k]["success"] for k in keys])
+    same = [k for k in keys if a[k]["success"] == b[k]["success"]]
+    loop_a, loop_b = (next(iter(rows.values())).get("loop", "fast") for rows in (a, b))
+    lines = [f"{method}: {loop_a} ({out_dir}) against {loop_b} ({other_dir}) on {len(keys)} shared episodes", "",
+             f"SR@inf {sr_a:.1f} ({loop_a}) vs {sr_b:.1f} ({loop_b}): {sr_a - sr_b:+.1f} points; outcome agrees in "
+             f"{len(same)} of {len(keys)} ({100.0 * len(same) / len(keys):.0f}%)", "",
+             f"| scene | episode | {loop_a} | {loop_b} | {loop_a} collisions | {loop_b} collisions | "
+             f"{loop_a} latency ms | {loop_a} final m |", "|" + "---|" * 8]
+    for k in keys:
+        if k not in same:
+            ra, rb = a[k], b[k]
+            lines.append(f"| {k[0]} | {k[1]} | {'reached' if ra['success'] else ra.get('outcome', 'not reached')} | "
+                         f"{'reached' if rb['success'] else 'not reached'} | {ra['collisions']} | {rb['collisions']} | "
+                         f"{ra.get('latency_ms', 0):.0f} | {ra['final_distance']:.2f} |")
+    text = "\n".join(lines) + "\n"
+    (Path(out_dir) / f"agreement_{method}.md").write_text(text)
+    return text

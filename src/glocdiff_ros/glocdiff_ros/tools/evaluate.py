@@ -27,7 +27,7 @@ from pathlib import Path
 from glocdiff_ros.benchmark.methods import METHODS, weights_for
 from glocdiff_ros.benchmark.plots import plot_episodes
 from glocdiff_ros.benchmark.runner import run_rows
-from glocdiff_ros.benchmark.tables import comparison, logged_methods, table
+from glocdiff_ros.benchmark.tables import agreement, comparison, logged_methods, table
 from glocdiff_ros.tools.dataset import TEST_FIRST_SEED
 
 # procedural-test: scenes 900000-900099 (the paper's size is the first 50); validation (what
@@ -64,6 +64,9 @@ def main(argv=None) -> int:
                     help="drive the episodes through the real node graph (params/sim_bringup.yaml, separate "
                          "processes, sim time, ground-truth localization) instead of the fast evaluator: the "
                          "same log rows, marked loop=graph; one episode at a time")
+    ap.add_argument("--agreement", metavar="DIR", help="pair each --methods row of --out with the same row "
+                    "in DIR (e.g. --graph's logs against the fast evaluator's): SR@inf of each and the share of "
+                    "episodes whose outcome agrees (agreement_<method>.md); runs nothing beyond --methods' episodes")
     ap.add_argument("--graph-rtf", type=float, default=1.0, help="with --graph: the simulator's real-time "
                     "factor (1: the policy's compute time costs the robot what it would on this CPU)")
     ap.add_argument("--out", default="results/eval")
@@ -115,6 +118,8 @@ def main(argv=None) -> int:
               "stays where the episodes ran; it is not committed)")
     if compare:
         print(comparison(out, *compare))
+    for m in methods if args.agreement else ():
+        print(agreement(out, args.agreement, m))
     print(f"eval: {elapsed:.0f} s on {args.workers} workers -> {out}/table.md")
     return 0
 
