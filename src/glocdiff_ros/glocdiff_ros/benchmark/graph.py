@@ -81,7 +81,7 @@ class GraphSceneRunner:
         from glocdiff_msgs.msg import WaypointPlan
         from glocdiff_ros.navigator_client import GlocDiffNavigator
         from glocdiff_ros.ros.conversions import pose_msg_xyyaw
-        from glocdiff_ros.tools.bringup import GraphError, graph_session, load_graph, wait_for_graph
+        from glocdiff_ros.tools.bringup import GraphError, graph_session, load_graph, node_names, wait_for_graph
 
         ep = world.episodes[index]
         model, depth = weights_for(spec, models, ablations)
@@ -110,7 +110,7 @@ class GraphSceneRunner:
             try:
                 for s in specs:
                     graph.start(s)
-                wait_for_graph(graph, node, [s.name for s in specs], timeout=self.startup_timeout)
+                wait_for_graph(graph, node, node_names(specs), timeout=self.startup_timeout)
                 if not nav.wait_for_server(60):
                     raise GraphError("navigator_node offers no navigate_to_goal action")
                 if not nav.go_to_pose(*ep.goal, goal_tolerance=cfg.goal_tolerance, timeout=cfg.max_time,

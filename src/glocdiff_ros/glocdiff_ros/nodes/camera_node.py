@@ -20,8 +20,8 @@ from glocdiff_ros.ros.node import Diagnostics, run_node
 
 
 class CameraNode(Node):
-    def __init__(self):
-        super().__init__("camera_node")
+    def __init__(self, **node_args):   # node_args: rclpy Node options (the one-process container passes cli_args)
+        super().__init__("camera_node", **node_args)
         p = self.declare_parameter
         self.device = str(p("device", "").value)
         self.video_path = str(p("video_path", "").value)

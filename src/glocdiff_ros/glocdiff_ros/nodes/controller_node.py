@@ -22,8 +22,8 @@ from glocdiff_ros.ros.node import Diagnostics, declare_config, run_node
 
 
 class ControllerNode(Node):
-    def __init__(self):
-        super().__init__("controller_node")
+    def __init__(self, **node_args):   # node_args: rclpy Node options (the one-process container passes cli_args)
+        super().__init__("controller_node", **node_args)
         self.node_config = nc = declare_config(self, ControllerNodeConfig)
         self.rate = float(nc.controller_frequency)
         if not self.rate > 0:

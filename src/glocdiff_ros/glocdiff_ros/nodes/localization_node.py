@@ -15,8 +15,8 @@ from glocdiff_ros.ros.node import Diagnostics, declare_config, run_node
 
 
 class LocalizationNode(Node):
-    def __init__(self):
-        super().__init__("localization_node")
+    def __init__(self, **node_args):   # node_args: rclpy Node options (the one-process container passes cli_args)
+        super().__init__("localization_node", **node_args)
         self.config = declare_config(self, LocalizationConfig)
         self.frame_id = str(self.declare_parameter("frame_id", "map").value)
         self.localizer = Localizer(self.config)

@@ -33,8 +33,8 @@ _PLANNER_CODES = {SetGoal.Response.GOAL_OUTSIDE_MAP: R.GOAL_OUTSIDE_MAP,
 
 
 class NavigatorNode(Node):
-    def __init__(self):
-        super().__init__("navigator_node")
+    def __init__(self, **node_args):   # node_args: rclpy Node options (the one-process container passes cli_args)
+        super().__init__("navigator_node", **node_args)
         self.config = c = declare_config(self, NavigatorConfig)
         for name in ("feedback_rate", "status_period"):
             if not getattr(c, name) > 0:

@@ -18,8 +18,8 @@ except ImportError:  # pragma: no cover - the wheels have no tf2_ros
 
 
 class OdometryNode(Node):
-    def __init__(self):
-        super().__init__("odometry_node")
+    def __init__(self, **node_args):   # node_args: rclpy Node options (the one-process container passes cli_args)
+        super().__init__("odometry_node", **node_args)
         self.source = str(self.declare_parameter("source", "scan").value)   # "scan" | "wheel"
         self.odom_frame = str(self.declare_parameter("odom_frame", "odom").value)
         self.base_frame = str(self.declare_parameter("base_frame", "base_link").value)

@@ -48,8 +48,8 @@ def _key(stamp) -> tuple:
 
 
 class PolicyNode(Node):
-    def __init__(self):
-        super().__init__("policy_node")
+    def __init__(self, **node_args):   # node_args: rclpy Node options (the one-process container passes cli_args)
+        super().__init__("policy_node", **node_args)
         self.config = declare_config(self, PolicyConfig)
         self.node_config = nc = declare_config(self, PolicyNodeConfig)
         self.replay = bool(nc.replay_plans_topic)

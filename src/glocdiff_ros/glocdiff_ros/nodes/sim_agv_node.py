@@ -27,8 +27,8 @@ from glocdiff_ros.sim.world import World, load_world
 
 
 class SimAgvNode(Node):
-    def __init__(self):
-        super().__init__("sim_agv_node")
+    def __init__(self, **node_args):   # node_args: rclpy Node options (the one-process container passes cli_args)
+        super().__init__("sim_agv_node", **node_args)
         p = self.declare_parameter
         self.world_params = dict(world_dir=p("world_dir", "").value, map_yaml=p("map_yaml", "").value,
                                  furniture_seed=int(p("furniture_seed", -1).value),

@@ -97,16 +97,23 @@ def run_node(node_factory, args=None, threads: int = 1) -> int:
     threads=1 (the default) spins a SingleThreadedExecutor: rclpy 7.1's MultiThreadedExecutor
     busy-waits on ready entities (100% of a core with /clock at 100 Hz, measured here), so
     nodes keep slow work off the executor in threads of their own instead."""
+    return run_nodes([node_factory], args, threads)
+
+
+def run_nodes(node_factories, args=None, threads: int = 1) -> int:
+    """run_node for several nodes on one executor in this process (the one-process container);
+    each factory makes one node."""
     signal.signal(signal.SIGTERM, _interrupt)
     signal.signal(signal.SIGINT, _interrupt)
     faulthandler.register(signal.SIGUSR1, all_threads=True)   # `kill -USR1 <pid>`: where is a hung node?
     rclpy.init(args=args if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
-    node = executor = None
+    nodes, executor = [], None
     code = 0
     try:
-        node = node_factory()
         executor = SingleThreadedExecutor() if threads <= 1 else MultiThreadedExecutor(num_threads=threads)
-        executor.add_node(node)
+        for factory in node_factories:
+            nodes.append(factory())
+            executor.add_node(nodes[-1])
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         code = 0
@@ -119,8 +126,9 @@ def run_node(node_factory, args=None, threads: int = 1) -> int:
     finally:
         signal.signal(signal.SIGINT, signal.SIG_IGN)   # a second Ctrl-C must not cut the shutdown short
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
-        for step in (lambda: executor and executor.shutdown(timeout_sec=2.0),
-                     lambda: node and node.destroy_node(), rclpy.try_shutdown):
+        steps = [lambda: executor and executor.shutdown(timeout_sec=2.0)]
+        steps += [lambda n=n: n.destroy_node() for n in reversed(nodes)]
+        for step in steps + [rclpy.try_shutdown]:
             try:
                 step()
             except Exception:  # noqa: BLE001 - shutting down; nothing left to save

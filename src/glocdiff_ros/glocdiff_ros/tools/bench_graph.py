@@ -31,6 +31,8 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=7)
     ap.add_argument("--models", default="models")
     ap.add_argument("--set", action="append", metavar="NODE.PARAM=VALUE", help="override a node parameter")
+    ap.add_argument("--one-process", action="store_true", help="the nodes in one process (glocdiff bringup "
+                    "--one-process) instead of one each")
     args = ap.parse_args(argv)
     from glocdiff_ros.tools.cli import parse_sets
 
@@ -45,7 +47,7 @@ def main(argv=None) -> int:
     from glocdiff_ros.navigator_client import GlocDiffNavigator
     from glocdiff_ros.ros.conversions import stamp_to_sec
     from glocdiff_ros.sim.world import WorldConfig, generate_world
-    from glocdiff_ros.tools.bringup import graph_session, load_graph, wait_for_graph
+    from glocdiff_ros.tools.bringup import graph_session, load_graph, node_names, wait_for_graph
     from glocdiff_ros.core.settings import project_root
 
     root = project_root()
@@ -62,7 +64,7 @@ def main(argv=None) -> int:
                         "depth_path": str(models / "depth_rgb.safetensors")}}
     for node, values in extra.items():
         overrides.setdefault(node, {}).update(values)
-    specs = load_graph(root / "params" / "sim_bringup.yaml", overrides=overrides)
+    specs = load_graph(root / "params" / "sim_bringup.yaml", overrides=overrides, one_process=args.one_process)
     frames, lat, pending, steps = {}, [], [], []
 
     def on_image(msg):
@@ -87,7 +89,7 @@ def main(argv=None) -> int:
         try:
             for s in specs:
                 graph.start(s)
-            wait_for_graph(graph, node, [s.name for s in specs])
+            wait_for_graph(graph, node, node_names(specs))
             nav.wait_for_server(60)
             nav.go_to_pose(*ep.goal)
             time.sleep(5.0)                       # warm-up: JIT, first plans

@@ -45,6 +45,12 @@ class NodeSpec:
     name: str
     argv: list
     exit_on_done: bool = False
+    nodes: tuple = ()          # the ROS nodes the process runs, where not just `name` (the container)
+
+
+def node_names(specs) -> list[str]:
+    """The ROS node names a list of specs brings up (what wait_for_graph waits for)."""
+    return [n for s in specs for n in (s.nodes or (s.name,))]
 
 
 def find_executable(executable: str, package: str = PACKAGE) -> str:
@@ -139,11 +145,23 @@ def graph_nodes(path, overrides: dict | None = None) -> tuple[list[dict], dict]:
     return out, doc
 
 
-def load_graph(path, overrides: dict | None = None) -> list[NodeSpec]:
-    """Parse a graph file into NodeSpecs (command lines)."""
+def load_graph(path, overrides: dict | None = None, one_process: bool = False) -> list[NodeSpec]:
+    """Parse a graph file into NodeSpecs (command lines). one_process: this package's nodes
+    become one spec, the container (tools/container.py) running them all on one executor;
+    other entries (commands) stay processes of their own."""
+    import json
+
+    from glocdiff_ros.tools.container import contained
+
     entries, _ = graph_nodes(path, overrides)
-    return [NodeSpec(e["name"], node_argv(e, Path(path).parent, None, e["where"]), bool(e.get("exit_on_done", False)))
-            for e in entries]
+    inside = {e["name"] for e in contained(entries)} if one_process else set()
+    specs = [NodeSpec(e["name"], node_argv(e, Path(path).parent, None, e["where"]), bool(e.get("exit_on_done", False)))
+             for e in entries if e["name"] not in inside]
+    if inside:
+        specs.insert(0, NodeSpec("container", [sys.executable, "-m", "glocdiff_ros.tools.container", str(path),
+                                               "--overrides", json.dumps(overrides or {})],
+                                 nodes=tuple(e["name"] for e in entries if e["name"] in inside)))
+    return specs
 
 
 def child_env(domain_id: int | None = None, extra: dict | None = None) -> dict:

@@ -14,7 +14,7 @@ def _bringup(args) -> int:
     except ValueError as e:
         print(f"glocdiff bringup: {e}", file=sys.stderr)
         return 2
-    return run_graph(load_graph(args.graph, overrides))
+    return run_graph(load_graph(args.graph, overrides, one_process=args.one_process))
 
 
 def parse_sets(items) -> dict:
@@ -67,6 +67,8 @@ def build_parser() -> argparse.ArgumentParser:
     b = sub.add_parser("bringup", help="start a node graph (params/<graph>.yaml) as separate processes")
     b.add_argument("graph", help="graph file, e.g. params/planner_demo.yaml")
     b.add_argument("--set", action="append", metavar="NODE.PARAM=VALUE", help="override a node parameter")
+    b.add_argument("--one-process", action="store_true", help="the package's nodes in one process on one "
+                   "executor, as a component container runs them (log lines prefixed 'container')")
     b.set_defaults(func=_bringup)
     d = sub.add_parser("demo", help="the main job: run the graph on a generated apartment and report")
     d.add_argument("rest", nargs=argparse.REMAINDER)

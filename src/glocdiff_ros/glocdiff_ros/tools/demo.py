@@ -69,7 +69,7 @@ def main(argv=None) -> int:
     from glocdiff_ros.ros.conversions import pose_msg_xyyaw
     from glocdiff_ros.sim.topdown import DRIVEN_PATH, draw_world
     from glocdiff_ros.sim.world import WorldConfig, generate_world
-    from glocdiff_ros.tools.bringup import GraphError, graph_session, load_graph, wait_for_graph
+    from glocdiff_ros.tools.bringup import GraphError, graph_session, load_graph, node_names, wait_for_graph
 
     for name in ("glocdiff.safetensors", "depth_rgb.safetensors"):
         if not (Path(args.models) / name).is_file():
@@ -108,7 +108,7 @@ def main(argv=None) -> int:
                 graph.start(spec)
             if not args.no_bag:
                 graph.start(recorder_spec(out / "bag"))
-            wait_for_graph(graph, node, [s.name for s in specs])
+            wait_for_graph(graph, node, node_names(specs))
             if not nav.wait_for_server(60):
                 raise GraphError("navigator_node offers no navigate_to_goal action")
             if not nav.go_to_pose(*ep.goal, timeout=args.timeout):
