@@ -106,7 +106,7 @@ def graph_nodes(path, overrides: dict | None = None) -> tuple[list[dict], dict]:
     """The graph file's node entries, checked, with params paths made absolute, overrides
     ({node_name: {param: value}}) merged and use_sim_time applied. Shared by the supervisor
     and the ROS 2 launch file. Returns (entries, graph-level document)."""
-    path = Path(path)
+    path = Path(path).absolute()
     if not path.is_file():
         raise GraphError(f"{path}: graph file not found")
     try:
