@@ -2,7 +2,7 @@
 controller_node:
   ros__parameters:
     controller_frequency: 20.0
-    waypoint_timeout: 0.5       # s; older waypoints: publish zero and warn
+    waypoint_timeout: 1.5       # s; older waypoints: publish zero and warn (above the policy step in a busy graph)
     odom_timeout: 0.5
     use_twist_stamped: false
     require_navigating: true

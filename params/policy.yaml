@@ -21,7 +21,7 @@ policy_node:
     threads: 2
     jit: true
     seed: 0
-    image_timeout: 0.5          # s; older inputs: hold
+    image_timeout: 1.0          # s; an older frame is not predicted on
     pose_timeout: 0.5           # s between the image's stamp and the newest pose
     guidance_timeout: 1.0
     require_navigating: true    # predict only while the navigator says NAVIGATING

@@ -135,3 +135,45 @@ def test_every_node_of_a_shipped_graph_hears_the_same_collisions(graph):
             topics[e["name"]] = topic
     assert {"navigator_node", "planner_node"} <= set(topics), topics
     assert len(set(topics.values())) == 1, topics
+
+
+@pytest.mark.ros
+def test_one_process_runs_each_node_with_its_own_parameters(ros_graph, tmp_path):
+    """--one-process: the package's nodes in one container process, each with its params
+    files and inline parameters, none leaking into another node; commands stay processes."""
+    from nav_msgs.msg import OccupancyGrid
+    from rclpy.qos import DurabilityPolicy, QoSProfile
+
+    from glocdiff_ros.core.floorplan import save_floorplan
+    from glocdiff_ros.tools.bringup import NodeSpec, node_names
+    from worlds import three_rooms
+
+    yaml_path = save_floorplan(three_rooms(), tmp_path / "plan.yaml")
+    params = Path(__file__).resolve().parents[1] / "params"
+    g = _graph(tmp_path, [
+        {"name": "planner_node", "executable": "planner_node", "params": [str(params / "planner.yaml")],
+         "parameters": {"yaml_filename": str(yaml_path), "frame_id": "floor"}},
+        {"name": "localization_node", "executable": "localization_node",
+         "params": [str(params / "localization.yaml")], "parameters": {"mode": "ground_truth"}},
+        _sleeper("helper", "forever")])
+    specs = load_graph(g, one_process=True)
+    assert [s.name for s in specs] == ["container", "helper"]
+    assert node_names(specs) == ["planner_node", "localization_node", "helper"]
+    for s in specs:
+        ros_graph.graph.start(NodeSpec(s.name, s.argv))
+    for name in ("planner_node", "localization_node"):
+        ros_graph.wait_for_node(name, timeout=60, process="container")
+    latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    grid = ros_graph.wait_for_message(OccupancyGrid, "/floorplan", timeout=20, qos=latched)
+    assert grid.header.frame_id == "floor" and (grid.info.width, grid.info.height) == (60, 40)
+    from rcl_interfaces.srv import GetParameters
+
+    client = ros_graph.node.create_client(GetParameters, "/localization_node/get_parameters")
+    assert client.wait_for_service(timeout_sec=10)
+    fut = client.call_async(GetParameters.Request(names=["frame_id", "mode"]))
+    deadline = time.monotonic() + 10
+    while not fut.done() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    frame_id, mode = (v.string_value for v in fut.result().values)
+    assert (frame_id, mode) == ("map", "ground_truth")          # the planner's frame_id stayed the planner's
+    assert ros_graph.graph.procs["container"].poll() is None

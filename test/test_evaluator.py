@@ -91,6 +91,17 @@ def _shipped_policy():
                                     depth_path=str(models / "depth_rgb.safetensors"), threads=1, jit=False))
 
 
+def _glocdiff_at_a_start():
+    """(world, policy, sim, GlocDiffMethod reset for the world's first episode, start pose)."""
+    world = generate_world(77, WorldConfig(size=(8.0, 9.0), episodes=1))
+    policy = _shipped_policy()
+    sim = AgvSim(world)
+    sim.reset(world.episodes[0].start)
+    m = GlocDiffMethod(world, policy, EvalConfig())
+    m.reset(sim, np.asarray(world.episodes[0].goal))
+    return world, policy, sim, m, tuple(sim.pose)
+
+
 def test_glocdiff_marks_each_collision_on_the_plan_it_is_guided_by():
     world = generate_world(77, WorldConfig(size=(8.0, 9.0), episodes=1))
     policy = _shipped_policy()
@@ -149,13 +160,7 @@ def test_a_plan_older_than_the_waypoint_timeout_is_not_followed():
 
 
 def test_glocdiff_predicts_on_every_context_frame_and_drops_its_plan_at_a_collision():
-    world = generate_world(77, WorldConfig(size=(8.0, 9.0), episodes=1))
-    policy = _shipped_policy()
-    sim = AgvSim(world)
-    sim.reset(world.episodes[0].start)
-    m = GlocDiffMethod(world, policy, EvalConfig())
-    m.reset(sim, np.asarray(world.episodes[0].goal))
-    pose = tuple(sim.pose)
+    world, policy, sim, m, pose = _glocdiff_at_a_start()
     for t in (0.0, 0.1, 0.2, 0.3, 0.4):                            # the camera at 10 Hz
         m.on_frame(sim, pose, t)
     assert len(m.latencies) == 3 and m.plan(pose, 0.4)[0] == 0.4     # context frames 0.2 s apart: a step on each
@@ -174,13 +179,7 @@ def test_glocdiff_goes_on_with_the_last_guidance_while_it_is_young():
     from glocdiff_ros.core.errors import PlanningError
     from glocdiff_ros.core.geometry import world_to_agent
 
-    world = generate_world(77, WorldConfig(size=(8.0, 9.0), episodes=1))
-    policy = _shipped_policy()
-    sim = AgvSim(world)
-    sim.reset(world.episodes[0].start)
-    m = GlocDiffMethod(world, policy, EvalConfig())
-    m.reset(sim, np.asarray(world.episodes[0].goal))
-    pose = tuple(sim.pose)
+    world, policy, sim, m, pose = _glocdiff_at_a_start()
     m.on_frame(sim, pose, 0.0)
     made = m.guidance_map.copy()
     seen, real_step = [], policy.step

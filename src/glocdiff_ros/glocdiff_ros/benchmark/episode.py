@@ -39,7 +39,7 @@ class EvalConfig:
     # the graph's rates and limits (from_params reads them from params/)
     goal_tolerance: float = 0.25      # m, tau_d (navigator_node)
     controller_frequency: float = 20.0    # Hz (controller_node)
-    waypoint_timeout: float = 0.5     # s; an older plan is not followed (controller_node)
+    waypoint_timeout: float = 1.5     # s; an older plan is not followed (controller_node)
     camera_rate: float = 10.0         # Hz (sim_agv_node)
     scan_rate: float = 10.0           # Hz (sim_agv_node): a pose source (LiDAR odometry) updates at it
     frame_spacing: float = 0.2        # s between context frames (policy_node)
@@ -79,6 +79,7 @@ class EpisodeResult:
     latency_ms: float = 0.0
     trace: np.ndarray = None
     pose_error: float = 0.0     # m, mean distance of the pose told from the true one (per pose update)
+    outcome: str = ""           # how the navigator ended the goal (the graph's episodes: NONE, TIMEOUT, ...)
 
     def success_at(self, tau_c) -> bool:
         return self.success and self.collisions < tau_c

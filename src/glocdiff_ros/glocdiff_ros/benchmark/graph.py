@@ -10,7 +10,6 @@ length and the final distance on /sim/ground_truth. The simulator runs at `real_
 (1: the policy's compute time costs the robot what it costs on this CPU)."""
 from __future__ import annotations
 
-import dataclasses
 import math
 import os
 import tempfile
@@ -20,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from glocdiff_ros.benchmark.episode import EpisodeResult
 from glocdiff_ros.benchmark.methods import METHODS, weights_for
 from glocdiff_ros.benchmark.runner import episode_row, scene_world
 
@@ -28,33 +28,19 @@ from glocdiff_ros.benchmark.runner import episode_row, scene_world
 GRAPH_POSES = {"gt": "ground_truth", "lidar": "odom"}
 
 
-@dataclasses.dataclass
-class GraphEpisode:
-    """What the graph's episode gave, in the fields EpisodeResult has."""
-    success: bool
-    path_length: float
-    collisions: int
-    time: float
-    geodesic: float
-    final_distance: float
-    blocked: bool
-    latency_ms: float
-    trace: np.ndarray
-    pose_error: float = 0.0
-    outcome: str = ""
-
-
 class GraphSceneRunner:
     """A scene_runner for benchmark.runner.run_rows: scenes one after the other, each episode
     through its own graph."""
 
-    def __init__(self, real_time_factor: float = 1.0, graph_file=None, startup_timeout: float = 120.0, out=None):
+    def __init__(self, real_time_factor: float = 1.0, graph_file=None, startup_timeout: float = 120.0, out=None,
+                 overrides: dict | None = None):
         from glocdiff_ros.core.settings import project_root
 
         self.rtf = float(real_time_factor)
         self.graph_file = Path(graph_file or project_root() / "params" / "sim_bringup.yaml")
         self.startup_timeout = startup_timeout
         self.out = out                       # where the nodes' output goes (default: discarded)
+        self.overrides = overrides or {}     # {node: {param: value}}, over the graph file's (--set)
 
     def __call__(self, jobs):
         for seed, method, episodes, models, map_yaml, ablations, only, cfg in jobs:
@@ -75,7 +61,7 @@ class GraphSceneRunner:
                     rows[-1]["outcome"] = r.outcome
             yield rows
 
-    def episode(self, world, folder, index, spec, models, ablations, cfg) -> GraphEpisode:
+    def episode(self, world, folder, index, spec, models, ablations, cfg) -> EpisodeResult:
         from nav_msgs.msg import Odometry
 
         from glocdiff_msgs.msg import WaypointPlan
@@ -85,13 +71,16 @@ class GraphSceneRunner:
 
         ep = world.episodes[index]
         model, depth = weights_for(spec, models, ablations)
-        specs = load_graph(self.graph_file, overrides={
+        overrides = {
             "sim_agv_node": {"world_dir": str(Path(folder).resolve()), "episode": index,
                              "real_time_factor": self.rtf},
             "planner_node": {"yaml_filename": str((Path(folder) / "floorplan.yaml").resolve())},
             "localization_node": {"mode": GRAPH_POSES[spec.pose], "initial_pose": [float(v) for v in ep.start]},
             "policy_node": {"model_path": str(Path(model).resolve()), "depth_path": str(Path(depth).resolve()),
-                            "selection": spec.selection}})
+                            "selection": spec.selection}}
+        for node_name, values in self.overrides.items():
+            overrides.setdefault(node_name, {}).update(values)
+        specs = load_graph(self.graph_file, overrides=overrides)
         out = self.out or open(os.devnull, "w")
         with graph_session("glocdiff_eval_graph", use_sim_time=True, out=out) as (graph, node):
             trace, latencies, lock = [], [], threading.Lock()
@@ -136,7 +125,7 @@ class GraphSceneRunner:
         # success as the protocol scores it: the navigator reached the goal and the true pose
         # came within tau_d (to the 2 cm the robot moves between ground-truth messages)
         closest = float(np.min(np.linalg.norm(path - np.asarray(ep.goal), axis=1)))
-        return GraphEpisode(success=result.error_code == 0 and closest <= cfg.goal_tolerance + 0.02,
+        return EpisodeResult(success=result.error_code == 0 and closest <= cfg.goal_tolerance + 0.02,
                             path_length=driven, collisions=int(result.collisions), time=float(result.elapsed),
                             geodesic=ep.geodesic, final_distance=final, blocked=ep.blocked,
                             latency_ms=float(np.mean(lat) * 1e3) if lat else 0.0, trace=path[::5],

@@ -57,7 +57,7 @@ class PlannerNodeConfig:
 
 @dataclasses.dataclass
 class PolicyNodeConfig:
-    image_timeout: float = 0.5         # s; an older image is not predicted on
+    image_timeout: float = 1.0         # s; an older image is not predicted on
     pose_timeout: float = 0.5          # s between the image's stamp and the pose used
     guidance_timeout: float = 1.0      # s; older guidance: hold
     require_navigating: bool = True    # predict only while the navigator says NAVIGATING
@@ -70,7 +70,10 @@ class PolicyNodeConfig:
 @dataclasses.dataclass
 class ControllerNodeConfig:
     controller_frequency: float = 20.0
-    waypoint_timeout: float = 0.5      # s; older waypoints: publish zero and warn
+    # s; older waypoints: publish zero and warn. Above the policy step as the graph runs it on
+    # the CPU (on 2 cores: p50 ~0.5 s, p95 ~1 s); a plan re-expressed by odometry stays good for
+    # most of its 1.4 m horizon
+    waypoint_timeout: float = 1.5
     odom_timeout: float = 0.5
     use_twist_stamped: bool = False
     require_navigating: bool = True

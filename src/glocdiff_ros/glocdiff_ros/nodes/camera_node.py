@@ -13,24 +13,20 @@ from sensor_msgs.msg import Image
 
 from glocdiff_ros.core.errors import GlocDiffError
 from glocdiff_ros.core.image import prepare_image
+from glocdiff_ros.core.settings import CameraNodeConfig
 from glocdiff_ros.ros.qos import LATEST
 from glocdiff_ros.ros.conversions import image_to_msg, msg_to_image
-from glocdiff_ros.ros.node import Diagnostics, run_node
+from glocdiff_ros.ros.node import Diagnostics, declare_config, run_node
 
 
 
 class CameraNode(Node):
     def __init__(self, **node_args):   # node_args: rclpy Node options (the one-process container passes cli_args)
         super().__init__("camera_node", **node_args)
-        p = self.declare_parameter
-        self.device = str(p("device", "").value)
-        self.video_path = str(p("video_path", "").value)
-        self.input_topic = str(p("input_topic", "/camera/image_raw").value)
-        self.fps = float(p("fps", 10.0).value)
-        self.width = int(p("width", 96).value)
-        self.height = int(p("height", 96).value)
-        self.loop = bool(p("loop", False).value)
-        self.frame_id = str(p("frame_id", "camera_link").value)
+        c = declare_config(self, CameraNodeConfig)
+        self.device, self.video_path, self.input_topic = str(c.device), str(c.video_path), str(c.input_topic)
+        self.fps, self.width, self.height = float(c.fps), int(c.width), int(c.height)
+        self.loop, self.frame_id = bool(c.loop), str(c.frame_id)
         if self.fps <= 0:
             raise GlocDiffError(f"camera_node: fps must be > 0, got {self.fps}")
         self.pub = self.create_publisher(Image, "/glocdiff/image", 5)

@@ -10,6 +10,7 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 
 from glocdiff_ros.core.localization import LocalizationConfig, Localizer
+from glocdiff_ros.core.settings import LocalizationNodeConfig
 from glocdiff_ros.ros.conversions import pose_msg_xyyaw, xyyaw_to_pose
 from glocdiff_ros.ros.node import Diagnostics, declare_config, run_node
 
@@ -18,7 +19,7 @@ class LocalizationNode(Node):
     def __init__(self, **node_args):   # node_args: rclpy Node options (the one-process container passes cli_args)
         super().__init__("localization_node", **node_args)
         self.config = declare_config(self, LocalizationConfig)
-        self.frame_id = str(self.declare_parameter("frame_id", "map").value)
+        self.frame_id = str(declare_config(self, LocalizationNodeConfig).frame_id)
         self.localizer = Localizer(self.config)
         self.last_odom = None
         self.pub = self.create_publisher(PoseWithCovarianceStamped, "/localization/pose", 10)

@@ -7,6 +7,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import LaserScan
 
 from glocdiff_ros.core.odometry import ScanOdometry, ScanOdometryConfig, scan_to_points
+from glocdiff_ros.core.settings import OdometryNodeConfig
 from glocdiff_ros.ros.conversions import pose_msg_xyyaw, xyyaw_to_pose
 from glocdiff_ros.ros.node import Diagnostics, declare_config, run_node
 
@@ -20,9 +21,8 @@ except ImportError:  # pragma: no cover - the wheels have no tf2_ros
 class OdometryNode(Node):
     def __init__(self, **node_args):   # node_args: rclpy Node options (the one-process container passes cli_args)
         super().__init__("odometry_node", **node_args)
-        self.source = str(self.declare_parameter("source", "scan").value)   # "scan" | "wheel"
-        self.odom_frame = str(self.declare_parameter("odom_frame", "odom").value)
-        self.base_frame = str(self.declare_parameter("base_frame", "base_link").value)
+        nc = declare_config(self, OdometryNodeConfig)
+        self.source, self.odom_frame, self.base_frame = str(nc.source), str(nc.odom_frame), str(nc.base_frame)
         self.config = declare_config(self, ScanOdometryConfig)
         if self.source not in ("scan", "wheel"):
             from glocdiff_ros.core.errors import GlocDiffError

@@ -20,6 +20,7 @@ from sensor_msgs.msg import Image, LaserScan
 from glocdiff_msgs.msg import CollisionEvent
 from glocdiff_msgs.srv import LoadEpisode
 from glocdiff_ros.core.errors import GlocDiffError
+from glocdiff_ros.core.settings import SimNodeConfig
 from glocdiff_ros.ros.conversions import image_to_msg, pose_to_xyyaw, sec_to_stamp, xyyaw_to_pose
 from glocdiff_ros.ros.node import Diagnostics, declare_config, run_node
 from glocdiff_ros.sim.agv import AgvSim, SimConfig
@@ -29,19 +30,15 @@ from glocdiff_ros.sim.world import World, load_world
 class SimAgvNode(Node):
     def __init__(self, **node_args):   # node_args: rclpy Node options (the one-process container passes cli_args)
         super().__init__("sim_agv_node", **node_args)
-        p = self.declare_parameter
-        self.world_params = dict(world_dir=p("world_dir", "").value, map_yaml=p("map_yaml", "").value,
-                                 furniture_seed=int(p("furniture_seed", -1).value),
-                                 world_seed=int(p("world_seed", -1).value), style=p("world_style", "apartment").value,
-                                 out_dir=p("world_out_dir", "").value)
-        episode = int(p("episode", 0).value)
-        start = [float(v) for v in p("start", [math.nan, math.nan, 0.0]).value]
-        self.rtf = float(p("real_time_factor", 1.0).value)
-        self.cmd_timeout = float(p("cmd_timeout", 0.5).value)
-        self.use_twist_stamped = bool(p("use_twist_stamped", False).value)
-        rates = {k: float(p(f"{k}_rate", d).value) for k, d in
-                 (("camera", 10.0), ("scan", 10.0), ("odom", 50.0), ("clock", 50.0))}
-        self.publish_depth = bool(p("publish_depth", True).value)
+        c = declare_config(self, SimNodeConfig)
+        self.world_params = dict(world_dir=c.world_dir, map_yaml=c.map_yaml, furniture_seed=int(c.furniture_seed),
+                                 world_seed=int(c.world_seed), style=c.world_style, out_dir=c.world_out_dir)
+        episode = int(c.episode)
+        start = [float(v) for v in c.start]
+        self.rtf, self.cmd_timeout = float(c.real_time_factor), float(c.cmd_timeout)
+        self.use_twist_stamped = bool(c.use_twist_stamped)
+        rates = {k: float(getattr(c, f"{k}_rate")) for k in ("camera", "scan", "odom", "clock")}
+        self.publish_depth = bool(c.publish_depth)
         self.sim_config = declare_config(self, SimConfig)
 
         world = load_world(**self.world_params)

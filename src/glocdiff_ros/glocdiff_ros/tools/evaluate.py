@@ -67,6 +67,8 @@ def main(argv=None) -> int:
     ap.add_argument("--agreement", metavar="DIR", help="pair each --methods row of --out with the same row "
                     "in DIR (e.g. --graph's logs against the fast evaluator's): SR@inf of each and the share of "
                     "episodes whose outcome agrees (agreement_<method>.md); runs nothing beyond --methods' episodes")
+    ap.add_argument("--set", action="append", metavar="NODE.PARAM=VALUE",
+                    help="with --graph: override a node parameter of the graph (as glocdiff bringup --set)")
     ap.add_argument("--graph-rtf", type=float, default=1.0, help="with --graph: the simulator's real-time "
                     "factor (1: the policy's compute time costs the robot what it would on this CPU)")
     ap.add_argument("--out", default="results/eval")
@@ -104,7 +106,13 @@ def main(argv=None) -> int:
     if args.graph:
         from glocdiff_ros.benchmark.graph import GraphSceneRunner
 
-        scene_runner = GraphSceneRunner(real_time_factor=args.graph_rtf)
+        from glocdiff_ros.tools.cli import parse_sets
+
+        try:
+            sets = parse_sets(args.set)
+        except ValueError as e:
+            ap.error(str(e))
+        scene_runner = GraphSceneRunner(real_time_factor=args.graph_rtf, overrides=sets)
     run_rows(out, methods, seeds, args.episodes, args.models, args.ablations, args.workers, args.recovery,
              args.map, scene_runner)
     elapsed = time.time() - t0
