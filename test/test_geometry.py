@@ -99,7 +99,7 @@ def test_a_wedged_robot_keeps_turning_the_same_way():
 
 
 def test_the_pd_controller_reaches_top_speed_on_a_straight():
-    """kp_linear x look-ahead must reach max_linear (session 5's 1.2 x 0.35 m topped at
+    """kp_linear x look-ahead must reach max_linear (1.2 x 0.35 m topped at
     0.42 m/s: long episodes ran out of time); the expert data keeps the controller it was
     driven with."""
     import pytest

@@ -59,7 +59,7 @@ def table(out_dir, methods):
         worker_s += sum(r.get("wall_s", 0.0) for r in rows)
         s = summarise([episode_result(r) for r in rows])
         s["wall_s"] = float(np.mean([r.get("wall_s", float("nan")) for r in rows]))
-        s["pose_error"] = float(np.mean([r.get("pose_error", float("nan")) for r in rows]))   # none before session 9
+        s["pose_error"] = float(np.mean([r.get("pose_error", float("nan")) for r in rows]))   # older logs have none
         s["protocol"] = max(protocol_of(r) for r in rows)   # one per log (the runner never mixes them)
         versions.add(s["protocol"])
         summaries[m] = s

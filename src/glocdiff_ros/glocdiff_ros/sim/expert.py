@@ -35,7 +35,7 @@ class ExpertConfig:
     expert_wall_cost: float = 1.0
     expert_wall_distance: float = 0.3
     expert_lookahead: float = 0.25
-    expert_kp_linear: float = 1.2    # the shipped data's (the deployed controller's is 1.6 since session 6)
+    expert_kp_linear: float = 1.2    # the shipped data's (the deployed controller drives 1.6)
     label_smoothing: int = 5         # cells of moving average on the expert path
 
 

@@ -1,0 +1,30 @@
+"""Quote each committed results folder's table in docs/BENCHMARKS.md, between its markers
+`<!-- table: docs/results/<folder> -->` and `<!-- end table -->`. Run after a row lands:
+
+    python scripts/benchmarks_tables.py
+
+The tables themselves are rebuilt from the logs by `glocdiff eval`; this only copies them."""
+import re
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def main() -> int:
+    doc = ROOT / "docs" / "BENCHMARKS.md"
+    text = doc.read_text()
+
+    def fill(m):
+        folder = ROOT / m.group(1)
+        table = (folder / "table.md").read_text().strip()
+        return f"<!-- table: {m.group(1)} -->\n{table}\n<!-- end table -->"
+
+    new, n = re.subn(r"<!-- table: (\S+) -->\n(?:.*?\n<!-- end table -->|)", fill, text, flags=re.S)
+    doc.write_text(new)
+    print(f"benchmarks_tables: {n} tables quoted in {doc}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
