@@ -17,6 +17,9 @@ def main() -> int:
 
     def fill(m):
         folder = ROOT / m.group(1)
+        if not (folder / "table.md").is_file():
+            print(f"benchmarks_tables: {folder} has no table.md yet; its marker stays empty")
+            return m.group(0)
         table = (folder / "table.md").read_text().strip()
         return f"<!-- table: {m.group(1)} -->\n{table}\n<!-- end table -->"
 

@@ -404,3 +404,25 @@ def test_every_committed_results_folder_is_what_its_logs_give_and_benchmarks_quo
         for line in text.splitlines():
             if line.startswith("| ") and not line.startswith("| method") and not line.startswith("|---"):
                 assert line in published, f"docs/BENCHMARKS.md lacks {folder.name}'s line: {line}"
+
+
+def test_agreement_pairs_one_row_across_two_folders_episode_by_episode(tmp_path):
+    """--agreement: the graph's episodes against the fast evaluator's, outcome by outcome."""
+    def rows(successes, loop):
+        return "".join(json.dumps({"scene": 900000, "episode": i, "method": "glocdiff", "success": s,
+                                   "path_length": 5.0, "collisions": 1, "time": 30.0, "geodesic": 5.0,
+                                   "final_distance": 0.2 if s else 3.0, "blocked": True, "latency_ms": 400.0,
+                                   "loop": loop, "outcome": "NONE" if s else "TIMEOUT"}) + "\n"
+                       for i, s in enumerate(successes))
+
+    (tmp_path / "graph").mkdir()
+    (tmp_path / "fast").mkdir()
+    (tmp_path / "graph" / "glocdiff.jsonl").write_text(rows([True, True, False, True], "graph"))
+    (tmp_path / "fast" / "glocdiff.jsonl").write_text(rows([True, False, False, True, True], "fast"))
+    text = tables.agreement(tmp_path / "graph", tmp_path / "fast", "glocdiff")
+    assert "on 4 shared episodes" in text
+    assert "SR@inf 75.0 (graph) vs 50.0 (fast): +25.0 points; outcome agrees in 3 of 4 (75%)" in text
+    assert "| 900000 | 1 | reached | not reached |" in text and text.count("| 900000 |") == 1
+    assert (tmp_path / "graph" / "agreement_glocdiff.md").read_text() == text
+    with pytest.raises(SystemExit, match="share no episode"):
+        tables.agreement(tmp_path / "graph", tmp_path, "glocdiff")
