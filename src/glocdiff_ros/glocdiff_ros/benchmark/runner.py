@@ -72,9 +72,13 @@ def _run_scene_args(a):
     return run_scene(*a)
 
 
-def check_log(path, recovery: str):
+def check_log(path, recovery: str, loop: str = "fast"):
     """A log may be appended to only by the loop and settings its episodes ran with."""
     old = load_rows(path)
+    drivers = {r.get("loop", "fast") for r in old} - {loop}
+    if drivers:
+        raise SystemExit(f"eval: {path} holds episodes driven by the {drivers.pop()} loop (this run: {loop}); "
+                         "use another --out")
     versions = {protocol_of(r) for r in old} - {PROTOCOL}
     if versions:
         raise SystemExit(f"eval: {path} holds episodes of loop v{versions.pop()} (this one is v{PROTOCOL}); "
@@ -103,7 +107,8 @@ def run_rows(out, methods, seeds, episodes, models, ablations, workers, recovery
         for log in (path, traces_path(path)):
             if drop_unfinished_line(log):
                 print(f"eval: {log}: dropped an unfinished last line (an interrupted run); that episode runs again")
-        done = {(r["scene"], r["episode"]) for r in check_log(path, recovery)}
+        loop = "fast" if scene_runner is None else "graph"
+        done = {(r["scene"], r["episode"]) for r in check_log(path, recovery, loop)}
         todo = {s: [i for i in range(episodes) if (s, i) not in done] for s in seeds}
         todo = {s: left for s, left in todo.items() if left}
         if not todo:

@@ -64,9 +64,9 @@ def main(argv=None) -> int:
                     help="drive the episodes through the real node graph (params/sim_bringup.yaml, separate "
                          "processes, sim time, ground-truth localization) instead of the fast evaluator: the "
                          "same log rows, marked loop=graph; one episode at a time")
-    ap.add_argument("--agreement", metavar="DIR", help="pair each --methods row of --out with the same row "
-                    "in DIR (e.g. --graph's logs against the fast evaluator's): SR@inf of each and the share of "
-                    "episodes whose outcome agrees (agreement_<method>.md); runs nothing beyond --methods' episodes")
+    ap.add_argument("--agreement", metavar="DIR", help="pair each row of --out with the same row in DIR (e.g. "
+                    "--graph's logs against the fast evaluator's): SR@inf of each and the share of episodes whose "
+                    "outcome agrees (agreement_<method>.md); runs nothing unless --methods names rows to run first")
     ap.add_argument("--set", action="append", metavar="NODE.PARAM=VALUE",
                     help="with --graph: override a node parameter of the graph (as glocdiff bringup --set)")
     ap.add_argument("--graph-rtf", type=float, default=1.0, help="with --graph: the simulator's real-time "
@@ -78,7 +78,7 @@ def main(argv=None) -> int:
     compare = [m.strip() for m in args.compare.split(",") if m.strip()] if args.compare else []
     if args.compare and len(compare) != 2:
         ap.error(f"--compare takes two methods, A,B; got {args.compare!r}")
-    chosen = args.methods if args.methods is not None else "" if compare else ",".join(METHODS)
+    chosen = args.methods if args.methods is not None else "" if compare or args.agreement else ",".join(METHODS)
     methods = [m.strip() for m in chosen.split(",") if m.strip()]
     for m in methods + compare:
         if m not in METHODS:
@@ -95,8 +95,12 @@ def main(argv=None) -> int:
         ap.error("--graph turns as navigator_node does: --recovery escape only")
     if args.graph and not (args.graph_rtf > 0):
         ap.error(f"--graph-rtf must be > 0, got {args.graph_rtf}")
-    if compare and not methods:                  # runs nothing: pairs what --out already holds
-        print(comparison(args.out, *compare))
+    if (compare or args.agreement) and not methods:   # runs nothing: pairs what the folders already hold
+        if compare:
+            print(comparison(args.out, *compare))
+        for m in (logged_methods(args.out) if args.agreement else ()):
+            if (Path(args.agreement) / f"{m}.jsonl").exists():
+                print(agreement(args.out, args.agreement, m))
         return 0
     first = 0 if args.map else TEST_FIRST_SEED if args.split == "procedural-test" else VALIDATION_FIRST_SEED
     seeds = [first + args.first_scene + i for i in range(args.scenes)]
