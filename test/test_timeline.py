@@ -70,27 +70,26 @@ def test_a_drive_spans_the_recovery_turns_of_one_goal():
     assert s.drive_at(6.6) != s.drive_at(5.1)
 
 
-def test_policy_inputs_are_chosen_by_stamp_and_re_expressed():
-    import math
-
+def test_a_live_step_takes_the_newest_pose_and_guidance_re_expressed_into_it():
     import numpy as np
 
-    from glocdiff_ros.core.timeline import PoseHistory, policy_inputs_at
+    from glocdiff_ros.core.timeline import PoseHistory, newest_inputs
 
     poses = PoseHistory(horizon=10.0)
-    for k in range(11):                                   # driving +x at 1 m/s, poses at 10 Hz
-        poses.add(k * 0.1, (k * 0.1, 0.0, 0.0))
     ahead = np.array([[1.0, 0.0], [2.0, 0.0]])
-    guidances = [(0.0, ahead), (0.5, ahead)]
-    pose, g, why, used = policy_inputs_at(0.5, poses, guidances, 0.5, 1.0)
-    assert why == "" and used == (0.5, 0.5) and np.allclose(pose, (0.5, 0.0, 0.0)) and np.allclose(g, ahead)
-    pose, g, why, used = policy_inputs_at(0.3, poses, guidances, 0.5, 1.0)   # guidance made at 0.0, 0.3 m back
-    assert why == "" and used == (0.3, 0.0) and np.allclose(g, ahead - [0.3, 0.0])
-    _, g, why, used = policy_inputs_at(0.3, poses, guidances, 0.5, 0.2)      # ... but too old
-    assert g is None and "older than the image" in why and used == (0.3, 0.0)
-    _, _, why, used = policy_inputs_at(-0.5, poses, guidances, 2.0, 1.0)     # before any guidance
-    assert "no path guidance at or before" in why and used is None
-    _, _, why, _ = policy_inputs_at(3.0, poses, guidances, 0.5, 5.0)         # poses end at 1.0 s
-    assert "no /localization/pose near" in why
-    pose, _, why, used = policy_inputs_at(1.3, poses, guidances, 0.5, 5.0)   # the newest pose, 0.3 s off
-    assert why == "" and used[0] == 1.0 and math.isclose(pose[0], 1.0)
+    _, _, why, used = newest_inputs(0.0, poses, [], 0.5, 1.0)
+    assert "no /localization/pose yet" in why and used is None
+    for k in range(6):                                    # driving +x at 1 m/s, poses at 10 Hz up to 0.5 s
+        poses.add(k * 0.1, (k * 0.1, 0.0, 0.0))
+    _, _, why, _ = newest_inputs(0.5, poses, [], 0.5, 1.0)
+    assert "no path guidance yet" in why
+    guidances = [(0.2, ahead), (0.7, ahead)]              # the one at 0.7 s: its pose has not come yet
+    pose, g, why, used = newest_inputs(0.5, poses, guidances, 0.5, 1.0)
+    assert why == "" and used == (0.5, 0.2) and np.allclose(pose, (0.5, 0.0, 0.0))
+    assert np.allclose(g, ahead - [0.3, 0.0])             # made 0.3 m back: re-expressed into the newest pose
+    _, g, why, used = newest_inputs(0.5, poses, guidances, 0.5, 0.2)      # ... but too old for this image
+    assert g is None and "older than the image" in why and used == (0.5, 0.2)
+    _, _, why, _ = newest_inputs(1.2, poses, guidances, 0.5, 5.0)          # the image is 0.7 s past the pose
+    assert "0.70 s away from the image" in why
+    pose, g, why, used = newest_inputs(0.3, poses, guidances, 0.5, 5.0)    # an older image: still the newest pose
+    assert why == "" and used == (0.5, 0.2)

@@ -47,6 +47,10 @@ def _key(stamp) -> tuple:
     return (int(stamp.sec), int(stamp.nanosec))
 
 
+def _time(key) -> Time:
+    return Time(sec=int(key[0]), nanosec=int(key[1]))
+
+
 class PolicyNode(Node):
     def __init__(self, **node_args):   # node_args: rclpy Node options (the one-process container passes cli_args)
         super().__init__("policy_node", **node_args)
@@ -225,11 +229,9 @@ class PolicyNode(Node):
                     fp_key = id(floorplan)
                 t0 = time.perf_counter()
                 out = remake_plan(self.policy, record, inputs, self.config.seed)
-                plan = self._plan_msg(sec_to_stamp(0.0), out, time.perf_counter() - t0, 0.0)
-                plan.header.stamp.sec, plan.header.stamp.nanosec = record.stamp
-                plan.context_stamps = [Time(sec=s[0], nanosec=s[1]) for s in record.context]
-                plan.pose_stamp, plan.guidance_stamp = Time(sec=record.pose_stamp[0], nanosec=record.pose_stamp[1]), \
-                    Time(sec=record.guidance_stamp[0], nanosec=record.guidance_stamp[1])
+                plan = self._plan_msg(_time(record.stamp), out, time.perf_counter() - t0, 0.0)
+                plan.context_stamps = [_time(s) for s in record.context]
+                plan.pose_stamp, plan.guidance_stamp = _time(record.pose_stamp), _time(record.guidance_stamp)
                 plan.goal.x, plan.goal.y = record.goal
                 self.pub.publish(plan)
                 self.diag.set(Diagnostics.OK, "replaying", latency_ms=f"{1e3 * plan.inference_latency:.1f}")
