@@ -39,7 +39,7 @@ def test_the_graph_and_the_fast_evaluator_agree_on_a_short_episode(tmp_path):
                                                            str(ROOT / "models"), "runs", cfg)
     for r in (fast, graph):
         assert r.success and r.collisions == 0, r
-        assert 3.9 < r.path_length < 4.6 and r.final_distance <= cfg.goal_tolerance + 0.05
+        assert 3.6 < r.path_length < 4.6 and r.final_distance <= cfg.goal_tolerance + 0.05   # 4 m less tau_d
     assert graph.outcome == "NONE" and graph.latency_ms > 0
     assert abs(graph.path_length - fast.path_length) < 0.3
     # the graph's drive takes longer only by what its predictions cost (on this CPU, in real time)
