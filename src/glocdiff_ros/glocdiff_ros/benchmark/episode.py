@@ -44,6 +44,10 @@ class EvalConfig:
     scan_rate: float = 10.0           # Hz (sim_agv_node): a pose source (LiDAR odometry) updates at it
     frame_spacing: float = 0.2        # s between context frames (policy_node)
     guidance_timeout: float = 1.0     # s the last guidance is used when no plan can be made (policy_node)
+    # s of sim time a prediction takes before its plan reaches the controller (0: none, the
+    # record's protocol; the graph's policy step on this CPU: ~0.25 s). Frames that come while a
+    # prediction is under way enter the context without one of their own.
+    policy_latency: float = 0.0
     recovery: RecoveryConfig = dataclasses.field(default_factory=RecoveryConfig)
 
     @classmethod

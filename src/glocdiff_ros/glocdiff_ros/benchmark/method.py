@@ -75,7 +75,7 @@ class GlocDiffMethod(Method):
         self.policy.reset()
         self.planner.reset()
         self.schedule.reset()
-        self._plan = None
+        self._plan = self._pending = None
         self.guidance_map, self.guidance_t = None, -math.inf   # the last guidance made, map frame
 
     def on_frame(self, sim, pose, t):
@@ -83,6 +83,8 @@ class GlocDiffMethod(Method):
             return
         rgb, depth = sim.render()
         self.policy.push_frame(rgb, depth if self.oracle_depth else None, pose=pose)
+        if self._pending is not None and t < self._pending[2] - 1e-9:
+            return                            # a prediction is under way (EvalConfig.policy_latency)
         try:
             path = self.planner.plan(pose[:2], self.goal).path
             self.guidance_map, self.guidance_t = guidance_points(path, self.guidance), t
@@ -94,9 +96,11 @@ class GlocDiffMethod(Method):
             guidance = np.zeros_like(guidance)
         out = self.policy.step(pose, self.goal, guidance)
         self.latencies.append(out.latency)
-        self._plan = (t, out.chosen)
+        self._pending = (t, out.chosen, t + self.cfg.policy_latency)
 
     def plan(self, pose, t):
+        if self._pending is not None and t >= self._pending[2] - 1e-9:   # the prediction has come
+            self._plan, self._pending = self._pending[:2], None
         return self._plan
 
     def path_bearing(self, pose) -> float:
@@ -109,14 +113,14 @@ class GlocDiffMethod(Method):
         return math.atan2(target[1], target[0]) if np.hypot(*target) > 1e-3 else math.nan
 
     def on_collision(self, pose, bearing: float):
-        self._plan = None
+        self._plan = self._pending = None
         if self.contacts:
             self.policy.mark_contact(pose, bearing)
         if self.contact_map:
             self.planner.mark_contact(pose, bearing)
 
     def on_recovered(self):
-        self._plan = None
+        self._plan = self._pending = None
 
     def reseed(self, seed: int):
         """The sampler's seed for the next episode: results then depend on the episode, not

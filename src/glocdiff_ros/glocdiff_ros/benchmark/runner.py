@@ -31,6 +31,7 @@ def episode_row(seed, i, method, r, wall_s, cfg, loop="fast") -> dict:
             "geodesic": r.geodesic, "final_distance": round(r.final_distance, 3), "blocked": bool(r.blocked),
             "latency_ms": round(r.latency_ms, 2), "pose_error": round(r.pose_error, 3), "wall_s": round(wall_s, 2),
             "protocol": PROTOCOL, "loop": loop, "recovery": cfg.recovery_direction,
+            **({"policy_latency": cfg.policy_latency} if cfg.policy_latency else {}),
             "trace": np.round(np.asarray(r.trace)[::5], 3).tolist()}
 
 
@@ -72,9 +73,13 @@ def _run_scene_args(a):
     return run_scene(*a)
 
 
-def check_log(path, recovery: str, loop: str = "fast"):
+def check_log(path, recovery: str, loop: str = "fast", policy_latency: float = 0.0):
     """A log may be appended to only by the loop and settings its episodes ran with."""
     old = load_rows(path)
+    latencies = {r.get("policy_latency", 0.0) for r in old} - {policy_latency}
+    if latencies:
+        raise SystemExit(f"eval: {path} holds episodes run with --policy-latency {latencies.pop()} (this run: "
+                         f"{policy_latency}); use another --out")
     drivers = {r.get("loop", "fast") for r in old} - {loop}
     if drivers:
         raise SystemExit(f"eval: {path} holds episodes driven by the {drivers.pop()} loop (this run: {loop}); "
@@ -91,7 +96,7 @@ def check_log(path, recovery: str, loop: str = "fast"):
 
 
 def run_rows(out, methods, seeds, episodes, models, ablations, workers, recovery="escape", map_yaml=None,
-             scene_runner=None):
+             scene_runner=None, policy_latency: float = 0.0):
     """Every method's missing episodes of `seeds` into out/<method>.jsonl, a scene a job.
     scene_runner(jobs) -> iterator of row lists (default: a pool of `workers` processes running
     the fast evaluator); rows are written as each scene completes, so a killed run resumes."""
@@ -101,14 +106,14 @@ def run_rows(out, methods, seeds, episodes, models, ablations, workers, recovery
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    cfg = EvalConfig.from_params(recovery_direction=recovery)
+    cfg = EvalConfig.from_params(recovery_direction=recovery, policy_latency=float(policy_latency))
     for m in methods:
         path = out / f"{m}.jsonl"
         for log in (path, traces_path(path)):
             if drop_unfinished_line(log):
                 print(f"eval: {log}: dropped an unfinished last line (an interrupted run); that episode runs again")
         loop = "fast" if scene_runner is None else "graph"
-        done = {(r["scene"], r["episode"]) for r in check_log(path, recovery, loop)}
+        done = {(r["scene"], r["episode"]) for r in check_log(path, recovery, loop, cfg.policy_latency)}
         todo = {s: [i for i in range(episodes) if (s, i) not in done] for s in seeds}
         todo = {s: left for s, left in todo.items() if left}
         if not todo:

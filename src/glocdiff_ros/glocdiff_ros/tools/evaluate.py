@@ -60,6 +60,10 @@ def main(argv=None) -> int:
                          "and the same way again while the robot is wedged, as navigator_node turns (escape, "
                          "default); always away (away); always clockwise (clockwise: the paper's words); "
                          "random; toward where the plan (contact marked) leads (guided: the fast evaluator only)")
+    ap.add_argument("--policy-latency", type=float, default=0.0, metavar="S",
+                    help="the fast evaluator's predictions take S s of sim time to reach the controller, as "
+                         "the graph's do on a real CPU (0: none, the record's protocol; rows logged with it "
+                         "go to their own --out)")
     ap.add_argument("--graph", action="store_true",
                     help="drive the episodes through the real node graph (params/sim_bringup.yaml, separate "
                          "processes, sim time, ground-truth localization) instead of the fast evaluator: the "
@@ -118,7 +122,7 @@ def main(argv=None) -> int:
             ap.error(str(e))
         scene_runner = GraphSceneRunner(real_time_factor=args.graph_rtf, overrides=sets)
     run_rows(out, methods, seeds, args.episodes, args.models, args.ablations, args.workers, args.recovery,
-             args.map, scene_runner)
+             args.map, scene_runner, policy_latency=args.policy_latency)
     elapsed = time.time() - t0
     text, _ = table(out, logged_methods(out))
     pngs = plot_episodes(out, methods, seeds, args.episodes, args.map, args.plots, args.plot_dir) if args.plots else []
