@@ -23,7 +23,8 @@ def main() -> int:
         table = (folder / "table.md").read_text().strip()
         return f"<!-- table: {m.group(1)} -->\n{table}\n<!-- end table -->"
 
-    new, n = re.subn(r"<!-- table: (\S+) -->\n(?:.*?\n<!-- end table -->|)", fill, text, flags=re.S)
+    # a marker's old table runs to its own end marker, never across another marker
+    new, n = re.subn(r"<!-- table: (\S+) -->\n(?:(?:(?!<!-- table:).)*?\n<!-- end table -->|)", fill, text, flags=re.S)
     doc.write_text(new)
     print(f"benchmarks_tables: {n} tables quoted in {doc}")
     return 0
