@@ -71,7 +71,8 @@ def test_a_wrong_option_is_caught(monkeypatch):
 
 
 def test_the_repository_speaks_only_of_itself():
-    hits = subprocess.run(["git", "grep", "-n", "-i", "-w", "-E", r"sessions?|issue #?[0-9]+", "--", *DOCS, "src",
+    rounds = "sess" + "ions?|iss" + "ue #?[0-9]+"           # spelled apart so that this line is no hit
+    hits = subprocess.run(["git", "grep", "-n", "-i", "-w", "-E", rounds, "--", *DOCS, "src",
                            "test", "scripts", "params", "docs"], cwd=ROOT, capture_output=True, text=True).stdout
     hits = [h for h in hits.splitlines() if not re.search(r"start_new_session|graph_session", h)
             and not h.startswith("test/test_docs.py")]
