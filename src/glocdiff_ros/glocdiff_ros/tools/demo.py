@@ -15,18 +15,6 @@ from pathlib import Path
 import numpy as np
 
 
-def _root() -> Path:
-    import os
-
-    if os.environ.get("GLOCDIFF_ROOT"):
-        return Path(os.environ["GLOCDIFF_ROOT"])
-    here = Path(__file__).resolve()
-    for parent in here.parents:
-        if (parent / "params" / "sim_bringup.yaml").is_file():
-            return parent
-    return Path.cwd()
-
-
 RECORDED_TOPICS = ("/camera/image_raw", "/glocdiff/image", "/scan", "/odom", "/sim/ground_truth",
                    "/localization/pose", "/glocdiff/path_guidance", "/glocdiff/waypoints", "/cmd_vel",
                    "/glocdiff/status", "/glocdiff/goal", "/floorplan", "/plan", "/sim/collision", "/clock")
@@ -47,7 +35,9 @@ def recorder_spec(bag_dir, topics=RECORDED_TOPICS):
 
 
 def main(argv=None) -> int:
-    root = _root()
+    from glocdiff_ros.core.settings import project_root
+
+    root = project_root()
     ap = argparse.ArgumentParser(prog="glocdiff demo", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--seed", type=int, default=7, help="world generator seed")
