@@ -36,7 +36,8 @@ def test_camera_node_reads_a_generated_video_file(ros_graph, tmp_path):
         frame[:, 80:] = (255, 0, 0)        # blue on the right
         writer.write(frame)
     writer.release()
-    ros_graph.start("camera_node", executable="camera_node", parameters={"video_path": path, "fps": 20.0})
+    ros_graph.start("camera_node", executable="camera_node", parameters={"video_path": path, "fps": 20.0, "loop": True})
+    # looped: the one-second clip keeps playing until the test's subscriber is discovered
     msg = ros_graph.wait_for_message(Image, "/glocdiff/image", timeout=15)
     img = msg_to_image(msg, "rgb8")
     assert img.shape == (96, 96, 3)
