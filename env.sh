@@ -25,7 +25,5 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$(( $(printf '%s' "$USER$_gd_root" | cksum | cut -d' ' -f1) % 90 + 10 ))}"
 export MUJOCO_GL="${MUJOCO_GL:-egl}"
 export GLOCDIFF_ROOT="$_gd_root"
-glocdiff() { python -m glocdiff_ros "$@"; }
-export -f glocdiff 2>/dev/null || true
 [ -n "$_gd_nounset" ] && set -u
 unset _gd_site _gd_libs _d _gd_nounset

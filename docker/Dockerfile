@@ -34,7 +34,8 @@ RUN pip3 install --break-system-packages --no-cache-dir --index-url https://down
     && pip3 install --break-system-packages --no-cache-dir \
       $(grep -E '^(mujoco|kiss-icp|mcap|mcap-ros2-support|tcod|safetensors|tqdm|rosbags)==' requirements.txt)
 
-RUN source /opt/ros/jazzy/setup.bash && colcon build --symlink-install --cmake-args -DBUILD_TESTING=OFF
+RUN source /opt/ros/jazzy/setup.bash && colcon build --symlink-install --cmake-args -DBUILD_TESTING=OFF \
+    && ln -s /ws/install/glocdiff_ros/lib/glocdiff_ros/glocdiff /usr/local/bin/glocdiff
 
 ENTRYPOINT ["/entrypoint.sh"]
 CMD ["ros2", "launch", "glocdiff_ros", "glocdiff.launch.py"]

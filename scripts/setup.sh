@@ -44,4 +44,7 @@ if [ ! -f install/setup.bash ] || [ "$(cat install/.glocdiff-src 2>/dev/null)" !
   rm -f log_colcon.txt
   echo "$src_hash" > install/.glocdiff-src
 fi
+# 3. `glocdiff` on PATH: the package's console script, linked into .venv/bin so that
+# timeout, xargs, subprocess and a Dockerfile's CMD can call it once env.sh is sourced.
+ln -sfn ../../install/glocdiff_ros/lib/glocdiff_ros/glocdiff "$venv/bin/glocdiff"
 echo "setup: ready (source env.sh)"

@@ -33,6 +33,7 @@ def test_build_steps_mirror_the_setup(dockerfile):
     runs = " ".join(rest for op, rest in _instructions(dockerfile) if op == "RUN")
     assert "rosdep install --from-paths src" in runs
     assert "colcon build --symlink-install" in runs
+    assert "ln -s /ws/install/glocdiff_ros/lib/glocdiff_ros/glocdiff /usr/local/bin/glocdiff" in runs
     requirements = (ROOT / "requirements.txt").read_text()
     for group in re.findall(r"grep -E '\^\(([^)]*)\)==' requirements.txt", runs):
         for name in group.split("|"):

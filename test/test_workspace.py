@@ -37,3 +37,15 @@ def test_setup_run_again_with_nothing_changed_rebuilds_nothing():
     assert out.returncode == 0, out.stdout + out.stderr
     assert "colcon build" not in out.stdout and "creating" not in out.stdout
     assert out.stdout.strip() == "setup: ready (source env.sh)"
+
+
+def test_glocdiff_is_an_executable_that_other_programs_can_call():
+    # not a shell function: timeout, xargs and subprocess find it on PATH after env.sh
+    script = ("source env.sh && test \"$(type -t glocdiff)\" = file "
+              "&& timeout 60 glocdiff --help >/dev/null && echo bench | xargs glocdiff --help >/dev/null "
+              "&& python -c 'import subprocess; subprocess.run([\"glocdiff\", \"world\", \"--help\"], check=True, "
+              "capture_output=True)' && echo ok")
+    env = {k: v for k, v in os.environ.items() if not k.startswith(("AMENT", "COLCON", "ROS_"))}
+    out = subprocess.run(["bash", "-c", script], cwd=ROOT, env=env, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ["ok"]
