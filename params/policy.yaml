@@ -21,6 +21,9 @@ policy_node:
     threads: 2
     jit: true
     seed: 0
+    backend: torch              # torch | onnxruntime (the files of `glocdiff export onnx` in onnx_dir)
+    onnx_dir: models/onnx
+    onnx_providers: CPUExecutionProvider   # comma-separated, preferred first (CUDAExecutionProvider, TensorrtExecutionProvider)
     image_timeout: 1.0          # s; an older frame is not predicted on
     pose_timeout: 0.5           # s between the image's stamp and the newest pose
     guidance_timeout: 1.0

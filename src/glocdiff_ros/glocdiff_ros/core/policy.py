@@ -12,8 +12,6 @@ from __future__ import annotations
 import collections
 import dataclasses
 import gc
-import json
-import math
 import time
 from pathlib import Path
 
@@ -53,6 +51,9 @@ class PolicyConfig:
     threads: int = 2
     jit: bool = True
     seed: int = 0
+    backend: str = "torch"            # torch | onnxruntime (the files of `glocdiff export onnx` in onnx_dir)
+    onnx_dir: str = "models/onnx"
+    onnx_providers: str = "CPUExecutionProvider"   # comma-separated, in order of preference (CUDA, TensorRT)
 
 
 @dataclasses.dataclass
@@ -82,7 +83,12 @@ class Policy:
         self.generator = torch.Generator().manual_seed(cfg.seed)
         self._cond_unet = self.net.unet            # computes the U-Net's condition
         self._unet = _SamplePath(self.net.unet)    # one denoising step
-        if cfg.jit:
+        self.onnx = None                           # OnnxNetworks with backend onnxruntime
+        if cfg.backend == "onnxruntime":
+            self._load_onnx()
+        elif cfg.backend != "torch":
+            raise GlocDiffError(f"policy: backend must be torch or onnxruntime, got {cfg.backend!r}")
+        elif cfg.jit:
             self._trace()
 
     @classmethod
@@ -98,6 +104,26 @@ class Policy:
         depth = load_module(DepthNet(in_channels=int(dmeta.get("in_channels", 3)),
                                      feature_dim=int(dmeta.get("feature_dim", 256))), cfg.depth_path)
         return cls(net, depth, cfg)
+
+    def _load_onnx(self):
+        from glocdiff_ros.core.onnx_backend import OnnxNetworks
+
+        cfg, mc = self.config, self.model_config
+        expect = {"num_samples": cfg.num_samples, "horizon": mc.horizon, "context": mc.context,
+                  "image_size": cfg.image_size, "image_channels": int(getattr(self.depth, "in_channels", 3)),
+                  "timesteps": self.schedule()}
+        weights = {"model_sha256": cfg.model_path, "depth_sha256": cfg.depth_path}
+        providers = [p.strip() for p in cfg.onnx_providers.split(",") if p.strip()]
+        self.onnx = OnnxNetworks(resolve_model_path(cfg.onnx_dir), expect, weights, cfg.threads, providers)
+
+    def schedule(self) -> list[int]:
+        """The denoising timesteps a step runs, in order: the model's DDPM steps, or the
+        strided DDIM schedule of diffusion_steps."""
+        sched = self.net.scheduler
+        n = self.config.diffusion_steps
+        if 0 < n < sched.num_steps:
+            return sorted({int(round(v)) for v in np.linspace(0, sched.num_steps - 1, n)}, reverse=True)
+        return list(reversed(range(sched.num_steps)))
 
     def _trace(self):
         """The fast path: the U-Net rewritten for a CPU (core/model/cpu_inference.py), its
@@ -116,8 +142,10 @@ class Policy:
         key = key if key is not None else id(floorplan)
         if key not in self._fp_cache:
             fpi = FloorPlanImage(floorplan, self.model_config.floorplan_size)
+            image = torch.from_numpy(fpi.image)[None, None].float()
             with torch.no_grad():
-                feat = self.net.floorplan(torch.from_numpy(fpi.image)[None, None].float())
+                feat = (torch.from_numpy(self.onnx.floorplan(image.numpy())) if self.onnx
+                        else self.net.floorplan(image))
             self._fp_cache[key] = (fpi, feat)
         self._fp_key = key
 
@@ -141,7 +169,7 @@ class Policy:
             raise GlocDiffError(f"policy: image must be ({size}, {size}, 3) uint8, got {rgb.shape} {rgb.dtype}")
         x = torch.from_numpy(np.ascontiguousarray(rgb)).permute(2, 0, 1)[None].float().div(255)
         with torch.no_grad():
-            z = self.depth.encode(x)
+            z = torch.from_numpy(self.onnx.encode(x.numpy())) if self.onnx else self.depth.encode(x)
         if not self.context:
             for _ in range(self.model_config.context - 1):
                 self.context.append(z)
@@ -176,7 +204,10 @@ class Policy:
             with torch.no_grad():
                 x, z = self._last_input
                 from_latent = getattr(self.depth, "depth_from_latent", None)   # optional in the depth interface
-                self.last_depth = (from_latent(z) if from_latent else self.depth.predict_depth(x))[0, 0].numpy()
+                if self.onnx:
+                    self.last_depth = self.onnx.depth_from_latent(z.numpy())[0, 0]
+                else:
+                    self.last_depth = (from_latent(z) if from_latent else self.depth.predict_depth(x))[0, 0].numpy()
             self._last_input = None
 
     # -- the policy step -------------------------------------------------------------------
@@ -212,14 +243,15 @@ class Policy:
         # depth cue: attention over the context's depth features, floor plan, pose and goal -> C_l
         depth_features = torch.cat(list(self.context), dim=0)[None]               # (1, N, D)
         pose_goal = torch.from_numpy(pose_goal_vector(fpi, pose, goal))[None]
-        c_l = self.net.geometry_guidance(depth_features, fp_feat, pose_goal)
-        # directional cue: the floor-plan path guidance C_g
-        c_g = self.net.local_condition(torch.from_numpy(guidance)[None])
+        # ... with the directional cue, the floor-plan path guidance C_g: the U-Net's condition
+        # for every timestep of the schedule, in one batch
+        steps = self.schedule()
+        film, f2, f1 = self._condition(depth_features, fp_feat, pose_goal, torch.from_numpy(guidance)[None], steps)
         phases["condition"] = (t1 := time.perf_counter()) - t0
         # denoise K waypoint sets
         if seed is not None:
             self.generator.manual_seed(int(seed) % (2 ** 63))
-        samples = self._denoise(c_l, c_g).numpy()
+        samples = self._denoise(steps, film, f2, f1).numpy()
         phases["denoise"] = (t2 := time.perf_counter()) - t1
         # choose: farthest from what the camera sees, or the first
         self._ensure_depth()
@@ -229,21 +261,32 @@ class Policy:
         phases["choice"] = (t4 := time.perf_counter()) - t3
         return PolicyOutput(samples, samples[index], index, clearance, t4 - t0, phases)
 
-    def _denoise(self, c_l, c_g):
-        """K samples share C_l (1, G) and C_g (1, T, 2): the U-Net's condition for every
-        timestep is computed once, in one batch, and broadcast over the samples."""
+    def _condition(self, depth_features, fp_feat, pose_goal, guidance, steps):
+        """C_l (depth cue) and C_g (guidance) -> the U-Net's condition at each timestep of steps:
+        (film, f2, f1), one row per step; the K samples share it."""
+        if self.onnx:
+            return tuple(torch.from_numpy(a) for a in self.onnx.condition(
+                depth_features.numpy(), fp_feat.numpy(), pose_goal.numpy(), guidance.numpy()))
+        c_l = self.net.geometry_guidance(depth_features, fp_feat, pose_goal)
+        c_g = self.net.local_condition(guidance)
+        m = len(steps)
+        return self._cond_unet.condition(torch.tensor(steps, dtype=torch.long), c_l.expand(m, -1),
+                                         c_g.expand(m, -1, -1))
+
+    def _noise(self, x, film, f2, f1):
+        if self.onnx:
+            return torch.from_numpy(self.onnx.noise(x.numpy(), film.numpy(), f2.numpy(), f1.numpy()))
+        return self._unet(x, film, f2, f1)
+
+    def _denoise(self, steps, film, f2, f1):
+        """The sampler, in Python for both backends (same noise from the same generator):
+        DDPM over the model's steps, or DDIM over a strided schedule."""
         k = self.config.num_samples
         sched = self.net.scheduler
         x = torch.randn((k, self.model_config.horizon, 2), generator=self.generator)
-        steps = list(reversed(range(sched.num_steps)))
         n = self.config.diffusion_steps
-        if 0 < n < sched.num_steps:  # strided DDIM schedule
-            steps = sorted({int(round(v)) for v in np.linspace(0, sched.num_steps - 1, n)}, reverse=True)
-        m = len(steps)
-        film, f2, f1 = self._cond_unet.condition(torch.tensor(steps, dtype=torch.long), c_l.expand(m, -1),
-                                               c_g.expand(m, -1, -1))
         for i, s in enumerate(steps):
-            eps = self._unet(x, film[i:i + 1], f2[i:i + 1], f1[i:i + 1])
+            eps = self._noise(x, film[i:i + 1], f2[i:i + 1], f1[i:i + 1])
             if self.config.ddim or n:
                 nxt = steps[i + 1] if i + 1 < len(steps) else -1
                 x = _ddim_to(sched, eps, s, nxt, x)
