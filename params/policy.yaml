@@ -21,7 +21,7 @@ policy_node:
     threads: 2
     jit: true
     seed: 0
-    backend: torch              # torch | onnxruntime (the files of `glocdiff export onnx` in onnx_dir)
+    backend: auto               # torch | onnxruntime (the files of `glocdiff export onnx` in onnx_dir) | auto: onnxruntime where onnx_dir holds an export of these weights, else torch
     onnx_dir: models/onnx
     onnx_providers: CPUExecutionProvider   # comma-separated, preferred first (CUDAExecutionProvider, TensorrtExecutionProvider)
     image_timeout: 1.0          # s; an older frame is not predicted on

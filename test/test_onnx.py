@@ -62,7 +62,7 @@ def test_export_writes_five_graphs_and_a_manifest_of_their_weights(export):
 
 def test_onnxruntime_gives_the_torch_waypoints_from_the_same_noise(export):
     world = generate_world(5, WorldConfig(size=(8.0, 9.0)))
-    torch_steps = _drive(Policy.load(_config()), world)
+    torch_steps = _drive(Policy.load(_config(backend="torch")), world)
     onnx_steps = _drive(Policy.load(_config(backend="onnxruntime", onnx_dir=str(export))), world)
     for (a, ia, da), (b, ib, db) in zip(torch_steps, onnx_steps):
         assert a.shape == b.shape == (8, 32, 2)
@@ -101,5 +101,22 @@ def test_a_missing_or_broken_export_names_the_fix(export, tmp_path):
     (broken / "denoiser.onnx").write_bytes((export / "denoiser.onnx").read_bytes()[:1000])
     with pytest.raises(GlocDiffError, match="cannot load denoiser.onnx"):
         Policy.load(_config(backend="onnxruntime", onnx_dir=str(broken)))
-    with pytest.raises(GlocDiffError, match="backend must be torch or onnxruntime"):
+    with pytest.raises(GlocDiffError, match="backend must be torch, onnxruntime or auto"):
         Policy.load(_config(backend="tensorflow"))
+
+
+def test_auto_runs_a_matching_export_and_falls_back_to_torch_with_the_reason(export, tmp_path):
+    assert Policy.load(_config(backend="auto", onnx_dir=str(export))).backend == "onnxruntime"
+    fallback = Policy.load(_config(backend="auto", onnx_dir=str(export), num_samples=4))
+    assert fallback.backend == "torch" and "num_samples=8, the policy runs num_samples=4" in fallback.backend_note
+    assert Policy.load(_config(backend="auto", onnx_dir=str(tmp_path))).backend == "torch"
+
+
+def test_networks_built_in_memory_never_run_an_export_of_other_files(export):
+    from glocdiff_ros.core.model.depth import DepthNet
+    from glocdiff_ros.core.model.glocdiff import GlocDiffNet, ModelConfig
+
+    cfg = _config(backend="auto", onnx_dir=str(export))
+    assert Policy(GlocDiffNet(ModelConfig()), DepthNet(), cfg).backend == "torch"
+    with pytest.raises(GlocDiffError, match="load the policy from those files"):
+        Policy(GlocDiffNet(ModelConfig()), DepthNet(), dataclasses.replace(cfg, backend="onnxruntime"))

@@ -112,7 +112,9 @@ def make_method(name, world, cfg, models, ablations, params_dir=None):
 
     model, depth = weights_for(spec, models, ablations)
     base = config_from(PolicyConfig, read_params("policy_node", params_dir))
-    pc = dataclasses.replace(base, model_path=model, depth_path=depth, threads=1, selection=spec.selection,
+    # torch: the rows' weights include ablations that have no ONNX export; the two backends
+    # give the same waypoints to 1e-5 m (test_onnx.py)
+    pc = dataclasses.replace(base, model_path=model, depth_path=depth, threads=1, selection=spec.selection, backend="torch",
                              jit=spec.kind == "glocdiff", obstacle_memory=spec.obstacle_memory,
                              diffusion_steps=spec.diffusion_steps)
     key = tuple(sorted(dataclasses.asdict(pc).items()))    # rows on the same weights and settings share one

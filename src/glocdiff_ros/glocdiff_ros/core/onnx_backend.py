@@ -48,6 +48,7 @@ class OnnxNetworks:
         options.intra_op_num_threads = int(threads)
         options.inter_op_num_threads = 1
         options.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
+        options.add_session_config_entry("session.intra_op.allow_spinning", "0")   # torch's sampler ops run between calls
         options.log_severity_level = 3      # errors only: the optimiser's notes are not the user's business
         available = set(ort.get_available_providers())
         chosen = [p for p in providers if p in available] or ["CPUExecutionProvider"]

@@ -51,7 +51,9 @@ class PolicyConfig:
     threads: int = 2
     jit: bool = True
     seed: int = 0
-    backend: str = "torch"            # torch | onnxruntime (the files of `glocdiff export onnx` in onnx_dir)
+    # torch | onnxruntime (the files of `glocdiff export onnx` in onnx_dir) | auto: onnxruntime
+    # when onnx_dir holds an export of these weights and settings, else torch
+    backend: str = "auto"
     onnx_dir: str = "models/onnx"
     onnx_providers: str = "CPUExecutionProvider"   # comma-separated, in order of preference (CUDA, TensorRT)
 
@@ -67,7 +69,10 @@ class PolicyOutput:
 
 
 class Policy:
-    def __init__(self, net: GlocDiffNet, depth: DepthNet, config: PolicyConfig | None = None):
+    def __init__(self, net: GlocDiffNet, depth: DepthNet, config: PolicyConfig | None = None,
+                 from_files: bool = False):
+        """from_files: net and depth are config's model_path and depth_path (Policy.load), so an
+        ONNX export of those files may run them."""
         self.config = cfg = config or PolicyConfig()
         torch.set_num_threads(cfg.threads)
         self.net = net.eval()
@@ -84,12 +89,22 @@ class Policy:
         self._cond_unet = self.net.unet            # computes the U-Net's condition
         self._unet = _SamplePath(self.net.unet)    # one denoising step
         self.onnx = None                           # OnnxNetworks with backend onnxruntime
-        if cfg.backend == "onnxruntime":
-            self._load_onnx()
-        elif cfg.backend != "torch":
-            raise GlocDiffError(f"policy: backend must be torch or onnxruntime, got {cfg.backend!r}")
-        elif cfg.jit:
+        self.backend_note = ""                     # why auto chose torch
+        if cfg.backend not in ("torch", "onnxruntime", "auto"):
+            raise GlocDiffError(f"policy: backend must be torch, onnxruntime or auto, got {cfg.backend!r}")
+        if cfg.backend == "onnxruntime" and not from_files:
+            raise GlocDiffError("policy: backend onnxruntime runs the export of model_path and depth_path; "
+                                "load the policy from those files (Policy.load)")
+        if cfg.backend == "onnxruntime" or (cfg.backend == "auto" and from_files):
+            try:
+                self._load_onnx()
+            except GlocDiffError as e:
+                if cfg.backend == "onnxruntime":
+                    raise
+                self.backend_note = str(e)
+        if self.onnx is None and cfg.jit:
             self._trace()
+        self.backend = "onnxruntime" if self.onnx else "torch"
 
     @classmethod
     def load(cls, config: PolicyConfig | None = None) -> "Policy":
@@ -103,7 +118,7 @@ class Policy:
         dmeta = read_metadata(cfg.depth_path)
         depth = load_module(DepthNet(in_channels=int(dmeta.get("in_channels", 3)),
                                      feature_dim=int(dmeta.get("feature_dim", 256))), cfg.depth_path)
-        return cls(net, depth, cfg)
+        return cls(net, depth, cfg, from_files=True)
 
     def _load_onnx(self):
         from glocdiff_ros.core.onnx_backend import OnnxNetworks

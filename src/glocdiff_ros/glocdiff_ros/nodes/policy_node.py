@@ -85,7 +85,10 @@ class PolicyNode(Node):
         self._worker.start()
         mode = f"replaying the plans on {nc.replay_plans_topic}" if self.replay else "live"
         self.get_logger().info(f"policy {self.config.model_path}: K={self.config.num_samples}, "
-                               f"selection {self.config.selection}, frame spacing {self.config.frame_spacing} s, {mode}")
+                               f"selection {self.config.selection}, frame spacing {self.config.frame_spacing} s, {mode}, "
+                               f"backend {self.policy.backend}")
+        if self.policy.backend_note:
+            self.get_logger().warn(f"backend auto runs torch: {self.policy.backend_note}")
 
     # -- inputs: store only --------------------------------------------------------------------
     def _on_floorplan(self, msg):

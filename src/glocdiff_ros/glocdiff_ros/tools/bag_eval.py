@@ -13,6 +13,7 @@ The bag needs /glocdiff/image (or --image-topic), /localization/pose (--pose-top
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 from pathlib import Path
@@ -48,6 +49,7 @@ def main(argv=None) -> int:
     from glocdiff_ros.core.loop import ContextSchedule
     from glocdiff_ros.core.policy import Policy, PolicyConfig
     from glocdiff_ros.core.replay import InputStore, PlanRecord, remake_plan, resolve, stamp_sec
+    from glocdiff_ros.core.settings import node_config
     from glocdiff_ros.ros.conversions import msg_to_floorplan, msg_to_image, msg_to_points, pose_msg_xyyaw
     from glocdiff_ros.sim.topdown import DRIVEN_PATH, TopDown
 
@@ -84,8 +86,11 @@ def main(argv=None) -> int:
     if floorplan is None:
         print(f"bag eval: {args.bag}: /floorplan holds no OccupancyGrid", file=sys.stderr)
         return 2
-    policy = Policy.load(PolicyConfig(model_path=str(Path(args.models) / "glocdiff.safetensors"),
-                                      depth_path=str(Path(args.models) / "depth_rgb.safetensors"), seed=args.seed))
+    # policy_node's settings (params/policy.yaml: K, schedule, backend), on these weights
+    base = node_config("policy_node", PolicyConfig)
+    policy = Policy.load(dataclasses.replace(base, model_path=str(Path(args.models) / "glocdiff.safetensors"),
+                                             depth_path=str(Path(args.models) / "depth_rgb.safetensors"),
+                                             seed=args.seed))
     policy.set_floorplan(floorplan, key="bag")
     records = [PlanRecord(_key(p.header.stamp), tuple(_key(s) for s in p.context_stamps), _key(p.pose_stamp),
                           _key(p.guidance_stamp), (p.goal.x, p.goal.y)) for p in recorded if p.context_stamps]

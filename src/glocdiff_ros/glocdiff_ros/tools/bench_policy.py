@@ -83,7 +83,7 @@ def main(argv=None) -> int:
                         num_samples=args.samples, diffusion_steps=args.diffusion_steps)
     shipped = Path(base.model_path).exists() and Path(base.depth_path).exists()
     goal, frames = _frames(world, args.steps + 5)
-    runs = [("cached", dict(jit=True), False, "torch: GEMM convolutions, JIT-frozen U-Net, floor plan cached")]
+    runs = [("cached", dict(jit=True, backend="torch"), False, "torch: GEMM convolutions, JIT-frozen U-Net, floor plan cached")]
     tmp = None
     if not args.no_onnx and not shipped:
         print("bench policy: no weight files, so no ONNX export to time (the torch backends only)", flush=True)
@@ -92,7 +92,7 @@ def main(argv=None) -> int:
         tmp = onnx_dir if onnx_dir != args.onnx_dir else None
         runs.append(("onnx", dict(backend="onnxruntime", onnx_dir=onnx_dir, jit=False), False,
                      "onnxruntime CPU provider, floor plan cached"))
-    runs.append(("eager", dict(jit=False), True, "torch eager, floor plan re-encoded"))
+    runs.append(("eager", dict(jit=False, backend="torch"), True, "torch eager, floor plan re-encoded"))
     results, samples = {}, {}
     try:
         for label, changes, reencode, what in runs:
@@ -148,7 +148,7 @@ def _onnx_export_for(base, onnx_dir, shipped) -> str:
         return onnx_dir
     except GlocDiffError as e:
         print(f"bench policy: {e}: exporting into a temporary folder first", flush=True)
-    policy = _policy(dataclasses.replace(base, jit=False), shipped)
+    policy = _policy(dataclasses.replace(base, jit=False, backend="torch"), shipped)
     tmp = tempfile.mkdtemp(prefix="glocdiff-onnx-")
     t0 = time.perf_counter()
     export_onnx(policy, tmp)

@@ -17,6 +17,7 @@ says what they were made for, and from which weights).
 """
 from __future__ import annotations
 
+import copy
 import hashlib
 import json
 import warnings
@@ -80,6 +81,27 @@ class _Denoiser(nn.Module):
         return self.unet.forward_conditioned(sample, film, f2, f1)
 
 
+class ExpMish(nn.Module):
+    """mish(x) = x tanh(softplus(x)) = x n / (n + 2) with n = e^x (e^x + 2): Exp, Mul, Add and
+    Div, where ONNX Runtime's CPU Softplus cost 130 us a call at the U-Net's sizes (a quarter
+    of a denoising step). e^x is capped at x = 20, beyond which the ratio is 1 in float32."""
+
+    def forward(self, x):
+        e = torch.exp(torch.clamp(x, max=20.0))
+        n = e * (e + 2.0)
+        return x * n / (n + 2.0)
+
+
+def for_export(module: nn.Module) -> nn.Module:
+    """A copy of module with every nn.Mish as ExpMish (the same function, cheaper in ONNX Runtime)."""
+    module = copy.deepcopy(module).eval()
+    for _, child in list(module.named_modules()):
+        for attr, sub in list(child.named_children()):
+            if type(sub) is nn.Mish:
+                setattr(child, attr, ExpMish())
+    return module
+
+
 def _export(module, args, path, input_names, output_names):
     tmp = path.with_suffix(".tmp")
     with warnings.catch_warnings():
@@ -96,7 +118,7 @@ def export_onnx(policy, out_dir) -> dict:
     only when all five exported, so a failed export leaves the folder as it was."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    net, depth, cfg, mc = policy.net, policy.depth, policy.config, policy.model_config
+    net, depth, cfg, mc = for_export(policy.net), for_export(policy.depth), policy.config, policy.model_config
     if not hasattr(depth, "depth_from_latent"):
         raise ValueError("export onnx: the depth module has no depth_from_latent (the decoder graph needs it)")
     size, k, t = cfg.image_size, cfg.num_samples, mc.horizon
