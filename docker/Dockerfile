@@ -32,10 +32,12 @@ RUN apt-get update && rosdep update --rosdistro jazzy \
 RUN pip3 install --break-system-packages --no-cache-dir --index-url https://download.pytorch.org/whl/cpu \
       "$(grep -E '^torch==' requirements.txt)" \
     && pip3 install --break-system-packages --no-cache-dir \
-      $(grep -E '^(mujoco|kiss-icp|mcap|mcap-ros2-support|tcod|safetensors|tqdm|rosbags)==' requirements.txt)
+      $(grep -E '^(mujoco|kiss-icp|mcap|mcap-ros2-support|tcod|safetensors|tqdm|rosbags|onnxruntime|onnx|onnxscript|onnx-ir|ml_dtypes|protobuf|flatbuffers)==' requirements.txt)
 
 RUN source /opt/ros/jazzy/setup.bash && colcon build --symlink-install --cmake-args -DBUILD_TESTING=OFF \
     && ln -s /ws/install/glocdiff_ros/lib/glocdiff_ros/glocdiff /usr/local/bin/glocdiff
+# the policy as ONNX files, which policy_node runs with ONNX Runtime (backend auto)
+RUN source /opt/ros/jazzy/setup.bash && source install/setup.bash && glocdiff export onnx --out models/onnx
 
 ENTRYPOINT ["/entrypoint.sh"]
 CMD ["ros2", "launch", "glocdiff_ros", "glocdiff.launch.py"]

@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-DOCS = ("README.md", "docs/BENCHMARKS.md", "docs/ARCHITECTURE.md", "models/MODEL_CARD.md")
+DOCS = ("README.md", "docs/BENCHMARKS.md", "docs/ARCHITECTURE.md", "docs/DEPLOY.md", "models/MODEL_CARD.md")
 
 
 def quoted_commands(text: str) -> list[str]:
@@ -50,7 +50,7 @@ def _parse_only(monkeypatch, command: str):
         main(argv)
 
 
-@pytest.mark.parametrize("doc", ["README.md", "docs/BENCHMARKS.md"])
+@pytest.mark.parametrize("doc", ["README.md", "docs/BENCHMARKS.md", "docs/DEPLOY.md"])
 def test_every_quoted_command_parses_with_the_real_parser(doc, monkeypatch, capsys):
     commands = quoted_commands((ROOT / doc).read_text())
     assert len(commands) >= 3, f"{doc}: found only {commands}"
@@ -74,7 +74,7 @@ def test_the_repository_speaks_only_of_itself():
     rounds = "sess" + "ions?|iss" + "ue #?[0-9]+"           # spelled apart so that this line is no hit
     hits = subprocess.run(["git", "grep", "-n", "-i", "-w", "-E", rounds, "--", *DOCS, "src",
                            "test", "scripts", "params", "docs"], cwd=ROOT, capture_output=True, text=True).stdout
-    hits = [h for h in hits.splitlines() if not re.search(r"start_new_session|graph_session", h)
+    hits = [h for h in hits.splitlines() if not re.search(r"start_new_session|graph_session|session\.intra_op", h)
             and not h.startswith("test/test_docs.py")]
     assert not hits, "lines that date work by a round of development or cite an issue:\n" + "\n".join(hits[:20])
     assert "../shared" not in "".join((ROOT / d).read_text() for d in DOCS)

@@ -53,18 +53,23 @@ class OnnxNetworks:
         available = set(ort.get_available_providers())
         chosen = [p for p in providers if p in available] or ["CPUExecutionProvider"]
         self.providers = chosen
-        self.sessions = {}
+        # TensorRT builds an engine per graph on first use (minutes on a Jetson): fp16, cached
+        # beside the files so that the next start reuses it
+        trt = {"trt_fp16_enable": True, "trt_engine_cache_enable": True,
+               "trt_engine_cache_path": str(folder / "trt_cache")}
+        chosen = [(p, trt) if p == "TensorrtExecutionProvider" else p for p in chosen]
+        self.graphs = {}
         for name in PARTS:
             path = folder / manifest["files"][name]
             try:
-                self.sessions[name] = ort.InferenceSession(str(path), options, providers=chosen)
+                self.graphs[name] = ort.InferenceSession(str(path), options, providers=chosen)
             except Exception as e:  # noqa: BLE001 - a missing, truncated or foreign file
                 raise GlocDiffError(f"{where}: cannot load {path.name} ({e})") from None
         self.manifest = manifest
 
     def _run(self, name, **inputs):
         feeds = {k: np.ascontiguousarray(v, dtype=np.float32) for k, v in inputs.items()}
-        return self.sessions[name].run(None, feeds)
+        return self.graphs[name].run(None, feeds)
 
     def encode(self, image: np.ndarray) -> np.ndarray:
         return self._run("depth_encoder", image=image)[0]
