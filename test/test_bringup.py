@@ -105,6 +105,21 @@ def test_graph_errors_name_the_file_and_the_entry(tmp_path):
         load_graph(dup)
 
 
+def test_a_graph_file_with_unknown_keys_is_refused_before_anything_starts(tmp_path):
+    marker = tmp_path / "ran"
+    typo = _graph(tmp_path, [{"name": "x", "command": ["touch", str(marker)], "parameter": {"a": 1}}])
+    with pytest.raises(GraphError, match=r"nodes\[0\] \(x\): unknown key 'parameter' \(did you mean 'parameters'\?\)"):
+        load_graph(typo)
+    doc = tmp_path / "top.yaml"
+    doc.write_text("nodes: [{name: x, command: [touch, %s]}]\nuse_sim_tme: true\n" % marker)
+    with pytest.raises(GraphError, match="unknown key 'use_sim_tme' \\(did you mean 'use_sim_time'\\?\\)"):
+        load_graph(doc)
+    cli = subprocess.run([sys.executable, "-m", "glocdiff_ros", "bringup", str(doc)], capture_output=True, text=True,
+                         timeout=60)
+    assert cli.returncode == 2 and "unknown key 'use_sim_tme'" in cli.stderr and "Traceback" not in cli.stderr
+    assert not marker.exists()                     # nothing was started
+
+
 def test_params_and_inline_parameters_become_ros_args(tmp_path):
     (tmp_path / "p.yaml").write_text("planner_node:\n  ros__parameters:\n    publish_rate: 5.0\n")
     g = tmp_path / "graph.yaml"

@@ -102,6 +102,32 @@ def test_map_without_free_cell_is_refused(tmp_path):
         load_floorplan(write_map(tmp_path, np.zeros((4, 4), np.uint8)))
 
 
+def test_image_outside_the_maps_folder_is_refused(tmp_path):
+    (tmp_path / "maps").mkdir()
+    outside = write_map(tmp_path, np.full((20, 20), 254, np.uint8))          # tmp_path/map.pgm
+    for image in ("../map.pgm", str(tmp_path / "map.pgm"), "/etc/passwd"):
+        doc = yaml.safe_load(outside.read_text())
+        doc["image"] = image
+        (tmp_path / "maps" / "map.yaml").write_text(yaml.safe_dump(doc))
+        with pytest.raises(FloorPlanError, match="is outside the map's folder"):
+            load_floorplan(tmp_path / "maps" / "map.yaml")
+    (tmp_path / "maps" / "link.pgm").symlink_to(tmp_path / "map.pgm")      # a link out is out too
+    doc["image"] = "link.pgm"
+    (tmp_path / "maps" / "map.yaml").write_text(yaml.safe_dump(doc))
+    with pytest.raises(FloorPlanError, match="is outside the map's folder"):
+        load_floorplan(tmp_path / "maps" / "map.yaml")
+
+
+@pytest.mark.parametrize("header", [
+    b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR" + (100000).to_bytes(4, "big") * 2 + b"\x08\x00\x00\x00\x00",
+    b"P5\n# a comment\n100000 100000\n255\n"], ids=["png", "pgm"])
+def test_a_header_claiming_100000_by_100000_cells_is_refused_unread(tmp_path, header):
+    path = write_map(tmp_path, np.full((20, 20), 254, np.uint8))
+    (tmp_path / "map.pgm").write_bytes(header + b"\x00" * 64)
+    with pytest.raises(FloorPlanError, match="100000x100000 cells, more than"):
+        load_floorplan(path)
+
+
 def test_image_too_large_is_refused_before_decoding(tmp_path):
     path = write_map(tmp_path, np.full((200, 300), 254, np.uint8))
     with pytest.raises(FloorPlanError, match="300x200 cells, more than the 10000"):

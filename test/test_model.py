@@ -115,6 +115,31 @@ def test_safetensors_round_trip_reproduces_outputs_exactly(tmp_path):
     assert path.read_bytes()[:8] != b"\x80\x04\x95"  # not a pickle
 
 
+def test_weights_with_wrong_shapes_or_extra_tensors_are_refused_by_name(tmp_path):
+    from safetensors.torch import load_file, save_file
+
+    from glocdiff_ros.core.errors import GlocDiffError
+    from glocdiff_ros.core.weights import load_module, save_module
+
+    net = GlocDiffNet(ModelConfig())
+    good = tmp_path / "good.safetensors"
+    save_module(net, good, net.config)
+    state = load_file(str(good))
+    name = next(k for k, v in state.items() if v.ndim == 2)
+    wrong = dict(state, **{name: torch.zeros(state[name].shape[0] + 1, state[name].shape[1])})
+    save_file(wrong, str(tmp_path / "wrong.safetensors"))
+    with pytest.raises(GlocDiffError, match=f"1 tensors have the wrong shape, e.g. {name} is"):
+        load_module(GlocDiffNet(ModelConfig()), tmp_path / "wrong.safetensors")
+    save_file(dict(state, extra=torch.zeros(3)), str(tmp_path / "extra.safetensors"))
+    with pytest.raises(GlocDiffError, match=r"1 unexpected, e.g. \['extra'\]"):
+        load_module(GlocDiffNet(ModelConfig()), tmp_path / "extra.safetensors")
+    target = GlocDiffNet(ModelConfig())
+    before = {k: v.clone() for k, v in target.state_dict().items()}
+    with pytest.raises(GlocDiffError):
+        load_module(target, tmp_path / "wrong.safetensors")
+    assert all(torch.equal(before[k], v) for k, v in target.state_dict().items())   # nothing half-loaded
+
+
 def test_corrupt_weights_file_is_a_clear_error(tmp_path):
     from glocdiff_ros.core.errors import GlocDiffError
 

@@ -144,6 +144,12 @@ def load_floorplan(yaml_path, max_cells: int = MAX_CELLS) -> FloorPlan:
         raise FloorPlanError(f"{path}: unknown 'mode' {mode!r}; expected one of {', '.join(MODES)}")
 
     image_path = Path(image) if os.path.isabs(image) else path.parent / image
+    folder = path.parent.resolve()
+    if not image_path.resolve().is_relative_to(folder):
+        # a map file names its image beside it (as map_saver writes it); one that reaches out of
+        # its folder could make the loader read any file the robot's user can read
+        raise FloorPlanError(f"{path}: 'image' {image!r} is outside the map's folder {folder}; "
+                             "put the image beside the YAML and name it relative to it")
     if not image_path.is_file():
         raise FloorPlanError(f"{path}: 'image' file not found: {image_path}")
     pixels = _read_image(image_path, path, max_cells)

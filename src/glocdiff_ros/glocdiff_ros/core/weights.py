@@ -43,7 +43,16 @@ def load_module(module: torch.nn.Module, path):
         state = load_file(str(path))
     except Exception as e:  # noqa: BLE001
         raise GlocDiffError(f"{path}: not a readable safetensors file ({e})") from None
-    missing, unexpected = module.load_state_dict(state, strict=False)
+    own = module.state_dict()
+    missing = [k for k in own if k not in state]
+    unexpected = [k for k in state if k not in own]
     if missing or unexpected:
-        raise GlocDiffError(f"{path}: weights do not match the model (missing {missing[:3]}, unexpected {unexpected[:3]})")
+        raise GlocDiffError(f"{path}: weights do not match the model ({len(missing)} tensors missing, e.g. "
+                            f"{missing[:3]}; {len(unexpected)} unexpected, e.g. {unexpected[:3]})")
+    wrong = [(k, tuple(v.shape), tuple(own[k].shape)) for k, v in state.items() if v.shape != own[k].shape]
+    if wrong:
+        k, got, want = wrong[0]
+        raise GlocDiffError(f"{path}: {len(wrong)} tensors have the wrong shape, e.g. {k} is {got}, the model "
+                            f"needs {want} (weights of another model configuration?)")
+    module.load_state_dict(state, strict=True)
     return module

@@ -102,6 +102,21 @@ def node_argv(entry: dict, base: Path, use_sim_time=None, where: str = "") -> li
     return argv
 
 
+GRAPH_KEYS = ("nodes", "use_sim_time")
+NODE_KEYS = ("name", "executable", "package", "command", "args", "params", "parameters", "remappings", "exit_on_done")
+
+
+def _unknown_keys(given, known, where: str):
+    """A misspelt key would be ignored silently (a node without its parameters): name it."""
+    import difflib
+
+    for key in given:
+        if key not in known:
+            close = difflib.get_close_matches(str(key), known, n=1)
+            hint = f" (did you mean '{close[0]}'?)" if close else f" (known: {', '.join(known)})"
+            raise GraphError(f"{where}: unknown key '{key}'{hint}")
+
+
 def graph_nodes(path, overrides: dict | None = None) -> tuple[list[dict], dict]:
     """The graph file's node entries, checked, with params paths made absolute, overrides
     ({node_name: {param: value}}) merged and use_sim_time applied. Shared by the supervisor
@@ -113,6 +128,9 @@ def graph_nodes(path, overrides: dict | None = None) -> tuple[list[dict], dict]:
         doc = yaml.safe_load(path.read_text()) or {}
     except yaml.YAMLError as e:
         raise GraphError(f"{path}: not valid YAML ({e})") from None
+    if not isinstance(doc, dict):
+        raise GraphError(f"{path}: a graph file is a mapping with a 'nodes' list")
+    _unknown_keys(doc, GRAPH_KEYS, str(path))
     entries = doc.get("nodes")
     if not isinstance(entries, list) or not entries:
         raise GraphError(f"{path}: needs a non-empty 'nodes' list")
@@ -121,6 +139,7 @@ def graph_nodes(path, overrides: dict | None = None) -> tuple[list[dict], dict]:
         where = f"{path}: nodes[{i}]"
         if not isinstance(entry, dict) or "name" not in entry:
             raise GraphError(f"{where}: each node needs a 'name'")
+        _unknown_keys(entry, NODE_KEYS, f"{where} ({entry['name']})")
         if entry["name"] in names:
             raise GraphError(f"{where}: duplicate node name '{entry['name']}'")
         if "executable" not in entry and "command" not in entry:
