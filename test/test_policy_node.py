@@ -10,9 +10,10 @@ from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
 from nav_msgs.msg import OccupancyGrid
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from sensor_msgs.msg import Image
+from visualization_msgs.msg import MarkerArray
 
 from glocdiff_msgs.msg import PathGuidance, WaypointPlan
-from glocdiff_ros.core.geometry import world_to_agent
+from glocdiff_ros.core.geometry import agent_to_world, world_to_agent
 from glocdiff_ros.ros.conversions import floorplan_to_msg, image_to_msg, msg_to_points, points_to_msg, sec_to_stamp, stamp_to_sec, xyyaw_to_pose
 from worlds import three_rooms
 
@@ -97,14 +98,19 @@ def _drive(pubs, plans, status=()):
     return poses, guidance, images
 
 
-def _live(ros_graph, name, status=(), **extra):
+def _live(ros_graph, name, status=(), shown=None, **extra):
+    """The node live on _stream(): its plans by stamp, the inputs; shown (a dict) gets the
+    markers it published, by stamp."""
     ros_graph.start(name, executable="policy_node", timeout=60,
                     parameters={**PARAMS, "require_navigating": bool(status), **extra})
     pubs = _publishers(ros_graph, status=bool(status))
     plans = ros_graph.collect(WaypointPlan, "/glocdiff/waypoints", qos=50)
+    markers = ros_graph.collect(MarkerArray, "/glocdiff/markers", qos=50)
     _wait_subscribed(pubs)
     inputs = _drive(pubs, plans, status)
     ros_graph.stop(name)
+    if shown is not None:
+        shown.update({round(stamp_to_sec(m.markers[0].header.stamp), 3): m for m in markers if m.markers})
     return {round(stamp_to_sec(p.header.stamp), 3): p for p in plans}, inputs
 
 
@@ -113,7 +119,8 @@ def _stamps(times):
 
 
 def test_live_plans_use_the_newest_inputs_and_say_which(ros_graph):
-    live, _ = _live(ros_graph, "policy_live")
+    markers = {}
+    live, _ = _live(ros_graph, "policy_live", shown=markers)
     frames = [round(T0 + 0.1 * k, 3) for k in range(12)]
     assert sorted(live) == frames[::2]            # one plan per context frame (spacing 0.2 s)
     for t, plan in live.items():
@@ -126,6 +133,17 @@ def test_live_plans_use_the_newest_inputs_and_say_which(ros_graph):
         assert (plan.goal.x, plan.goal.y) == GOAL
     a, b = (msg_to_points(live[t].waypoints) for t in sorted(live)[-2:])
     assert not np.array_equal(a, b)               # the plans differ between frames
+    # what RViz shows: per plan, K sample strips, the chosen one and the guidance, in the map frame
+    assert sorted(markers) == sorted(live)
+    for t, plan in live.items():
+        strips = {(m.ns, m.id): m for m in markers[t].markers}
+        assert sorted(strips) == sorted([("samples", k) for k in range(plan.num_samples)]
+                                        + [("chosen", 0), ("guidance", 0)])
+        assert all(m.header.frame_id == "map" for m in strips.values())
+        pose = (0.5 + 0.4 * (t - T0), 0.0, 0.05 * (t - T0))           # _stream's pose at the frame
+        chosen = np.array([(p.x, p.y) for p in strips[("chosen", 0)].points])
+        assert np.allclose(chosen[0], pose[:2])                         # the strip starts at the robot
+        assert np.allclose(chosen[1:], agent_to_world(msg_to_points(plan.waypoints), pose), atol=1e-6)
 
 
 def test_a_replay_remakes_every_recorded_plan_to_the_bit_whatever_order_its_inputs_come_in(ros_graph):

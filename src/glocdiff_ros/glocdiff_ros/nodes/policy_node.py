@@ -13,7 +13,8 @@ recorded plan is remade from the inputs its stamps name (core.replay.remake_plan
 they have all arrived, whatever their order: the live run's waypoints, to the bit.
 
 Inference runs in a worker thread (the executor only stores messages) and publishes
-/glocdiff/waypoints with the image's stamp."""
+/glocdiff/waypoints with the image's stamp, and, while someone subscribes, /glocdiff/markers
+(visualization_msgs/MarkerArray, map frame: the K samples, the chosen one, the guidance)."""
 from __future__ import annotations
 
 import collections
@@ -26,6 +27,7 @@ from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
 from nav_msgs.msg import OccupancyGrid
 from rclpy.node import Node
 from sensor_msgs.msg import Image
+from visualization_msgs.msg import MarkerArray
 
 from glocdiff_msgs.msg import NavStatus, PathGuidance, WaypointPlan
 from glocdiff_ros.core.errors import GlocDiffError
@@ -36,6 +38,7 @@ from glocdiff_ros.core.settings import PolicyNodeConfig
 from glocdiff_ros.core.timeline import PoseHistory, StatusTimeline, newest_inputs
 from glocdiff_ros.ros.conversions import (msg_to_floorplan, msg_to_image, msg_to_points, points_to_msg,
                                           pose_msg_xyyaw, sec_to_stamp, stamp_to_sec)
+from glocdiff_ros.ros.markers import plan_markers
 from glocdiff_ros.ros.node import Diagnostics, declare_config, run_node
 from glocdiff_ros.ros.qos import LATCHED
 
@@ -68,6 +71,7 @@ class PolicyNode(Node):
         self.recorded = collections.deque(maxlen=2000)
         self.goal = self.floorplan = None
         self.pub = self.create_publisher(WaypointPlan, "/glocdiff/waypoints", 5)
+        self.markers = self.create_publisher(MarkerArray, "/glocdiff/markers", 2)   # RViz / Foxglove
         self.diag = Diagnostics(self)
         self.create_subscription(OccupancyGrid, "/floorplan", self._on_floorplan, LATCHED)
         # deep queues: a busy executor (2 cores, inference beside it) must not lose a frame or
@@ -202,8 +206,14 @@ class PolicyNode(Node):
         plan.pose_stamp, plan.guidance_stamp = sec_to_stamp(used[0]), sec_to_stamp(used[1])
         plan.goal.x, plan.goal.y = float(goal[0]), float(goal[1])
         self.pub.publish(plan)
+        self._show(out, guidance, pose, image.header.stamp)
         self.diag.set(Diagnostics.OK, "predicting", latency_ms=f"{1e3 * plan.inference_latency:.1f}")
         return fp_key
+
+    def _show(self, out, guidance, pose, stamp):
+        """The plan as markers in the map frame, built only while someone subscribes."""
+        if self.markers.get_subscription_count():
+            self.markers.publish(plan_markers(out.samples, out.index, guidance, pose, stamp))
 
     def _plan_msg(self, stamp, out, latency, input_age):
         plan = WaypointPlan()
@@ -237,6 +247,7 @@ class PolicyNode(Node):
                 plan.pose_stamp, plan.guidance_stamp = _time(record.pose_stamp), _time(record.guidance_stamp)
                 plan.goal.x, plan.goal.y = record.goal
                 self.pub.publish(plan)
+                self._show(out, inputs[2], inputs[1], plan.header.stamp)
                 self.diag.set(Diagnostics.OK, "replaying", latency_ms=f"{1e3 * plan.inference_latency:.1f}")
             except Exception as e:  # noqa: BLE001 - one bad record must not end the replay
                 self.diag.set(Diagnostics.ERROR, f"replay step failed: {e!r}")
