@@ -6,3 +6,5 @@ localization_node:
     noise: 0.0                  # a: uniform position noise U(0, a) m (the paper's robustness test)
     seed: 0
     frame_id: map
+    odom_frame: odom
+    publish_tf: true            # map -> odom on /tf (REP-105)

@@ -4,6 +4,11 @@ odometry_node:
     source: scan
     odom_frame: odom
     base_frame: base_link
+    publish_tf: true             # odom -> base_link on /tf; the sensors below on /tf_static
+    camera_frame: camera_link
+    camera_xyz: [0.108, 0.0, 0.45]   # m on the base, level, facing forward
+    laser_frame: laser
+    laser_xyz: [0.0, 0.0, 0.3]
     # KISS-ICP (its own names)
     max_range: 12.0
     min_range: 0.1

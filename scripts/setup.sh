@@ -30,7 +30,7 @@ fi
 
 # 2. Workspace build. glocdiff_ros is a symlink install, so Python edits need no rebuild;
 # interface files, package manifests and entry points do.
-src_hash=$( (find src -type f \( -name '*.msg' -o -name '*.srv' -o -name '*.action' \
+src_hash=$( (find src interfaces -type f \( -name '*.msg' -o -name '*.srv' -o -name '*.action' \
       -o -name 'package.xml' -o -name 'CMakeLists.txt' -o -name 'setup.py' -o -name 'setup.cfg' \
       -o -path '*/launch/*' -o -path '*/resource/*' \) | sort | xargs sha256sum; echo "$req_hash") | sha256sum | cut -d' ' -f1)
 if [ ! -f install/setup.bash ] || [ "$(cat install/.glocdiff-src 2>/dev/null)" != "$src_hash" ]; then
@@ -38,7 +38,11 @@ if [ ! -f install/setup.bash ] || [ "$(cat install/.glocdiff-src 2>/dev/null)" !
   # shellcheck disable=SC1091
   source "$venv/bin/activate"
   export AMENT_PREFIX_PATH="$venv" CMAKE_PREFIX_PATH="$venv"
-  colcon build --symlink-install --base-paths src --event-handlers console_direct- \
+  # interfaces/: message packages the ROS 2 wheels lack (tf2_msgs), built only where the
+  # environment has none of its own (a full ROS install brings the real one)
+  bases=(src)
+  "$venv/bin/python" -c "import tf2_msgs" 2>/dev/null || bases+=(interfaces)
+  colcon build --symlink-install --base-paths "${bases[@]}" --event-handlers console_direct- \
     --cmake-args -DBUILD_TESTING=OFF -DPython3_EXECUTABLE="$venv/bin/python" >log_colcon.txt 2>&1 \
     || { tail -40 log_colcon.txt; echo "setup: colcon build failed (full log: log_colcon.txt)" >&2; exit 1; }
   rm -f log_colcon.txt

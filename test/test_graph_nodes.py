@@ -6,7 +6,7 @@ import time
 import cv2
 import numpy as np
 import pytest
-from geometry_msgs.msg import Point, Twist
+from geometry_msgs.msg import Point, Twist, Vector3
 from nav_msgs.msg import Odometry
 from rclpy.action import ActionClient
 from rosgraph_msgs.msg import Clock
@@ -136,3 +136,53 @@ def test_controller_turns_the_recovery_the_way_the_navigator_says(ros_graph):
             pub.publish(NavStatus(state=NavStatus.RECOVERING, recovery_direction=direction))
             time.sleep(0.05)
         assert cmds and cmds[-1].angular.z * direction > 0.1 and cmds[-1].linear.x == 0.0
+
+
+def test_tf_holds_map_odom_base_link_camera_consistent_with_the_pose(ros_graph, world_dir):
+    from geometry_msgs.msg import PoseWithCovarianceStamped
+    from rclpy.qos import DurabilityPolicy, QoSProfile
+    from tf2_msgs.msg import TFMessage
+
+    from glocdiff_ros.core.geometry import compose, yaw_from_quaternion
+
+    world, folder = world_dir
+    start = [float(v) for v in world.episodes[0].start]
+    ros_graph.start("sim_agv_node", executable="sim_agv_node",
+                    parameters={"world_dir": str(folder), "start": start, "use_sim_time": False})
+    ros_graph.start("odometry_node", executable="odometry_node", use_sim_time=True)
+    ros_graph.start("localization_node", executable="localization_node", use_sim_time=True,
+                    parameters={"mode": "odom", "initial_pose": start})
+    latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    static = ros_graph.wait_for_message(TFMessage, "/tf_static", timeout=30, qos=latched)
+    tf = ros_graph.collect(TFMessage, "/tf", qos=100)
+    poses = ros_graph.collect(PoseWithCovarianceStamped, "/localization/pose", qos=100)
+    cmd = ros_graph.node.create_publisher(Twist, "/cmd_vel", 10)
+    deadline = time.monotonic() + 20
+    while time.monotonic() < deadline and len(poses) < 40:     # turn on the spot: odometry moves
+        cmd.publish(Twist(angular=Vector3(z=0.5)))
+        time.sleep(0.05)
+    sensors = {t.child_frame_id: t for t in static.transforms}
+    assert sensors["camera_link"].header.frame_id == "base_link"
+    assert (sensors["camera_link"].transform.translation.x, sensors["camera_link"].transform.translation.z) == (0.108, 0.45)
+    assert sensors["laser"].header.frame_id == "base_link"
+
+    def xyyaw(t):
+        q = t.transform.rotation
+        return (t.transform.translation.x, t.transform.translation.y, yaw_from_quaternion(q.x, q.y, q.z, q.w))
+
+    edges = {}
+    for msg in list(tf):
+        for t in msg.transforms:
+            edges[(t.header.frame_id, t.child_frame_id, stamp_to_sec(t.header.stamp))] = xyyaw(t)
+    checked = 0
+    for p in list(poses)[5:]:
+        s = stamp_to_sec(p.header.stamp)
+        if ("map", "odom", s) in edges and ("odom", "base_link", s) in edges:
+            chain = compose(edges[("map", "odom", s)], edges[("odom", "base_link", s)])
+            pose = pose_msg_xyyaw(p)
+            assert math.hypot(chain[0] - pose[0], chain[1] - pose[1]) < 1e-6
+            assert abs(math.remainder(chain[2] - pose[2], 2 * math.pi)) < 1e-6
+            checked += 1
+    assert checked >= 10
+    turned = [v[2] for (a, b, _), v in edges.items() if (a, b) == ("odom", "base_link")]
+    assert max(turned) - min(turned) > 0.1                        # the robot turned, and /tf followed

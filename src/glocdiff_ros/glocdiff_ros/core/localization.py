@@ -45,3 +45,9 @@ class Localizer:
             a = self.rng.uniform(-math.pi, math.pi)
             p = (p[0] + r * math.cos(a), p[1] + r * math.sin(a), p[2])
         return p
+
+
+def map_to_odom(pose_map, pose_odom):
+    """The map -> odom transform (x, y, yaw) that REP-105 asks of a localizer: the robot's pose
+    on the map composed with the inverse of its odometry pose at the same time."""
+    return compose(tuple(pose_map), inverse(tuple(pose_odom)))

@@ -35,11 +35,19 @@ class OdometryNodeConfig:
     source: str = "scan"               # scan (KISS-ICP) | wheel (/wheel/odom passed through)
     odom_frame: str = "odom"
     base_frame: str = "base_link"
+    publish_tf: bool = True            # odom -> base_link on /tf; the sensors' frames on /tf_static
+    # where the sensors sit on the base (x, y, z m; level, facing forward): static transforms
+    camera_frame: str = "camera_link"
+    camera_xyz: tuple = (0.108, 0.0, 0.45)
+    laser_frame: str = "laser"
+    laser_xyz: tuple = (0.0, 0.0, 0.3)
 
 
 @dataclasses.dataclass
 class LocalizationNodeConfig:
     frame_id: str = "map"
+    odom_frame: str = "odom"
+    publish_tf: bool = True            # map -> odom on /tf (REP-105), from the pose and /odom
 
 
 @dataclasses.dataclass

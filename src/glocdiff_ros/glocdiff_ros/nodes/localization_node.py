@@ -1,6 +1,7 @@
 """localization_node: pose on the floor plan = calibrated initial pose (parameter or
 /initialpose from RViz) composed with /odom; or ground truth in simulation; with optional
-uniform noise U(0, a) as in the paper's robustness table. Publishes /localization/pose."""
+uniform noise U(0, a) as in the paper's robustness table. Publishes /localization/pose and,
+on /tf, map -> odom (REP-105: the pose composed with the inverse of /odom at its stamp)."""
 from __future__ import annotations
 
 import math
@@ -9,23 +10,29 @@ from geometry_msgs.msg import PoseWithCovarianceStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 
-from glocdiff_ros.core.localization import LocalizationConfig, Localizer
+from glocdiff_ros.core.localization import LocalizationConfig, Localizer, map_to_odom
 from glocdiff_ros.core.settings import LocalizationNodeConfig
 from glocdiff_ros.ros.conversions import pose_msg_xyyaw, xyyaw_to_pose
 from glocdiff_ros.ros.node import Diagnostics, declare_config, run_node
+from glocdiff_ros.ros.tf import TfBroadcaster, transform
 
 
 class LocalizationNode(Node):
     def __init__(self, **node_args):   # node_args: rclpy Node options (the one-process container passes cli_args)
         super().__init__("localization_node", **node_args)
         self.config = declare_config(self, LocalizationConfig)
-        self.frame_id = str(declare_config(self, LocalizationNodeConfig).frame_id)
+        nc = declare_config(self, LocalizationNodeConfig)
+        self.frame_id, self.odom_frame = str(nc.frame_id), str(nc.odom_frame)
         self.localizer = Localizer(self.config)
         self.last_odom = None
+        self.odom_now = None          # the newest /odom reading, for map -> odom
         self.pub = self.create_publisher(PoseWithCovarianceStamped, "/localization/pose", 10)
+        self.tf = TfBroadcaster(self) if nc.publish_tf else None
         self.diag = Diagnostics(self)
         topic = "/sim/ground_truth" if self.config.mode == "ground_truth" else "/odom"
         self.create_subscription(Odometry, topic, self._on_odom, 20)
+        if self.tf is not None and topic != "/odom":   # ground truth gives the map pose; /odom the rest
+            self.create_subscription(Odometry, "/odom", self._on_odom_for_tf, 20)
         self.create_subscription(PoseWithCovarianceStamped, "/initialpose", self._on_initial, 10)
         self.diag.set(Diagnostics.OK, f"mode {self.config.mode}, waiting for {topic}")
 
@@ -36,6 +43,11 @@ class LocalizationNode(Node):
             return
         self.localizer.set_initial(pose, self.last_odom or (0.0, 0.0, 0.0))
         self.get_logger().info(f"initial pose set to ({pose[0]:.2f}, {pose[1]:.2f}, {pose[2]:.2f})")
+
+    def _on_odom_for_tf(self, msg: Odometry):
+        reading = pose_msg_xyyaw(msg)
+        if all(math.isfinite(v) for v in reading):
+            self.odom_now = reading
 
     def _on_odom(self, msg: Odometry):
         reading = pose_msg_xyyaw(msg)
@@ -53,6 +65,9 @@ class LocalizationNode(Node):
         out.pose.covariance[0] = out.pose.covariance[7] = var
         out.pose.covariance[35] = 0.01
         self.pub.publish(out)
+        odom = reading if self.config.mode != "ground_truth" else self.odom_now
+        if self.tf is not None and odom is not None:
+            self.tf.send(transform(msg.header.stamp, self.frame_id, self.odom_frame, *map_to_odom(pose, odom)))
         self.diag.set(Diagnostics.OK, f"mode {self.config.mode}")
 
 

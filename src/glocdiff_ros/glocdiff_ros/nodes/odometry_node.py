@@ -1,5 +1,6 @@
-"""odometry_node: KISS-ICP on /scan -> /odom (odom -> base_link, REP-105), or wheel odometry
-passed through when `source` is "wheel". ICP health on /diagnostics."""
+"""odometry_node: KISS-ICP on /scan -> /odom, or wheel odometry passed through when `source` is
+"wheel". On /tf odom -> base_link (REP-105), on /tf_static the camera's and the laser's place
+on the base. ICP health on /diagnostics."""
 from __future__ import annotations
 
 from nav_msgs.msg import Odometry
@@ -11,11 +12,7 @@ from glocdiff_ros.core.settings import OdometryNodeConfig
 from glocdiff_ros.ros.conversions import pose_msg_xyyaw, xyyaw_to_pose
 from glocdiff_ros.ros.node import Diagnostics, declare_config, run_node
 
-try:  # TF is an optional extra where tf2_ros exists (a full ROS install)
-    from geometry_msgs.msg import TransformStamped
-    from tf2_ros import TransformBroadcaster
-except ImportError:  # pragma: no cover - the wheels have no tf2_ros
-    TransformBroadcaster = None
+from glocdiff_ros.ros.tf import StaticTfBroadcaster, TfBroadcaster, transform
 
 
 class OdometryNode(Node):
@@ -30,7 +27,12 @@ class OdometryNode(Node):
             raise GlocDiffError(f"odometry_node: source must be 'scan' or 'wheel', got {self.source!r}")
         self.pub = self.create_publisher(Odometry, "/odom", 10)
         self.diag = Diagnostics(self)
-        self.tf = TransformBroadcaster(self) if TransformBroadcaster else None
+        self.tf = TfBroadcaster(self) if nc.publish_tf else None
+        if nc.publish_tf:
+            self.tf_static = StaticTfBroadcaster(self)
+            now = self.get_clock().now().to_msg()
+            self.tf_static.send(*(transform(now, self.base_frame, frame, xyz[0], xyz[1], 0.0, xyz[2])
+                                  for frame, xyz in ((nc.camera_frame, nc.camera_xyz), (nc.laser_frame, nc.laser_xyz))))
         if self.source == "scan":
             self.icp = ScanOdometry(self.config)
             self.create_subscription(LaserScan, "/scan", self._on_scan, 10)
@@ -56,12 +58,7 @@ class OdometryNode(Node):
             od.twist = twist
         self.pub.publish(od)
         if self.tf is not None:
-            t = TransformStamped()
-            t.header = od.header
-            t.child_frame_id = self.base_frame
-            t.transform.translation.x, t.transform.translation.y = od.pose.pose.position.x, od.pose.pose.position.y
-            t.transform.rotation = od.pose.pose.orientation
-            self.tf.sendTransform(t)
+            self.tf.send(transform(stamp, self.odom_frame, self.base_frame, *pose))
 
 
 def main(args=None):
