@@ -9,3 +9,5 @@ camera_node:
     height: 96
     loop: false                 # loop a video file
     frame_id: camera_link
+    camera_info_topic: ""       # e.g. /camera/camera_info: crop to the model's field of view from the intrinsics ("" = centre crop)
+    model_fov_deg: 90.0         # the model's horizontal field of view (MODEL_CARD.md)

@@ -186,3 +186,38 @@ def test_tf_holds_map_odom_base_link_camera_consistent_with_the_pose(ros_graph, 
     assert checked >= 10
     turned = [v[2] for (a, b, _), v in edges.items() if (a, b) == ("odom", "base_link")]
     assert max(turned) - min(turned) > 0.1                        # the robot turned, and /tf followed
+
+
+def test_camera_node_crops_to_the_models_view_from_camera_info_and_refuses_a_narrow_camera(ros_graph):
+    from sensor_msgs.msg import CameraInfo
+
+    from glocdiff_ros.ros.conversions import image_to_msg, sec_to_stamp
+
+    ros_graph.start("camera_node", executable="camera_node",
+                    parameters={"input_topic": "/raw", "camera_info_topic": "/raw_info", "fps": 100.0})
+    images = ros_graph.node.create_publisher(Image, "/raw", 10)
+    infos = ros_graph.node.create_publisher(CameraInfo, "/raw_info", 10)
+    out = ros_graph.collect(Image, "/glocdiff/image")
+    frame = np.zeros((480, 640, 3), np.uint8)
+    frame[40:440, 120:520] = (0, 200, 0)            # what a 90 degree view of this camera holds
+
+    def send(fx, n=30):
+        info = CameraInfo(width=640, height=480)
+        info.k = [fx, 0.0, 320.0, 0.0, fx, 240.0, 0.0, 0.0, 1.0]
+        for k in range(n):
+            infos.publish(info)
+            images.publish(image_to_msg(frame, "rgb8", sec_to_stamp(1000.0 + len(out) + k), "camera"))
+            time.sleep(0.05)
+
+    while images.get_subscription_count() == 0 or infos.get_subscription_count() == 0:
+        time.sleep(0.05)
+    send(320.0)                                     # 90 x 73.7 degrees: refused, nothing out
+    assert not out
+    deadline = time.monotonic() + 15
+    while time.monotonic() < deadline and not out:
+        send(200.0, n=5)                            # 116 x 100 degrees: cropped to 90
+    assert out
+    img = msg_to_image(out[-1], "rgb8")
+    assert img.shape == (96, 96, 3) and img[..., 1].min() > 150 and img[..., 0].max() < 50
+    log = "\n".join(ros_graph.graph.lines["camera_node"])
+    assert "refusing this camera's frames: the camera sees 90.0 x 73.7 degrees" in log

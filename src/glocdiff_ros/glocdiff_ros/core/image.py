@@ -1,5 +1,8 @@
-"""Camera frames to the model's input: centre crop to the model's aspect, resize."""
+"""Camera frames to the model's input: crop to the model's field of view (from the camera's
+intrinsics) or to its aspect (centre), then resize."""
 from __future__ import annotations
+
+import math
 
 import cv2
 import numpy as np
@@ -7,10 +10,37 @@ import numpy as np
 from glocdiff_ros.core.errors import GlocDiffError
 
 
-def prepare_image(img: np.ndarray, width: int = 96, height: int = 96) -> np.ndarray:
-    """(H, W, 3) uint8 RGB of any size -> (height, width, 3) uint8: centre crop, then area resize."""
+def fov_crop_box(width: int, height: int, fx: float, fy: float, cx: float, cy: float,
+                 fov_deg: float, aspect: float = 1.0) -> tuple[int, int, int, int]:
+    """The pixel box (x0, y0, x1, y1) of a pinhole camera's image (intrinsics fx, fy, cx, cy as
+    in sensor_msgs/CameraInfo's K) that sees fov_deg horizontally around the optical axis, at
+    the model's aspect (width / height). Raises GlocDiffError naming both fields of view when
+    the camera sees less than the model needs."""
+    if not (fx > 0 and fy > 0 and np.isfinite([fx, fy, cx, cy]).all()):
+        raise GlocDiffError(f"camera_info: intrinsics must be finite with fx, fy > 0, got fx={fx}, fy={fy}")
+    half_w = fx * math.tan(math.radians(fov_deg) / 2)            # pixels from the axis to the crop's edge
+    half_h = half_w / aspect * (fy / fx)
+    x0, x1, y0, y1 = cx - half_w, cx + half_w, cy - half_h, cy + half_h
+    if x0 < -0.5 or x1 > width + 0.5 or y0 < -0.5 or y1 > height + 0.5:
+        horizontal = math.degrees(2 * math.atan(min(cx, width - cx) / fx))
+        vertical = math.degrees(2 * math.atan(min(cy, height - cy) / fy))
+        need_v = math.degrees(2 * math.atan(half_h / fy))
+        raise GlocDiffError(
+            f"the camera sees {horizontal:.1f} x {vertical:.1f} degrees around its axis; the model needs "
+            f"{fov_deg:.1f} x {need_v:.1f} (MODEL_CARD.md): use a wider lens or a model trained for this camera")
+    return (max(0, int(round(x0))), max(0, int(round(y0))), min(width, int(round(x1))), min(height, int(round(y1))))
+
+
+def prepare_image(img: np.ndarray, width: int = 96, height: int = 96, box=None) -> np.ndarray:
+    """(H, W, 3) uint8 RGB of any size -> (height, width, 3) uint8: the crop box (fov_crop_box)
+    or a centre crop to the model's aspect, then area resize."""
     if img is None or img.ndim != 3 or img.shape[2] != 3 or img.shape[0] < 2 or img.shape[1] < 2:
         raise GlocDiffError(f"image must be (H, W, 3) with H, W >= 2, got {None if img is None else img.shape}")
+    if box is not None:
+        x0, y0, x1, y1 = box
+        if x1 > img.shape[1] or y1 > img.shape[0]:
+            raise GlocDiffError(f"image is {img.shape[1]}x{img.shape[0]}, smaller than its camera_info's crop {box}")
+        img = img[y0:y1, x0:x1]
     h, w = img.shape[:2]
     target = width / height
     if w / h > target:           # too wide: crop the sides

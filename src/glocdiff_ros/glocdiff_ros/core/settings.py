@@ -28,6 +28,11 @@ class CameraNodeConfig:
     height: int = 96
     loop: bool = False
     frame_id: str = "camera_link"
+    # sensor_msgs/CameraInfo of the source: frames are cropped to the model's field of view
+    # from its intrinsics (a camera that sees less is refused, naming both); "" = centre crop
+    # to the model's aspect, for a camera of about the model's field of view
+    camera_info_topic: str = ""
+    model_fov_deg: float = 90.0        # horizontal, MODEL_CARD.md
 
 
 @dataclasses.dataclass

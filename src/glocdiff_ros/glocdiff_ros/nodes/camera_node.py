@@ -9,10 +9,10 @@ from __future__ import annotations
 
 import cv2
 from rclpy.node import Node
-from sensor_msgs.msg import Image
+from sensor_msgs.msg import CameraInfo, Image
 
 from glocdiff_ros.core.errors import GlocDiffError
-from glocdiff_ros.core.image import prepare_image
+from glocdiff_ros.core.image import fov_crop_box, prepare_image
 from glocdiff_ros.core.settings import CameraNodeConfig
 from glocdiff_ros.ros.qos import LATEST
 from glocdiff_ros.ros.conversions import image_to_msg, msg_to_image
@@ -27,6 +27,9 @@ class CameraNode(Node):
         self.device, self.video_path, self.input_topic = str(c.device), str(c.video_path), str(c.input_topic)
         self.fps, self.width, self.height = float(c.fps), int(c.width), int(c.height)
         self.loop, self.frame_id = bool(c.loop), str(c.frame_id)
+        self.model_fov = float(c.model_fov_deg)
+        self.box = None                 # the crop from camera_info; None: centre crop
+        self.info_problem = "waiting for camera_info" if c.camera_info_topic else ""
         if self.fps <= 0:
             raise GlocDiffError(f"camera_node: fps must be > 0, got {self.fps}")
         self.pub = self.create_publisher(Image, "/glocdiff/image", 5)
@@ -45,6 +48,23 @@ class CameraNode(Node):
             self.create_subscription(Image, self.input_topic, self._on_image, LATEST)
             self.get_logger().info(f"resizing {self.input_topic} to {self.width}x{self.height} at {self.fps} Hz")
         self._last_stamp = None
+        if c.camera_info_topic:
+            self.create_subscription(CameraInfo, str(c.camera_info_topic), self._on_info, LATEST)
+            self.get_logger().info(f"cropping to a {self.model_fov:.0f} degree field of view from {c.camera_info_topic}")
+
+    def _on_info(self, msg: CameraInfo):
+        fx, fy, cx, cy = msg.k[0], msg.k[4], msg.k[2], msg.k[5]
+        try:
+            box = fov_crop_box(int(msg.width), int(msg.height), fx, fy, cx, cy, self.model_fov, self.width / self.height)
+        except GlocDiffError as e:
+            if self.info_problem != str(e):
+                self.get_logger().error(f"camera_node: refusing this camera's frames: {e}")
+            self.info_problem, self.box = str(e), None
+            self.diag.set(Diagnostics.ERROR, str(e))
+            return
+        if box != self.box:
+            self.get_logger().info(f"camera_info {msg.width}x{msg.height}: cropping to {box}")
+        self.box, self.info_problem = box, ""
 
     def _on_image(self, msg: Image):
         t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
@@ -76,8 +96,13 @@ class CameraNode(Node):
         self._emit(*item)
 
     def _emit(self, rgb, stamp):
+        if self.info_problem:           # no intrinsics yet, or a camera the model cannot use
+            self.dropped += 1
+            waiting = self.info_problem.startswith("waiting")
+            self.diag.set(Diagnostics.WARN if waiting else Diagnostics.ERROR, self.info_problem)
+            return
         try:
-            small = prepare_image(rgb, self.width, self.height)
+            small = prepare_image(rgb, self.width, self.height, self.box)
         except GlocDiffError as e:
             self.get_logger().error(str(e), throttle_duration_sec=5.0)
             return
