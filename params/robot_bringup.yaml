@@ -5,6 +5,9 @@ nodes:
     executable: camera_node
     params: [camera.yaml]
     parameters: {device: "0"}
+    # with a camera driver that publishes its calibration (e.g. v4l2_camera), crop to the
+    # model's field of view instead of the centre square:
+    # parameters: {input_topic: /image_raw, camera_info_topic: /camera_info}
   - name: odometry_node
     executable: odometry_node
     params: [odometry.yaml]
