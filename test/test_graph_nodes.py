@@ -221,3 +221,31 @@ def test_camera_node_crops_to_the_models_view_from_camera_info_and_refuses_a_nar
     assert img.shape == (96, 96, 3) and img[..., 1].min() > 150 and img[..., 0].max() < 50
     log = "\n".join(ros_graph.graph.lines["camera_node"])
     assert "refusing this camera's frames: the camera sees 90.0 x 73.7 degrees" in log
+
+
+def test_floorplan_localization_corrects_a_wrong_initial_pose_against_the_walls(ros_graph, world_dir):
+    from geometry_msgs.msg import PoseWithCovarianceStamped
+
+    world, folder = world_dir
+    start = [float(v) for v in world.episodes[0].start]
+    wrong = [start[0] + 0.15, start[1] - 0.10, start[2] + 0.05]
+    ros_graph.start("sim_agv_node", executable="sim_agv_node",
+                    parameters={"world_dir": str(folder), "start": start, "use_sim_time": False})
+    ros_graph.start("odometry_node", executable="odometry_node", use_sim_time=True)
+    ros_graph.start("planner_node", executable="planner_node", use_sim_time=True,
+                    parameters={"yaml_filename": str(folder / "floorplan.yaml")})
+    ros_graph.start("localization_node", executable="localization_node", use_sim_time=True,
+                    parameters={"mode": "floorplan", "initial_pose": wrong})
+    truth = ros_graph.collect(Odometry, "/sim/ground_truth", qos=100)
+    poses = ros_graph.collect(PoseWithCovarianceStamped, "/localization/pose", qos=100)
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline and len(poses) < 150:
+        time.sleep(0.1)
+    assert len(poses) >= 150
+    first, last = pose_msg_xyyaw(poses[0]), pose_msg_xyyaw(poses[-1])
+    gt = pose_msg_xyyaw(truth[-1])                                   # the robot stands still
+    assert math.hypot(first[0] - gt[0], first[1] - gt[1]) > 0.12     # it started where it was told
+    assert math.hypot(last[0] - gt[0], last[1] - gt[1]) < 0.05       # the walls pulled it to the truth
+    assert abs(math.remainder(last[2] - gt[2], 2 * math.pi)) < math.radians(2)
+    cov = poses[-1].pose.covariance
+    assert 0 < cov[0] < 0.01 and 0 < cov[7] < 0.01 and 0 < cov[35]   # and it says how sure it is

@@ -12,7 +12,7 @@ from glocdiff_ros.core.geometry import compose, inverse
 
 @dataclasses.dataclass
 class LocalizationConfig:
-    mode: str = "odom"              # "odom" | "ground_truth"
+    mode: str = "odom"              # "odom" | "ground_truth" | "floorplan" (odometry + scan matched to the plan's walls)
     initial_pose: tuple = (0.0, 0.0, 0.0)   # map frame pose of the odometry origin's robot pose
     noise: float = 0.0              # a: position error magnitude ~ U(0, a) m, random direction
     seed: int = 0
@@ -24,8 +24,8 @@ class Localizer:
 
     def __init__(self, config: LocalizationConfig | None = None):
         self.config = config or LocalizationConfig()
-        if self.config.mode not in ("odom", "ground_truth"):
-            raise ValueError(f"localization mode must be 'odom' or 'ground_truth', got {self.config.mode!r}")
+        if self.config.mode not in ("odom", "ground_truth", "floorplan"):
+            raise ValueError(f"localization mode must be 'odom', 'ground_truth' or 'floorplan', got {self.config.mode!r}")
         self.rng = np.random.default_rng(self.config.seed)
         self.map_from_odom = tuple(self.config.initial_pose)
         self._anchored = False

@@ -134,6 +134,12 @@ def _policy_config():
     return PolicyConfig
 
 
+def _floorplan_localizer_config():
+    from glocdiff_ros.core.floorplan_localizer import FloorPlanLocalizerConfig   # cv2
+
+    return FloorPlanLocalizerConfig
+
+
 def _sim_config():
     from glocdiff_ros.sim.agv import SimConfig          # mujoco: only where the simulator is asked for
 
@@ -144,7 +150,8 @@ def _sim_config():
 NODE_CONFIGS = {
     "camera_node": ("camera.yaml", [(CameraNodeConfig, "")]),
     "odometry_node": ("odometry.yaml", [(OdometryNodeConfig, ""), (ScanOdometryConfig, "")]),
-    "localization_node": ("localization.yaml", [(LocalizationConfig, ""), (LocalizationNodeConfig, "")]),
+    "localization_node": ("localization.yaml", [(LocalizationConfig, ""), (LocalizationNodeConfig, ""),
+                                                (_floorplan_localizer_config, "floorplan.")]),
     "planner_node": ("planner.yaml", [(PlannerNodeConfig, ""), (PlannerConfig, ""), (GuidanceConfig, "guidance.")]),
     "policy_node": ("policy.yaml", [(_policy_config, ""), (PolicyNodeConfig, "")]),
     "controller_node": ("controller.yaml", [(ControllerNodeConfig, ""), (ControllerConfig, "")]),

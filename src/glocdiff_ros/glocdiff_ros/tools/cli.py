@@ -41,6 +41,8 @@ def _bench(args) -> int:
         from glocdiff_ros.tools.bench_policy import main as bench_main
     elif args.what == "graph":
         from glocdiff_ros.tools.bench_graph import main as bench_main
+    elif args.what == "localizer":
+        from glocdiff_ros.tools.bench_localizer import main as bench_main
     elif args.what == "bag":
         from glocdiff_ros.tools.bench_bag import main as bench_main
     else:
@@ -82,7 +84,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub.add_parser("bag", help="record, play and inspect rosbag2-layout MCAP bags", add_help=False)
     sub.add_parser("export", help="the policy's networks as ONNX files (for ONNX Runtime, TensorRT)", add_help=False)
     be = sub.add_parser("bench", help="benchmarks that print their figures (last line: JSON)")
-    be.add_argument("what", choices=["planner", "sim", "policy", "graph", "bag"])
+    be.add_argument("what", choices=["planner", "sim", "policy", "graph", "bag", "localizer"])
     be.add_argument("rest", nargs=argparse.REMAINDER)
     be.set_defaults(func=_bench)
     return p
