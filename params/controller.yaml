@@ -8,6 +8,7 @@ controller_node:
     require_navigating: true
     recovery_angular_speed: 1.0 # rad/s while the navigator recovers from a collision
     odom_topic: /odom
+    policy_lease: 0.3           # s: policy_node must show it is alive this often, else zero at once; 0: plans from a bag
     lookahead: 0.35
     kp_linear: 1.6
     kp_angular: 2.5

@@ -11,3 +11,4 @@ navigator_node:
     status_period: 0.05         # s between status heartbeats and between the goal's checks
     frame_id: map
     collision_topic: /sim/collision
+    policy_lease: 0.3           # s: policy_node must show it is alive this often during a goal (0: not watched)

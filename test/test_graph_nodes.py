@@ -1,5 +1,6 @@
 """Nodes of the graph at the topic level: separate processes, sim time."""
 import math
+import os
 import threading
 import time
 
@@ -15,6 +16,7 @@ from sensor_msgs.msg import Image
 from glocdiff_msgs.action import NavigateToGoal
 from glocdiff_msgs.msg import WaypointPlan
 from glocdiff_ros.ros.conversions import msg_to_image, pose_msg_xyyaw, stamp_to_sec
+from glocdiff_ros.ros.qos import PLANS_OFFERED
 from glocdiff_ros.sim.world import WorldConfig, generate_world
 
 pytestmark = pytest.mark.ros
@@ -66,7 +68,7 @@ def test_pd_controller_tracks_synthetic_waypoints(ros_graph, world_dir):
     clock = ros_graph.collect(Clock, "/clock")
     truth = ros_graph.collect(Odometry, "/sim/ground_truth")
     cmds = ros_graph.collect(Twist, "/cmd_vel")
-    pub = ros_graph.node.create_publisher(WaypointPlan, "/glocdiff/waypoints", 5)
+    pub = ros_graph.node.create_publisher(WaypointPlan, "/glocdiff/waypoints", PLANS_OFFERED)
     while not (clock and truth):
         time.sleep(0.05)
     start = pose_msg_xyyaw(truth[-1])
@@ -249,3 +251,73 @@ def test_floorplan_localization_corrects_a_wrong_initial_pose_against_the_walls(
     assert abs(math.remainder(last[2] - gt[2], 2 * math.pi)) < math.radians(2)
     cov = poses[-1].pose.covariance
     assert 0 < cov[0] < 0.01 and 0 < cov[7] < 0.01 and 0 < cov[35]   # and it says how sure it is
+
+
+@pytest.mark.parametrize("fault", ["kill", "freeze"])
+def test_a_killed_or_frozen_policy_stops_the_robot_before_its_last_plan_goes_stale(ros_graph, world_dir, helper, fault):
+    import signal
+
+    world, folder = world_dir
+    ros_graph.start("sim_agv_node", executable="sim_agv_node",
+                    parameters={"world_dir": str(folder), "use_sim_time": False})
+    # a plan stays good for 30 s here: only the policy's liveliness can stop the robot in time
+    ros_graph.start("controller_node", executable="controller_node", use_sim_time=True,
+                    parameters={"odom_topic": "/sim/ground_truth", "require_navigating": False,
+                                "waypoint_timeout": 30.0})
+    cmds = []
+    ros_graph.node.create_subscription(Twist, "/cmd_vel", lambda m: cmds.append((time.monotonic(), m)), 100)
+    ros_graph.start("plans", command=helper("plan_publisher.py"), node_name="plan_publisher", use_sim_time=True)
+    deadline = time.monotonic() + 20
+    while time.monotonic() < deadline and not any(m.linear.x > 0.05 for _, m in cmds):
+        time.sleep(0.05)
+    assert any(m.linear.x > 0.05 for _, m in cmds), "the controller never tracked the plan"
+    proc = ros_graph.graph.procs["plans"]
+    t_fault = time.monotonic()
+    os.killpg(proc.pid, signal.SIGKILL if fault == "kill" else signal.SIGSTOP)
+    try:
+        time.sleep(2.0)
+        after = [(t, m) for t, m in cmds if t > t_fault]
+        stopped = [t for t, m in after if m.linear.x == 0.0 and m.angular.z == 0.0]
+        assert stopped, "the robot did not stop"
+        assert all(m.linear.x == 0.0 for t, m in after if t > stopped[0])      # and stayed stopped
+        log = ros_graph.output("controller_node")
+        assert "policy lost" in log
+        print(f"{fault}: cmd_vel zero {1e3 * (stopped[0] - t_fault):.0f} ms after the fault")
+    finally:
+        if fault == "freeze":
+            os.killpg(proc.pid, signal.SIGCONT)
+    if fault == "freeze":                                                     # thawed: it drives again
+        n = len(cmds)
+        deadline = time.monotonic() + 10
+        while time.monotonic() < deadline and not any(m.linear.x > 0.05 for _, m in cmds[n:]):
+            time.sleep(0.05)
+        assert any(m.linear.x > 0.05 for _, m in cmds[n:]) and "policy back" in ros_graph.output("controller_node")
+
+
+def test_a_goal_ends_with_pipeline_not_ready_when_the_policy_dies(ros_graph, world_dir, helper):
+    import signal
+
+    world, folder = world_dir
+    ep = world.episodes[0]
+    ros_graph.start("sim_agv_node", executable="sim_agv_node",
+                    parameters={"world_dir": str(folder), "use_sim_time": False,
+                                "start": [float(v) for v in ep.start]})
+    ros_graph.start("planner_node", executable="planner_node", use_sim_time=True,
+                    parameters={"yaml_filename": str(folder / "floorplan.yaml")})
+    ros_graph.start("localization_node", executable="localization_node", use_sim_time=True,
+                    parameters={"mode": "ground_truth"})
+    ros_graph.start("navigator_node", executable="navigator_node", use_sim_time=True)
+    ros_graph.start("plans", command=helper("plan_publisher.py"), node_name="plan_publisher", use_sim_time=True)
+    client = ActionClient(ros_graph.node, NavigateToGoal, "navigate_to_goal")
+    assert client.wait_for_server(timeout_sec=20)
+    goal = NavigateToGoal.Goal()
+    goal.pose.header.frame_id = "map"
+    goal.pose.pose.position.x, goal.pose.pose.position.y = float(ep.goal[0]), float(ep.goal[1])
+    handle = _wait(client.send_goal_async(goal))
+    assert handle.accepted
+    result_future = handle.get_result_async()
+    time.sleep(1.0)
+    assert not result_future.done()                       # navigating while the policy lives
+    os.killpg(ros_graph.graph.procs["plans"].pid, signal.SIGKILL)
+    r = _wait(result_future, 15).result
+    assert r.error_code == NavigateToGoal.Result.PIPELINE_NOT_READY and "policy_node lost" in r.error_msg

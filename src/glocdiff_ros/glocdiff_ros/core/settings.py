@@ -92,6 +92,9 @@ class ControllerNodeConfig:
     require_navigating: bool = True
     recovery_angular_speed: float = 1.0   # rad/s while the navigator recovers from a collision
     odom_topic: str = "/odom"
+    # s; the plans' publisher (policy_node) must show it is alive this often, else: zero at once
+    # (a killed or frozen policy). 0: ask nothing (plans from a bag player)
+    policy_lease: float = 0.3
 
 
 @dataclasses.dataclass
@@ -106,6 +109,9 @@ class NavigatorConfig:
     status_period: float = 0.05        # s between status heartbeats and between the goal's checks
     frame_id: str = "map"
     collision_topic: str = "/sim/collision"
+    # s; a goal ends with PIPELINE_NOT_READY when policy_node stops showing it is alive this
+    # often (killed or frozen). 0: not watched
+    policy_lease: float = 0.3
 
 
 @dataclasses.dataclass

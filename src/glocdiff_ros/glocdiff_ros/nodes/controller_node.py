@@ -1,14 +1,16 @@
 """controller_node (PD): tracks the newest waypoint set, re-expressed in the current base
 frame with the odometry since its stamp, and publishes /cmd_vel (Twist, or TwistStamped by
 parameter, as Nav2 Jazzy). Publishes zero and warns when the waypoints are older than
-`waypoint_timeout` or odometry is lost; stops when the navigator is not navigating; turns
-in place while the navigator recovers from a collision."""
+`waypoint_timeout` or odometry is lost, and at once when the plans' publisher stops showing it
+is alive (`policy_lease`: a killed or frozen policy_node); stops when the navigator is not
+navigating; turns in place while the navigator recovers from a collision."""
 from __future__ import annotations
 
 import threading
 
 from geometry_msgs.msg import Twist, TwistStamped
 from nav_msgs.msg import Odometry
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 
 from glocdiff_msgs.msg import NavStatus, WaypointPlan
@@ -19,6 +21,7 @@ from glocdiff_ros.core.settings import ControllerNodeConfig
 from glocdiff_ros.core.timeline import PoseHistory
 from glocdiff_ros.ros.conversions import msg_to_points, pose_msg_xyyaw, stamp_to_sec
 from glocdiff_ros.ros.node import Diagnostics, declare_config, run_node
+from glocdiff_ros.ros.qos import plans_watched
 
 
 class ControllerNode(Node):
@@ -42,10 +45,26 @@ class ControllerNode(Node):
         self.last_time = None
         self.cmd_pub = self.create_publisher(TwistStamped if self.use_twist_stamped else Twist, "/cmd_vel", 10)
         self.diag = Diagnostics(self)
-        self.create_subscription(WaypointPlan, "/glocdiff/waypoints", self._on_plan, 5)
+        self.policy_alive = True
+        events = SubscriptionEventCallbacks(liveliness=self._on_policy_liveliness)
+        self.create_subscription(WaypointPlan, "/glocdiff/waypoints", self._on_plan, plans_watched(nc.policy_lease),
+                                 event_callbacks=events)
         self.create_subscription(Odometry, odom_topic, self._on_odom, 50)
         self.create_subscription(NavStatus, "/glocdiff/status", self._on_status, 10)
         self.create_timer(1.0 / self.rate, self._tick)
+
+    def _on_policy_liveliness(self, info):
+        alive = info.alive_count > 0
+        with self._lock:
+            if not alive:
+                self.plan = None         # its last plan is not followed on
+            was, self.policy_alive = self.policy_alive, alive
+        if was and not alive:
+            self.get_logger().error(f"policy lost: /glocdiff/waypoints' publisher not alive for "
+                                    f"{self.node_config.policy_lease} s; stopping")
+            self._tick()
+        elif alive and not was:
+            self.get_logger().info("policy back: following its next plan")
 
     def _on_plan(self, msg: WaypointPlan):
         with self._lock:
@@ -93,6 +112,9 @@ class ControllerNode(Node):
             return
         if t_odom is None or now - t_odom > self.odom_timeout:
             self._stop(dt, "odometry lost" if t_odom is not None else "no odometry yet")
+            return
+        if not self.policy_alive:
+            self._stop(dt, "policy lost")
             return
         if wp is None:             # no plan yet (none made since the last recovery), or a stale one
             self._stop(dt, why or None)

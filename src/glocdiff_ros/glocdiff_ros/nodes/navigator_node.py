@@ -13,18 +13,19 @@ import math
 from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
 from rclpy.action import ActionClient, ActionServer, CancelResponse, GoalResponse
 from rclpy.clock import Clock, ClockType
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.task import Future
 
 from glocdiff_msgs.action import NavigateToGoal
-from glocdiff_msgs.msg import CollisionEvent, NavStatus
+from glocdiff_msgs.msg import CollisionEvent, NavStatus, WaypointPlan
 from glocdiff_msgs.srv import SetGoal
 from glocdiff_ros.core.errors import GlocDiffError
 from glocdiff_ros.core.loop import REACHED, TIMEOUT, TOO_MANY_COLLISIONS, RecoveryConfig, RecoveryTurn, episode_end
 from glocdiff_ros.core.settings import NavigatorConfig
 from glocdiff_ros.ros.conversions import pose_msg_xyyaw, stamp_to_sec
-from glocdiff_ros.ros.qos import LATCHED
 from glocdiff_ros.ros.node import Diagnostics, declare_config, run_node
+from glocdiff_ros.ros.qos import LATCHED, plans_watched
 
 R = NavigateToGoal.Result
 _PLANNER_CODES = {SetGoal.Response.GOAL_OUTSIDE_MAP: R.GOAL_OUTSIDE_MAP,
@@ -58,6 +59,10 @@ class NavigatorNode(Node):
         self.create_subscription(PoseWithCovarianceStamped, "/localization/pose", self._on_pose, 10)
         self.create_subscription(CollisionEvent, collision_topic, self._on_collision, 10)
         self.create_subscription(PoseStamped, "/goal_pose", self._on_goal_pose, 10)
+        self.policy_lost = None      # why, once policy_node stopped showing it is alive
+        if c.policy_lease > 0:
+            self.create_subscription(WaypointPlan, "/glocdiff/waypoints", lambda _: None, plans_watched(c.policy_lease),
+                                     event_callbacks=SubscriptionEventCallbacks(liveliness=self._on_policy_liveliness))
         self.diag = Diagnostics(self)
         self.server = ActionServer(self, NavigateToGoal, "navigate_to_goal", execute_callback=self._execute,
                                    goal_callback=self._on_goal_request, cancel_callback=lambda _: CancelResponse.ACCEPT)
@@ -75,6 +80,10 @@ class NavigatorNode(Node):
 
     def _on_pose(self, msg):
         self.pose, self.pose_time = pose_msg_xyyaw(msg), stamp_to_sec(msg.header.stamp)
+
+    def _on_policy_liveliness(self, info):
+        self.policy_lost = None if info.alive_count > 0 else (
+            f"policy_node lost: /glocdiff/waypoints' publisher not alive for {self.config.policy_lease} s")
 
     def _on_collision(self, msg):
         self.collision_count += 1
@@ -191,6 +200,8 @@ class NavigatorNode(Node):
             if now - self.pose_time > self.pose_timeout:
                 return self._finish(handle, R.NO_LOCALIZATION,
                                     f"/localization/pose is {now - self.pose_time:.1f} s old", stats)
+            if self.policy_lost:
+                return self._finish(handle, R.PIPELINE_NOT_READY, self.policy_lost, stats)
             if last_pose is not None:
                 stats["driven"] += math.hypot(self.pose[0] - last_pose[0], self.pose[1] - last_pose[1])
             last_pose = self.pose

@@ -40,7 +40,7 @@ from glocdiff_ros.ros.conversions import (msg_to_floorplan, msg_to_image, msg_to
                                           pose_msg_xyyaw, sec_to_stamp, stamp_to_sec)
 from glocdiff_ros.ros.markers import plan_markers
 from glocdiff_ros.ros.node import Diagnostics, declare_config, run_node
-from glocdiff_ros.ros.qos import LATCHED
+from glocdiff_ros.ros.qos import LATCHED, PLANS_OFFERED
 
 # a recorded plan whose inputs have not all come by the time an image this much newer has is dropped
 REPLAY_PATIENCE = 2.0
@@ -70,7 +70,7 @@ class PolicyNode(Node):
         self.store = InputStore() if self.replay else None
         self.recorded = collections.deque(maxlen=2000)
         self.goal = self.floorplan = None
-        self.pub = self.create_publisher(WaypointPlan, "/glocdiff/waypoints", 5)
+        self.pub = self.create_publisher(WaypointPlan, "/glocdiff/waypoints", PLANS_OFFERED)
         self.markers = self.create_publisher(MarkerArray, "/glocdiff/markers", 2)   # RViz / Foxglove
         self.diag = Diagnostics(self)
         self.create_subscription(OccupancyGrid, "/floorplan", self._on_floorplan, LATCHED)

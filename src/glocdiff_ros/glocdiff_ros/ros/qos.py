@@ -1,9 +1,27 @@
 """QoS presets, named for what they carry."""
 from __future__ import annotations
 
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.duration import Duration
+from rclpy.qos import DurabilityPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
 
 # the newest value for late joiners too: /floorplan, /glocdiff/goal (as map_server latches /map)
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
 # only the newest sample matters and a lost one is replaced by the next: camera frames
 LATEST = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
+
+
+# /glocdiff/waypoints: policy_node offers liveliness with this lease, so that a subscriber
+# that asks for it (controller_node, navigator_node) hears within its own lease when the
+# policy's process is gone or frozen, whatever its plans' timing
+PLAN_LEASE_OFFERED = 0.2    # s
+PLANS_OFFERED = QoSProfile(depth=5, reliability=ReliabilityPolicy.RELIABLE, liveliness=LivelinessPolicy.AUTOMATIC,
+                           liveliness_lease_duration=Duration(seconds=PLAN_LEASE_OFFERED))
+
+
+def plans_watched(lease_s: float) -> QoSProfile:
+    """A subscription to plans that asks its publisher to be alive every lease_s seconds (0:
+    asks nothing, so that any publisher matches, e.g. a bag player with default QoS)."""
+    if lease_s <= 0:
+        return QoSProfile(depth=5, reliability=ReliabilityPolicy.RELIABLE)
+    return QoSProfile(depth=5, reliability=ReliabilityPolicy.RELIABLE, liveliness=LivelinessPolicy.AUTOMATIC,
+                      liveliness_lease_duration=Duration(seconds=lease_s))
