@@ -91,6 +91,30 @@ def test_exit_on_done_node_ends_the_graph_with_success(tmp_path):
     assert "client finished" in out
 
 
+def test_a_killed_node_with_respawn_is_started_again_and_the_graph_keeps_running(tmp_path):
+    g = _graph(tmp_path, [_sleeper("steady", "forever"),
+                          _sleeper("policy", "forever", "respawned", respawn=True, respawn_delay=0.2)])
+    proc = _bringup(g)
+
+    def read_until(text, count):
+        seen, deadline = "", time.monotonic() + 20
+        while time.monotonic() < deadline and seen.count(text) < count:
+            seen += proc.stdout.readline()
+        return seen
+
+    seen = read_until("forever up", 2)
+    tagged = [p for p in _children(proc.pid) if "respawned" in open(f"/proc/{p}/cmdline").read()]
+    assert len(tagged) == 1
+    os.kill(tagged[0], signal.SIGKILL)
+    seen += read_until("forever up", 1)                           # the same node, a new process
+    again = [p for p in _children(proc.pid) if "respawned" in open(f"/proc/{p}/cmdline").read()]
+    os.kill(proc.pid, signal.SIGINT)
+    out, _ = proc.communicate(timeout=30)
+    assert "policy exited with code -9; respawning in 0.2 s" in seen
+    assert len(again) == 1 and again != tagged, (seen, again, tagged)
+    assert proc.returncode == 0 and (seen + out).count("sleeper interrupted") == 2   # both stopped cleanly
+
+
 def test_graph_errors_name_the_file_and_the_entry(tmp_path):
     with pytest.raises(GraphError, match="graph file not found"):
         load_graph(tmp_path / "missing.yaml")

@@ -10,7 +10,8 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-DOCS = ("README.md", "docs/BENCHMARKS.md", "docs/ARCHITECTURE.md", "docs/DEPLOY.md", "models/MODEL_CARD.md")
+DOCS = ("README.md", "docs/BENCHMARKS.md", "docs/ARCHITECTURE.md", "docs/DEPLOY.md", "docs/RELIABILITY.md",
+        "models/MODEL_CARD.md")
 
 
 def quoted_commands(text: str) -> list[str]:
@@ -83,3 +84,11 @@ def test_the_repository_speaks_only_of_itself():
 def test_readme_and_benchmarks_stay_short():
     assert len((ROOT / "README.md").read_text().splitlines()) < 200
     assert len((ROOT / "docs" / "BENCHMARKS.md").read_text().splitlines()) < 300
+
+
+def test_every_test_that_reliability_md_names_exists():
+    text = (ROOT / "docs" / "RELIABILITY.md").read_text()
+    named = re.findall(r"`(test_[a-z_]+\.py)::(test_[a-z0-9_]+)", text)
+    assert len(named) >= 8
+    for path, name in named:
+        assert f"def {name}(" in (ROOT / "test" / path).read_text(), f"RELIABILITY.md names {path}::{name}"

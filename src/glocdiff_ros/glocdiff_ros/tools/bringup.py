@@ -46,6 +46,8 @@ class NodeSpec:
     argv: list
     exit_on_done: bool = False
     nodes: tuple = ()          # the ROS nodes the process runs, where not just `name` (the container)
+    respawn: bool = False      # restarted when it exits (Nav2's respawn), respawn_delay s later
+    respawn_delay: float = 1.0
 
 
 def node_names(specs) -> list[str]:
@@ -103,7 +105,8 @@ def node_argv(entry: dict, base: Path, use_sim_time=None, where: str = "") -> li
 
 
 GRAPH_KEYS = ("nodes", "use_sim_time")
-NODE_KEYS = ("name", "executable", "package", "command", "args", "params", "parameters", "remappings", "exit_on_done")
+NODE_KEYS = ("name", "executable", "package", "command", "args", "params", "parameters", "remappings", "exit_on_done",
+             "respawn", "respawn_delay")
 
 
 def _unknown_keys(given, known, where: str):
@@ -174,7 +177,8 @@ def load_graph(path, overrides: dict | None = None, one_process: bool = False) -
 
     entries, _ = graph_nodes(path, overrides)
     inside = {e["name"] for e in contained(entries)} if one_process else set()
-    specs = [NodeSpec(e["name"], node_argv(e, Path(path).parent, None, e["where"]), bool(e.get("exit_on_done", False)))
+    specs = [NodeSpec(e["name"], node_argv(e, Path(path).parent, None, e["where"]), bool(e.get("exit_on_done", False)),
+                      respawn=bool(e.get("respawn", False)), respawn_delay=float(e.get("respawn_delay", 1.0)))
              for e in entries if e["name"] not in inside]
     if inside:
         specs.insert(0, NodeSpec("container", [sys.executable, "-m", "glocdiff_ros.tools.container", str(path),
@@ -209,12 +213,15 @@ class ProcessGraph:
         self._print_lock = threading.Lock()
 
     def start(self, spec: NodeSpec) -> subprocess.Popen:
+        if spec.name in self.procs and self.procs[spec.name].poll() is not None:   # a respawn
+            self._threads[spec.name].join(timeout=1.0)
+            del self.procs[spec.name]
         if spec.name in self.procs:
             raise GraphError(f"a process named '{spec.name}' is already running")
         proc = subprocess.Popen(spec.argv, env=self.env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                                 stdin=subprocess.DEVNULL, start_new_session=True, text=True, bufsize=1)
         self.procs[spec.name], self.specs[spec.name] = proc, spec
-        self.lines[spec.name] = []
+        self.lines.setdefault(spec.name, [])    # a respawned node keeps its earlier output
         t = threading.Thread(target=self._pump, args=(spec.name, proc), daemon=True)
         t.start()
         self._threads[spec.name] = t
@@ -290,7 +297,8 @@ class ProcessGraph:
 
 def run_graph(specs: list[NodeSpec], env: dict | None = None) -> int:
     """Run until Ctrl-C/SIGTERM (-> 0), a node exits non-zero (-> its code), an exit_on_done
-    node exits 0 (-> 0), or every node has exited (-> 0)."""
+    node exits 0 (-> 0), or every node has exited (-> 0). A node with respawn is started again
+    respawn_delay s after it exits, whatever its code."""
     graph = ProcessGraph(env=env)
     stop = threading.Event()
     previous = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT, signal.SIGTERM)}
@@ -303,6 +311,13 @@ def run_graph(specs: list[NodeSpec], env: dict | None = None) -> int:
             if event is None:
                 break
             name, rc = event
+            spec = graph.specs[name]
+            if spec.respawn:
+                print(f"[bringup] {name} exited with code {rc}; respawning in {spec.respawn_delay:g} s", flush=True)
+                if stop.wait(spec.respawn_delay):
+                    break
+                graph.start(spec)
+                continue
             if rc != 0:
                 print(f"[bringup] {name} exited with code {rc}; stopping the graph", file=sys.stderr, flush=True)
                 code = rc
