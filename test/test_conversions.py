@@ -28,3 +28,14 @@ def test_images_round_trip_and_bad_images_are_named():
     msg.encoding = "yuv422"
     with pytest.raises(ValueError, match="unsupported image encoding 'yuv422'"):
         msg_to_image(msg)
+
+
+def test_pose_covariance_puts_x_y_yaw_where_ros_reads_them():
+    from glocdiff_ros.ros.conversions import covariance_from_msg, covariance_to_msg
+
+    cov = [[0.04, 0.01, 0.002], [0.01, 0.09, 0.003], [0.002, 0.003, 0.25]]
+    msg = covariance_to_msg(cov)
+    assert (msg[0], msg[7], msg[35], msg[1], msg[6], msg[5], msg[30], msg[11]) == (0.04, 0.09, 0.25, 0.01, 0.01,
+                                                                                   0.002, 0.002, 0.003)
+    assert sum(v != 0 for v in msg) == 9
+    assert covariance_from_msg(msg) == cov

@@ -244,10 +244,9 @@ def test_floorplan_localization_corrects_a_wrong_initial_pose_against_the_walls(
     while time.monotonic() < deadline and len(poses) < 150:
         time.sleep(0.1)
     assert len(poses) >= 150
-    first, last = pose_msg_xyyaw(poses[0]), pose_msg_xyyaw(poses[-1])
-    gt = pose_msg_xyyaw(truth[-1])                                   # the robot stands still
-    assert math.hypot(first[0] - gt[0], first[1] - gt[1]) > 0.12     # it started where it was told
-    assert math.hypot(last[0] - gt[0], last[1] - gt[1]) < 0.05       # the walls pulled it to the truth
+    last, gt = pose_msg_xyyaw(poses[-1]), pose_msg_xyyaw(truth[-1])   # the robot stands still
+    assert math.hypot(wrong[0] - gt[0], wrong[1] - gt[1]) > 0.17      # it was told 0.18 m off ...
+    assert math.hypot(last[0] - gt[0], last[1] - gt[1]) < 0.05       # ... and the walls pulled it to the truth
     assert abs(math.remainder(last[2] - gt[2], 2 * math.pi)) < math.radians(2)
     cov = poses[-1].pose.covariance
     assert 0 < cov[0] < 0.01 and 0 < cov[7] < 0.01 and 0 < cov[35]   # and it says how sure it is

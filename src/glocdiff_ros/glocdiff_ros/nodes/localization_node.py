@@ -23,7 +23,8 @@ from glocdiff_ros.core.floorplan_localizer import FloorPlanLocalizer, FloorPlanL
 
 from glocdiff_ros.core.localization import LocalizationConfig, Localizer, map_to_odom
 from glocdiff_ros.core.settings import LocalizationNodeConfig
-from glocdiff_ros.ros.conversions import msg_to_floorplan, pose_msg_xyyaw, xyyaw_to_pose
+from glocdiff_ros.ros.conversions import (covariance_from_msg, covariance_to_msg, msg_to_floorplan, pose_msg_xyyaw,
+                                          xyyaw_to_pose)
 from glocdiff_ros.ros.qos import LATCHED
 from glocdiff_ros.ros.node import Diagnostics, declare_config, run_node
 from glocdiff_ros.ros.tf import TfBroadcaster, transform
@@ -61,9 +62,9 @@ class LocalizationNode(Node):
             return
         self.localizer.set_initial(pose, self.last_odom or (0.0, 0.0, 0.0))
         if self.matcher is not None:
-            cov = [msg.pose.covariance[i] for i in (0, 1, 5, 6, 7, 11, 30, 31, 35)]
-            given = cov[0] > 0 and cov[4] > 0 and cov[8] > 0
-            self.matcher.set_pose(pose, [cov[0:3], cov[3:6], cov[6:9]] if given else None, self.last_odom)
+            cov = covariance_from_msg(msg.pose.covariance)
+            given = all(cov[i][i] > 0 for i in range(3))
+            self.matcher.set_pose(pose, cov if given else None, self.last_odom)
         self.get_logger().info(f"initial pose set to ({pose[0]:.2f}, {pose[1]:.2f}, {pose[2]:.2f})")
 
     def _on_odom_for_tf(self, msg: Odometry):
@@ -110,17 +111,10 @@ class LocalizationNode(Node):
             self.get_logger().warn(str(e), throttle_duration_sec=2.0)
             return
         self.last_odom = reading
-        out = PoseWithCovarianceStamped()
-        out.header.stamp, out.header.frame_id = msg.header.stamp, self.frame_id
-        out.pose.pose = xyyaw_to_pose(*pose)
         var = max(self.config.noise, 0.01) ** 2
-        out.pose.covariance[0] = out.pose.covariance[7] = var
-        out.pose.covariance[35] = 0.01
-        self.pub.publish(out)
-        odom = reading if self.config.mode != "ground_truth" else self.odom_now
-        if self.tf is not None and odom is not None:
-            self.tf.send(transform(msg.header.stamp, self.frame_id, self.odom_frame, *map_to_odom(pose, odom)))
-        if self.config.mode != "floorplan":
+        self._publish(msg.header.stamp, pose, [[var, 0, 0], [0, var, 0], [0, 0, 0.01]],
+                      reading if self.config.mode != "ground_truth" else self.odom_now)
+        if self.config.mode != "floorplan":       # floorplan: the scan match reports
             self.diag.set(Diagnostics.OK, f"mode {self.config.mode}")
 
     def _publish_matched(self, msg: Odometry, reading):
@@ -130,16 +124,18 @@ class LocalizationNode(Node):
             self.get_logger().warn(str(e), throttle_duration_sec=2.0)
             return
         self.last_odom = reading
+        self._publish(msg.header.stamp, pose, self.matcher.covariance, reading)
+
+    def _publish(self, stamp, pose, covariance, odom):
+        """The pose (with its x, y, yaw covariance) and, given the odometry reading at its stamp,
+        map -> odom."""
         out = PoseWithCovarianceStamped()
-        out.header.stamp, out.header.frame_id = msg.header.stamp, self.frame_id
+        out.header.stamp, out.header.frame_id = stamp, self.frame_id
         out.pose.pose = xyyaw_to_pose(*pose)
-        c = self.matcher.covariance
-        for (i, j), k in {(0, 0): 0, (0, 1): 1, (0, 2): 5, (1, 0): 6, (1, 1): 7, (1, 2): 11,
-                          (2, 0): 30, (2, 1): 31, (2, 2): 35}.items():
-            out.pose.covariance[k] = float(c[i, j])
+        out.pose.covariance = covariance_to_msg(covariance)
         self.pub.publish(out)
-        if self.tf is not None:
-            self.tf.send(transform(msg.header.stamp, self.frame_id, self.odom_frame, *map_to_odom(pose, reading)))
+        if self.tf is not None and odom is not None:
+            self.tf.send(transform(stamp, self.frame_id, self.odom_frame, *map_to_odom(pose, odom)))
 
 
 def main(args=None):

@@ -115,3 +115,21 @@ def msg_to_image(msg, expect_encoding=None) -> np.ndarray:
         a = a[..., ::-1].copy()
     return a
 
+
+
+# (x, y, yaw) rows and columns of a 6 x 6 pose covariance (x, y, z, roll, pitch, yaw), row-major
+_XYYAW = (0, 1, 5)
+
+
+def covariance_to_msg(cov3) -> list[float]:
+    """A 3 x 3 covariance of (x, y, yaw) -> the 36 floats of a PoseWithCovariance."""
+    out = [0.0] * 36
+    for i, a in enumerate(_XYYAW):
+        for j, b in enumerate(_XYYAW):
+            out[6 * a + b] = float(cov3[i][j])
+    return out
+
+
+def covariance_from_msg(cov36) -> list[list[float]]:
+    """The (x, y, yaw) 3 x 3 block of a PoseWithCovariance's 36 floats."""
+    return [[float(cov36[6 * a + b]) for b in _XYYAW] for a in _XYYAW]
