@@ -18,5 +18,6 @@ localization_node:
     floorplan.inlier_distance: 0.15       # m
     floorplan.min_inlier_share: 0.3       # below: a poor match, not used
     floorplan.lost_after: 10              # poor matches in a row: lost (diagnostics ERROR)
+    floorplan.lost_sigma: [1.0, 1.0, 0.5]  # m, m, rad: the covariance once lost (the navigator then holds the goal)
     floorplan.odom_noise: [0.05, 0.05, 0.05]          # per metre (x, y) and per radian (yaw) moved
     floorplan.odom_noise_floor: [0.005, 0.005, 0.005]  # m, m, rad per scan

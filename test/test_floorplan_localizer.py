@@ -112,3 +112,18 @@ def test_a_scan_of_somewhere_else_is_a_poor_match_and_localization_is_lost_after
         loc.predict((0.0, 0.0, 0.0))
         result = loc.correct(far)
     assert result.inlier_share < loc.config.min_inlier_share and loc.lost
+    # lost: the covariance says so, wide enough that the navigator holds the goal
+    from glocdiff_ros.core.localization import position_sigma
+    from glocdiff_ros.core.settings import NavigatorConfig
+    assert position_sigma(loc.covariance) >= loc.config.lost_sigma[0] > NavigatorConfig().max_pose_sigma
+    loc.predict((0.0, 0.0, 0.0))
+    assert not loc.correct(_scan(plan, TRUE)).inlier_share < loc.config.min_inlier_share   # found again
+    assert not loc.lost and position_sigma(loc.covariance) < 0.1
+
+
+def test_position_sigma_is_the_wider_axis_and_inf_when_not_finite():
+    from glocdiff_ros.core.localization import position_sigma
+    assert position_sigma([[0.04, 0, 0], [0, 0.01, 0], [0, 0, 1.0]]) == pytest.approx(0.2)
+    rot = [[0.025, 0.015, 0], [0.015, 0.025, 0], [0, 0, 0]]          # 0.04 and 0.01 along the diagonals
+    assert position_sigma(rot) == pytest.approx(0.2)
+    assert position_sigma([[math.nan, 0, 0], [0, 0.01, 0], [0, 0, 0]]) == math.inf

@@ -320,3 +320,63 @@ def test_a_goal_ends_with_pipeline_not_ready_when_the_policy_dies(ros_graph, wor
     os.killpg(ros_graph.graph.procs["plans"].pid, signal.SIGKILL)
     r = _wait(result_future, 15).result
     assert r.error_code == NavigateToGoal.Result.PIPELINE_NOT_READY and "policy_node lost" in r.error_msg
+
+
+def test_the_navigator_holds_the_goal_while_localization_is_lost(ros_graph, world_dir):
+    """A pose whose covariance is wider than max_pose_sigma holds the goal (HOLDING, the
+    robot stopped); a good pose drives on; held longer than lost_hold_timeout, the goal
+    ends with LOCALIZATION_LOST."""
+    from geometry_msgs.msg import PoseWithCovarianceStamped
+
+    from glocdiff_msgs.msg import NavStatus
+    from glocdiff_ros.ros.conversions import covariance_to_msg, xyyaw_to_pose
+
+    world, folder = world_dir
+    ep = world.episodes[0]
+    ros_graph.start("planner_node", executable="planner_node",
+                    parameters={"yaml_filename": str(folder / "floorplan.yaml")})
+    ros_graph.start("navigator_node", executable="navigator_node",
+                    parameters={"policy_lease": 0.0, "lost_hold_timeout": 2.0, "max_pose_sigma": 0.5})
+    poses = ros_graph.node.create_publisher(PoseWithCovarianceStamped, "/localization/pose", 10)
+    sigma = [0.05]
+
+    def publish():
+        msg = PoseWithCovarianceStamped()
+        msg.header.stamp, msg.header.frame_id = ros_graph.node.get_clock().now().to_msg(), "map"
+        msg.pose.pose = xyyaw_to_pose(*ep.start)
+        msg.pose.covariance = covariance_to_msg([[sigma[0] ** 2, 0, 0], [0, sigma[0] ** 2, 0], [0, 0, 0.01]])
+        poses.publish(msg)
+
+    ros_graph.node.create_timer(0.05, publish)
+    statuses = ros_graph.collect(NavStatus, "/glocdiff/status")
+    client = ActionClient(ros_graph.node, NavigateToGoal, "navigate_to_goal")
+    assert client.wait_for_server(timeout_sec=20)
+    goal = NavigateToGoal.Goal()
+    goal.pose.header.frame_id = "map"
+    goal.pose.pose.position.x, goal.pose.pose.position.y = float(ep.goal[0]), float(ep.goal[1])
+    goal.timeout = 60.0
+    handle = _wait(client.send_goal_async(goal))
+    assert handle.accepted
+    result_future = handle.get_result_async()
+
+    def wait_state(state, timeout=10.0):
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if statuses and statuses[-1].state == state:
+                return statuses[-1]
+            time.sleep(0.05)
+        raise AssertionError(f"no status {state} within {timeout} s (last {statuses[-1].state if statuses else None})")
+
+    wait_state(NavStatus.NAVIGATING)
+    sigma[0] = 1.5                                         # lost
+    held = wait_state(NavStatus.HOLDING)
+    assert "localization lost" in held.message and "1.50 m" in held.message
+    time.sleep(1.0)
+    assert not result_future.done()                        # held, not ended
+    sigma[0] = 0.05                                        # found again
+    wait_state(NavStatus.NAVIGATING)
+    time.sleep(2.5)                                        # longer than lost_hold_timeout, but not lost
+    assert not result_future.done()
+    sigma[0] = 2.0
+    r = _wait(result_future, 15).result
+    assert r.error_code == NavigateToGoal.Result.LOCALIZATION_LOST and "localization lost for" in r.error_msg

@@ -6,6 +6,7 @@ uint8 RECOVERING=2    # after a collision: turning 45 degrees before re-predicti
 uint8 SUCCEEDED=3     # within the goal tolerance
 uint8 FAILED=4        # aborted; see message
 uint8 CANCELED=5      # canceled by the client
+uint8 HOLDING=6       # localization lost: stopped, the goal kept until the pose is good again
 
 # stamp: time of this status; frame_id: "map".
 std_msgs/Header header

@@ -36,6 +36,9 @@ class FloorPlanLocalizerConfig:
     inlier_distance: float = 0.15     # m; a return this close to a wall is an inlier
     min_inlier_share: float = 0.3     # below: the match is poor (localization is lost after lost_after)
     lost_after: int = 10              # poor matches in a row
+    # m, rad: once lost, the covariance is at least this wide (the pose is not known, and the
+    # navigator holds the goal on a pose this uncertain); the next good match narrows it again
+    lost_sigma: tuple = (1.0, 1.0, 0.5)
     odom_noise: tuple = (0.05, 0.05, 0.05)   # odometry's noise per metre (x, y) and per radian (yaw) moved
     odom_noise_floor: tuple = (0.005, 0.005, 0.005)   # m, m, rad per scan, however little it moved
 
@@ -142,6 +145,9 @@ class FloorPlanLocalizer:
         self.poor = 0 if good else self.poor + 1
         if good:
             self.pose, self.covariance = result.pose, result.covariance
+        elif self.lost:
+            floor = np.square(np.asarray(self.config.lost_sigma, float))
+            self.covariance = self.covariance + np.diag(np.maximum(floor - np.diag(self.covariance), 0.0))
         self.last = result
         return result
 

@@ -51,3 +51,14 @@ def map_to_odom(pose_map, pose_odom):
     """The map -> odom transform (x, y, yaw) that REP-105 asks of a localizer: the robot's pose
     on the map composed with the inverse of its odometry pose at the same time."""
     return compose(tuple(pose_map), inverse(tuple(pose_odom)))
+
+
+def position_sigma(covariance) -> float:
+    """The larger standard deviation of a pose's position (m), from its (x, y, yaw) covariance;
+    inf when the covariance is not finite."""
+    c = [[float(v) for v in row[:2]] for row in list(covariance)[:2]]
+    if not all(math.isfinite(v) for row in c for v in row):
+        return math.inf
+    # the larger eigenvalue of the 2 x 2 position block
+    mean, half = 0.5 * (c[0][0] + c[1][1]), 0.5 * (c[0][0] - c[1][1])
+    return math.sqrt(max(0.0, mean + math.hypot(half, 0.5 * (c[0][1] + c[1][0]))))

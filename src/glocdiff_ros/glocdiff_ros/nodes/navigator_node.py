@@ -4,7 +4,9 @@ Validates a goal with the planner (off the map or in a wall -> the matching erro
 a message), starts and stops the pipeline through /glocdiff/goal and /glocdiff/status,
 counts collisions and recoveries (turn 45 degrees and re-predict, as the paper does),
 sends feedback at 2 Hz, and ends with a result on arrival within goal_tolerance, timeout,
-too many collisions or cancel. The execute callback is a coroutine, so one thread serves it
+too many collisions or cancel. A pose less certain than max_pose_sigma (localization lost)
+holds the goal (HOLDING: the robot stops) until the pose is good again, at most
+lost_hold_timeout. The execute callback is a coroutine, so one thread serves it
 and every subscription."""
 from __future__ import annotations
 
@@ -21,9 +23,10 @@ from glocdiff_msgs.action import NavigateToGoal
 from glocdiff_msgs.msg import CollisionEvent, NavStatus, WaypointPlan
 from glocdiff_msgs.srv import SetGoal
 from glocdiff_ros.core.errors import GlocDiffError
+from glocdiff_ros.core.localization import position_sigma
 from glocdiff_ros.core.loop import REACHED, TIMEOUT, TOO_MANY_COLLISIONS, RecoveryConfig, RecoveryTurn, episode_end
 from glocdiff_ros.core.settings import NavigatorConfig
-from glocdiff_ros.ros.conversions import pose_msg_xyyaw, stamp_to_sec
+from glocdiff_ros.ros.conversions import covariance_from_msg, pose_msg_xyyaw, stamp_to_sec
 from glocdiff_ros.ros.node import Diagnostics, declare_config, run_node
 from glocdiff_ros.ros.qos import LATCHED, plans_watched
 
@@ -50,6 +53,7 @@ class NavigatorNode(Node):
         collision_topic = str(c.collision_topic)
         self.pose = None
         self.pose_time = None
+        self.pose_sigma = 0.0        # m, of the newest pose (position_sigma of its covariance)
         self.collision_count = 0     # events seen since start
         self.collision_bearing = math.nan   # of the newest event (base frame, rad)
         self.active = False
@@ -80,6 +84,7 @@ class NavigatorNode(Node):
 
     def _on_pose(self, msg):
         self.pose, self.pose_time = pose_msg_xyyaw(msg), stamp_to_sec(msg.header.stamp)
+        self.pose_sigma = position_sigma(covariance_from_msg(msg.pose.covariance))
 
     def _on_policy_liveliness(self, info):
         self.policy_lost = None if info.alive_count > 0 else (
@@ -191,6 +196,7 @@ class NavigatorNode(Node):
         self._set_state(NavStatus.NAVIGATING)
         seen_collisions = self.collision_count
         last_pose, last_feedback = self.pose, -1e9
+        held_since = None            # when the pose became too uncertain to drive on
         self.recovery.reset()
         while True:
             await self._sleep(self.config.status_period)
@@ -202,6 +208,25 @@ class NavigatorNode(Node):
                                     f"/localization/pose is {now - self.pose_time:.1f} s old", stats)
             if self.policy_lost:
                 return self._finish(handle, R.PIPELINE_NOT_READY, self.policy_lost, stats)
+            if not self.pose_sigma <= self.config.max_pose_sigma:
+                if held_since is None:
+                    held_since = now
+                    self.recovery.reset()
+                    self._set_state(NavStatus.HOLDING, f"localization lost (position sigma {self.pose_sigma:.2f} m > "
+                                    f"{self.config.max_pose_sigma} m): holding the goal")
+                    self.get_logger().warn(self.status.message)
+                elif now - held_since > self.config.lost_hold_timeout:
+                    return self._finish(handle, R.LOCALIZATION_LOST, f"localization lost for {now - held_since:.0f} s "
+                                        f"(position sigma {self.pose_sigma:.2f} m)", stats)
+                seen_collisions = self.collision_count
+                last_pose = None
+                if timeout and now - stats["t0"] > timeout:
+                    return self._finish(handle, R.TIMEOUT, f"not there after {timeout:.0f} s (holding)", stats)
+                continue
+            if held_since is not None:
+                held_since = None
+                self.get_logger().info(f"localization back (position sigma {self.pose_sigma:.2f} m): driving on")
+                self._set_state(NavStatus.NAVIGATING)
             if last_pose is not None:
                 stats["driven"] += math.hypot(self.pose[0] - last_pose[0], self.pose[1] - last_pose[1])
             last_pose = self.pose
