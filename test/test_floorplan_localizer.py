@@ -127,3 +127,17 @@ def test_position_sigma_is_the_wider_axis_and_inf_when_not_finite():
     rot = [[0.025, 0.015, 0], [0.015, 0.025, 0], [0, 0, 0]]          # 0.04 and 0.01 along the diagonals
     assert position_sigma(rot) == pytest.approx(0.2)
     assert position_sigma([[math.nan, 0, 0], [0, 0.01, 0], [0, 0, 0]]) == math.inf
+
+
+def test_the_long_run_drives_goal_to_goal_and_plots_both_errors(tmp_path, capsys):
+    import json
+
+    import cv2
+
+    from glocdiff_ros.tools.bench_localizer import long_run
+    assert long_run(900001, 1.0, str(tmp_path / "run.png")) == 0
+    out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert out["scans"] >= 600 and out["goals_tried"] >= 1 and not out["lost"]
+    assert out["error_p95_m"] < 0.1 < out["odometry_error_max_m"]
+    img = cv2.imread(str(tmp_path / "run.png"))
+    assert img is not None and img.shape == (420, 900, 3)
