@@ -30,3 +30,4 @@ policy_node:
     require_navigating: true    # predict only while the navigator says NAVIGATING
     image_queue: 100            # frames waiting for the worker; the oldest is dropped beyond
     replay_plans_topic: ""      # recorded plans to remake from their inputs (a bag's /glocdiff/waypoints remapped); "" = live
+    map_frame: map              # the floor plan's, the pose's and the goal's frame; messages in another are refused

@@ -104,6 +104,7 @@ def test_goal_pose_topic_sets_the_goal_too(planner):
         pub.publish(goal)
         msg = PoseWithCovarianceStamped()
         msg.header.stamp = planner.node.get_clock().now().to_msg()
+        msg.header.frame_id = "map"
         msg.pose.pose = xyyaw_to_pose(0.0, 0.0, 0.0)
         pose_pub.publish(msg)
         time.sleep(0.1)

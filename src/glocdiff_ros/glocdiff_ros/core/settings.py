@@ -78,6 +78,7 @@ class PolicyNodeConfig:
     # a topic of recorded plans (a bag's /glocdiff/waypoints, remapped): instead of predicting
     # live, remake each recorded plan from the inputs its stamps name ("" = live)
     replay_plans_topic: str = ""
+    map_frame: str = "map"             # the floor plan's, the pose's and the goal's; messages in others are refused
 
 
 @dataclasses.dataclass

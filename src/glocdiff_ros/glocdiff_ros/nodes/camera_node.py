@@ -8,7 +8,6 @@ the latency); a device or file is read on a timer at `fps`."""
 from __future__ import annotations
 
 import cv2
-from rclpy.node import Node
 from sensor_msgs.msg import CameraInfo, Image
 
 from glocdiff_ros.core.errors import GlocDiffError
@@ -16,11 +15,11 @@ from glocdiff_ros.core.image import fov_crop_box, prepare_image
 from glocdiff_ros.core.settings import CameraNodeConfig
 from glocdiff_ros.ros.qos import LATEST
 from glocdiff_ros.ros.conversions import image_to_msg, msg_to_image
-from glocdiff_ros.ros.node import Diagnostics, declare_config, run_node
+from glocdiff_ros.ros.node import Diagnostics, GuardedNode, declare_config, run_node
 
 
 
-class CameraNode(Node):
+class CameraNode(GuardedNode):
     def __init__(self, **node_args):   # node_args: rclpy Node options (the one-process container passes cli_args)
         super().__init__("camera_node", **node_args)
         c = declare_config(self, CameraNodeConfig)

@@ -11,7 +11,6 @@ import threading
 from geometry_msgs.msg import Twist, TwistStamped
 from nav_msgs.msg import Odometry
 from rclpy.event_handler import SubscriptionEventCallbacks
-from rclpy.node import Node
 
 from glocdiff_msgs.msg import NavStatus, WaypointPlan
 from glocdiff_ros.core.controller import ControllerConfig, PDController
@@ -20,11 +19,11 @@ from glocdiff_ros.core.loop import RecoveryConfig, RecoveryTurn, plan_in_base_fr
 from glocdiff_ros.core.settings import ControllerNodeConfig
 from glocdiff_ros.core.timeline import PoseHistory
 from glocdiff_ros.ros.conversions import msg_to_points, pose_msg_xyyaw, stamp_to_sec
-from glocdiff_ros.ros.node import Diagnostics, declare_config, run_node
+from glocdiff_ros.ros.node import Diagnostics, GuardedNode, declare_config, run_node
 from glocdiff_ros.ros.qos import plans_watched
 
 
-class ControllerNode(Node):
+class ControllerNode(GuardedNode):
     def __init__(self, **node_args):   # node_args: rclpy Node options (the one-process container passes cli_args)
         super().__init__("controller_node", **node_args)
         self.node_config = nc = declare_config(self, ControllerNodeConfig)

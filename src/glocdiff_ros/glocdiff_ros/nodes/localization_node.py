@@ -15,7 +15,6 @@ import math
 
 from geometry_msgs.msg import PoseWithCovarianceStamped
 from nav_msgs.msg import OccupancyGrid, Odometry
-from rclpy.node import Node
 from sensor_msgs.msg import LaserScan
 
 from glocdiff_ros.core.errors import GlocDiffError
@@ -26,11 +25,11 @@ from glocdiff_ros.core.settings import LocalizationNodeConfig
 from glocdiff_ros.ros.conversions import (covariance_from_msg, covariance_to_msg, msg_to_floorplan, pose_msg_xyyaw,
                                           xyyaw_to_pose)
 from glocdiff_ros.ros.qos import LATCHED
-from glocdiff_ros.ros.node import Diagnostics, declare_config, run_node
+from glocdiff_ros.ros.node import Diagnostics, GuardedNode, declare_config, run_node
 from glocdiff_ros.ros.tf import TfBroadcaster, transform
 
 
-class LocalizationNode(Node):
+class LocalizationNode(GuardedNode):
     def __init__(self, **node_args):   # node_args: rclpy Node options (the one-process container passes cli_args)
         super().__init__("localization_node", **node_args)
         self.config = declare_config(self, LocalizationConfig)
@@ -49,16 +48,18 @@ class LocalizationNode(Node):
         self.matcher = None                            # FloorPlanLocalizer, once /floorplan came
         self.match_config = declare_config(self, FloorPlanLocalizerConfig, prefix="floorplan.")
         if self.config.mode == "floorplan":
-            self.create_subscription(OccupancyGrid, "/floorplan", self._on_floorplan, LATCHED)
+            self.create_subscription(OccupancyGrid, "/floorplan", self._on_floorplan, LATCHED,
+                                     frames=(self.frame_id,))
             self.create_subscription(LaserScan, "/scan", self._on_scan, 5)
             self.diag.set(Diagnostics.WARN, "mode floorplan, waiting for /floorplan")
-        self.create_subscription(PoseWithCovarianceStamped, "/initialpose", self._on_initial, 10)
+        self.create_subscription(PoseWithCovarianceStamped, "/initialpose", self._on_initial, 10,
+                                 frames=(self.frame_id,))
         self.diag.set(Diagnostics.OK, f"mode {self.config.mode}, waiting for {topic}")
 
     def _on_initial(self, msg):
         pose = pose_msg_xyyaw(msg)
         if not all(math.isfinite(v) for v in pose):
-            self.get_logger().error(f"ignoring non-finite /initialpose {pose}")
+            self.warn_limited("/initialpose", f"ignoring a non-finite pose {pose}", "error")
             return
         self.localizer.set_initial(pose, self.last_odom or (0.0, 0.0, 0.0))
         if self.matcher is not None:

@@ -16,7 +16,6 @@ from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
 from rclpy.action import ActionClient, ActionServer, CancelResponse, GoalResponse
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import SubscriptionEventCallbacks
-from rclpy.node import Node
 from rclpy.task import Future
 
 from glocdiff_msgs.action import NavigateToGoal
@@ -27,7 +26,7 @@ from glocdiff_ros.core.localization import position_sigma
 from glocdiff_ros.core.loop import REACHED, TIMEOUT, TOO_MANY_COLLISIONS, RecoveryConfig, RecoveryTurn, episode_end
 from glocdiff_ros.core.settings import NavigatorConfig
 from glocdiff_ros.ros.conversions import covariance_from_msg, pose_msg_xyyaw, stamp_to_sec
-from glocdiff_ros.ros.node import Diagnostics, declare_config, run_node
+from glocdiff_ros.ros.node import Diagnostics, GuardedNode, declare_config, run_node
 from glocdiff_ros.ros.qos import LATCHED, plans_watched
 
 R = NavigateToGoal.Result
@@ -36,7 +35,7 @@ _PLANNER_CODES = {SetGoal.Response.GOAL_OUTSIDE_MAP: R.GOAL_OUTSIDE_MAP,
                   SetGoal.Response.NO_LOCALIZATION: R.NO_LOCALIZATION}
 
 
-class NavigatorNode(Node):
+class NavigatorNode(GuardedNode):
     def __init__(self, **node_args):   # node_args: rclpy Node options (the one-process container passes cli_args)
         super().__init__("navigator_node", **node_args)
         self.config = c = declare_config(self, NavigatorConfig)
@@ -60,7 +59,8 @@ class NavigatorNode(Node):
         self.status_pub = self.create_publisher(NavStatus, "/glocdiff/status", 10)
         self.goal_pub = self.create_publisher(PoseStamped, "/glocdiff/goal", LATCHED)
         self.planner = self.create_client(SetGoal, "/planner/set_goal")
-        self.create_subscription(PoseWithCovarianceStamped, "/localization/pose", self._on_pose, 10)
+        self.create_subscription(PoseWithCovarianceStamped, "/localization/pose", self._on_pose, 10,
+                                 frames=(self.frame_id,))
         self.create_subscription(CollisionEvent, collision_topic, self._on_collision, 10)
         self.create_subscription(PoseStamped, "/goal_pose", self._on_goal_pose, 10)
         self.policy_lost = None      # why, once policy_node stopped showing it is alive
@@ -96,7 +96,7 @@ class NavigatorNode(Node):
 
     def _on_goal_request(self, goal_request):
         if self.active:
-            self.get_logger().warn("a goal is already running; rejecting the new one (cancel it first)")
+            self.warn_limited("navigate_to_goal", "a goal is already running; rejecting the new one (cancel it first)")
             return GoalResponse.REJECT
         return GoalResponse.ACCEPT
 
@@ -154,7 +154,7 @@ class NavigatorNode(Node):
         level = Diagnostics.OK if code in (R.NONE, R.CANCELED) else Diagnostics.WARN
         self.diag.set(level, message or "goal reached")
         if code != R.NONE:
-            self.get_logger().warn(f"goal ended: {message}")
+            self.warn_limited("navigate_to_goal", f"goal ended: {message}")
         else:
             self.get_logger().info(f"goal reached: {stats['driven']:.2f} m, {stats['collisions']} collisions")
         return result

@@ -4,18 +4,17 @@ on the base. ICP health on /diagnostics."""
 from __future__ import annotations
 
 from nav_msgs.msg import Odometry
-from rclpy.node import Node
 from sensor_msgs.msg import LaserScan
 
 from glocdiff_ros.core.odometry import ScanOdometry, ScanOdometryConfig, scan_to_points
 from glocdiff_ros.core.settings import OdometryNodeConfig
 from glocdiff_ros.ros.conversions import pose_msg_xyyaw, xyyaw_to_pose
-from glocdiff_ros.ros.node import Diagnostics, declare_config, run_node
+from glocdiff_ros.ros.node import Diagnostics, GuardedNode, declare_config, run_node
 
 from glocdiff_ros.ros.tf import StaticTfBroadcaster, TfBroadcaster, transform
 
 
-class OdometryNode(Node):
+class OdometryNode(GuardedNode):
     def __init__(self, **node_args):   # node_args: rclpy Node options (the one-process container passes cli_args)
         super().__init__("odometry_node", **node_args)
         nc = declare_config(self, OdometryNodeConfig)

@@ -18,7 +18,6 @@ import threading
 import numpy as np
 from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
 from nav_msgs.msg import OccupancyGrid, Path
-from rclpy.node import Node
 
 from glocdiff_msgs.msg import CollisionEvent, PathGuidance
 from glocdiff_msgs.srv import SetGoal
@@ -30,7 +29,7 @@ from glocdiff_ros.core.planner import MarkedPlanner, PlannerConfig
 from glocdiff_ros.core.settings import PlannerNodeConfig
 from glocdiff_ros.ros.conversions import finite_pose, floorplan_to_msg, points_to_msg, pose_msg_xyyaw, stamp_to_sec, xyyaw_to_pose
 from glocdiff_ros.ros.qos import LATCHED
-from glocdiff_ros.ros.node import Diagnostics, declare_config, run_node
+from glocdiff_ros.ros.node import Diagnostics, GuardedNode, declare_config, run_node
 
 _CODES = {
     PlanningError.GOAL_OUTSIDE_MAP: SetGoal.Response.GOAL_OUTSIDE_MAP,
@@ -40,7 +39,7 @@ _CODES = {
 }
 
 
-class PlannerNode(Node):
+class PlannerNode(GuardedNode):
     def __init__(self, **node_args):   # node_args: rclpy Node options (the one-process container passes cli_args)
         super().__init__("planner_node", **node_args)
         self.node_config = nc = declare_config(self, PlannerNodeConfig)
@@ -75,7 +74,8 @@ class PlannerNode(Node):
         self.map_pub.publish(floorplan_to_msg(self.floorplan, self.get_clock().now().to_msg(), self.frame_id))
         self.plan_pub = self.create_publisher(Path, "/plan", 10)
         self.guidance_pub = self.create_publisher(PathGuidance, "/glocdiff/path_guidance", 10)
-        self.create_subscription(PoseWithCovarianceStamped, "/localization/pose", self._on_pose, 10)
+        self.create_subscription(PoseWithCovarianceStamped, "/localization/pose", self._on_pose, 10,
+                                 frames=(self.frame_id,))
         self.create_subscription(PoseStamped, "/goal_pose", self._on_goal_pose, 10)
         if self.contact_marks:
             self.create_subscription(CollisionEvent, collision_topic, self._on_collision, 10)
@@ -128,7 +128,7 @@ class PlannerNode(Node):
     def _on_goal_pose(self, msg: PoseStamped):
         code, message, _, _ = self._set_goal(msg)
         if code != SetGoal.Response.NONE:
-            self.get_logger().error(f"goal refused: {message}")
+            self.warn_limited("/planner/set_goal", f"goal refused: {message}", "error")
         else:
             self.get_logger().info(f"goal set to ({msg.pose.position.x:.2f}, {msg.pose.position.y:.2f}) {message}")
 
@@ -146,7 +146,7 @@ class PlannerNode(Node):
         if goal_used is not None:
             resp.goal_used.x, resp.goal_used.y = float(goal_used[0]), float(goal_used[1])
         if not resp.accepted:
-            self.get_logger().error(f"goal refused: {message}")
+            self.warn_limited("/planner/set_goal", f"goal refused: {message}", "error")
         return resp
 
     # -- output ----------------------------------------------------------------------------

@@ -25,7 +25,6 @@ import numpy as np
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
 from nav_msgs.msg import OccupancyGrid
-from rclpy.node import Node
 from sensor_msgs.msg import Image
 from visualization_msgs.msg import MarkerArray
 
@@ -39,7 +38,7 @@ from glocdiff_ros.core.timeline import PoseHistory, StatusTimeline, newest_input
 from glocdiff_ros.ros.conversions import (msg_to_floorplan, msg_to_image, msg_to_points, points_to_msg,
                                           pose_msg_xyyaw, sec_to_stamp, stamp_to_sec)
 from glocdiff_ros.ros.markers import plan_markers
-from glocdiff_ros.ros.node import Diagnostics, declare_config, run_node
+from glocdiff_ros.ros.node import Diagnostics, GuardedNode, declare_config, run_node
 from glocdiff_ros.ros.qos import LATCHED, PLANS_OFFERED
 
 # a recorded plan whose inputs have not all come by the time an image this much newer has is dropped
@@ -54,7 +53,7 @@ def _time(key) -> Time:
     return Time(sec=int(key[0]), nanosec=int(key[1]))
 
 
-class PolicyNode(Node):
+class PolicyNode(GuardedNode):
     def __init__(self, **node_args):   # node_args: rclpy Node options (the one-process container passes cli_args)
         super().__init__("policy_node", **node_args)
         self.config = declare_config(self, PolicyConfig)
@@ -73,14 +72,16 @@ class PolicyNode(Node):
         self.pub = self.create_publisher(WaypointPlan, "/glocdiff/waypoints", PLANS_OFFERED)
         self.markers = self.create_publisher(MarkerArray, "/glocdiff/markers", 2)   # RViz / Foxglove
         self.diag = Diagnostics(self)
-        self.create_subscription(OccupancyGrid, "/floorplan", self._on_floorplan, LATCHED)
+        self.create_subscription(OccupancyGrid, "/floorplan", self._on_floorplan, LATCHED, frames=(nc.map_frame,))
         # deep queues: a busy executor (2 cores, inference beside it) must not lose a frame or
         # a pose that a plan depends on
         self.create_subscription(Image, "/glocdiff/image", self._on_image, 100)
-        self.create_subscription(PoseWithCovarianceStamped, "/localization/pose", self._on_pose, 200)
+        self.create_subscription(PoseWithCovarianceStamped, "/localization/pose", self._on_pose, 200,
+                                 frames=(nc.map_frame,))
         self.create_subscription(PathGuidance, "/glocdiff/path_guidance", self._on_guidance, 200)
-        self.create_subscription(PoseStamped, "/glocdiff/goal", self._on_goal, LATCHED)
-        self.create_subscription(NavStatus, "/glocdiff/status", self._on_status, 100)
+        self.create_subscription(PoseStamped, "/glocdiff/goal", self._on_goal, LATCHED,
+                                 frames=(nc.map_frame, ""))   # "": no goal
+        self.create_subscription(NavStatus, "/glocdiff/status", self._on_status, 100, frames=(nc.map_frame,))
         if self.replay:
             self.create_subscription(WaypointPlan, nc.replay_plans_topic, self._on_recorded, 500)
         self._running = True

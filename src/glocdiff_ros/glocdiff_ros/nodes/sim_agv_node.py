@@ -13,7 +13,6 @@ import time
 
 from geometry_msgs.msg import Twist, TwistStamped
 from nav_msgs.msg import Odometry
-from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Image, LaserScan
 
@@ -22,12 +21,12 @@ from glocdiff_msgs.srv import LoadEpisode
 from glocdiff_ros.core.errors import GlocDiffError
 from glocdiff_ros.core.settings import SimNodeConfig
 from glocdiff_ros.ros.conversions import image_to_msg, pose_to_xyyaw, sec_to_stamp, xyyaw_to_pose
-from glocdiff_ros.ros.node import Diagnostics, declare_config, run_node
+from glocdiff_ros.ros.node import Diagnostics, GuardedNode, declare_config, run_node
 from glocdiff_ros.sim.agv import AgvSim, SimConfig
 from glocdiff_ros.sim.world import World, load_world
 
 
-class SimAgvNode(Node):
+class SimAgvNode(GuardedNode):
     def __init__(self, **node_args):   # node_args: rclpy Node options (the one-process container passes cli_args)
         super().__init__("sim_agv_node", **node_args)
         c = declare_config(self, SimNodeConfig)
@@ -117,8 +116,8 @@ class SimAgvNode(Node):
                 else:
                     self._start(world, -1, list(pose_to_xyyaw(req.start)))
                 self.cmd, self.cmd_time = (0.0, 0.0), -math.inf
-        except (GlocDiffError, ValueError) as e:
-            resp.success, resp.message = False, str(e)
+        except (GlocDiffError, ValueError, OSError) as e:
+            resp.success, resp.message = False, str(e)[:500]
             return resp
         resp.success = True
         resp.floorplan_yaml = self.floorplan_yaml

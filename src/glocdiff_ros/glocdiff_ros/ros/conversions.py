@@ -9,6 +9,7 @@ from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Point, Pose, PoseStamped, PoseWithCovarianceStamped, Quaternion
 from nav_msgs.msg import OccupancyGrid
 
+from glocdiff_ros.core.errors import GlocDiffError
 from glocdiff_ros.core.floorplan import FloorPlan
 from glocdiff_ros.core.geometry import quaternion_from_yaw, yaw_from_quaternion
 
@@ -69,8 +70,18 @@ def floorplan_to_msg(plan: FloorPlan, stamp: Time, frame_id: str = "map") -> Occ
 
 
 def msg_to_floorplan(msg: OccupancyGrid) -> FloorPlan:
-    grid = np.asarray(msg.data, dtype=np.int8).reshape(msg.info.height, msg.info.width)
-    return FloorPlan(grid=grid, resolution=msg.info.resolution, origin=pose_to_xyyaw(msg.info.origin))
+    """The grid as a FloorPlan; a grid whose data is not width x height, whose resolution is
+    not a positive finite number or whose origin is not finite is refused by name."""
+    w, h, res = int(msg.info.width), int(msg.info.height), float(msg.info.resolution)
+    if w <= 0 or h <= 0 or len(msg.data) != w * h:
+        raise GlocDiffError(f"occupancy grid: {len(msg.data)} cells of data for {w} x {h}")
+    if not (math.isfinite(res) and res > 0):
+        raise GlocDiffError(f"occupancy grid: resolution {res} is not a positive number")
+    origin = pose_to_xyyaw(msg.info.origin)
+    if not all(math.isfinite(v) for v in origin):
+        raise GlocDiffError(f"occupancy grid: origin {origin} is not finite")
+    grid = np.asarray(msg.data, dtype=np.int8).reshape(h, w)
+    return FloorPlan(grid=grid, resolution=res, origin=origin)
 
 
 _ENCODINGS = {"rgb8": (np.uint8, 3), "bgr8": (np.uint8, 3), "mono8": (np.uint8, 1), "32FC1": (np.float32, 1),

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import faulthandler
+import math
 import signal
 import sys
 import traceback
@@ -32,6 +33,62 @@ def declare_config(node: Node, cls, prefix: str = ""):
             value = float(value)
         values[f.name] = value
     return cls(**values)
+
+
+# -- guarded callbacks --------------------------------------------------------------------
+class GuardedNode(Node):
+    """A Node whose subscription and service callbacks never kill the process: a message
+    whose header names another frame than the topic's (`frames=`) is refused, and an
+    exception in a callback drops that message; both are named in a warning, at most one per
+    topic every `warn_period` seconds (with the count since the last). A robot's stack must
+    outlive a malformed message; the fuzzer (`glocdiff fuzz`) checks that it does."""
+
+    warn_period = 5.0
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._refused: dict = {}                      # topic -> [count since the last warning, last time]
+
+    def warn_limited(self, topic: str, why: str, level: str = "warn"):
+        """Log `topic: why` at most once every warn_period s per topic, with the count since."""
+        import time
+
+        entry = self._refused.setdefault(topic, [0, -math.inf])
+        entry[0] += 1
+        now = time.monotonic()
+        if now - entry[1] >= self.warn_period:
+            more = f" (and {entry[0] - 1} more since the last warning)" if entry[0] > 1 else ""
+            if level == "error":     # rclpy: one severity per call site
+                self.get_logger().error(f"{topic}: {why}{more}")
+            else:
+                self.get_logger().warning(f"{topic}: {why}{more}")
+            entry[:] = [0, now]
+
+    def create_subscription(self, msg_type, topic, callback, qos_profile, *, frames=None, **kwargs):
+        def guarded(msg, *info):
+            if frames is not None and msg.header.frame_id not in frames:
+                self.warn_limited(topic, f"refusing a message in frame {msg.header.frame_id[:40]!r}, not "
+                                    + " or ".join(repr(f) for f in frames))
+                return None
+            try:
+                return callback(msg, *info)
+            except GlocDiffError as e:
+                self.warn_limited(topic, f"refusing a message: {e}")
+            except Exception as e:  # noqa: BLE001 - a malformed message must not end the node
+                self.warn_limited(topic, f"dropped a message that raised {type(e).__name__}: {str(e)[:200]}", "error")
+            return None
+
+        return super().create_subscription(msg_type, topic, guarded, qos_profile, **kwargs)
+
+    def create_service(self, srv_type, srv_name, callback, **kwargs):
+        def guarded(request, response):
+            try:
+                return callback(request, response)
+            except Exception as e:  # noqa: BLE001 - a malformed request must not end the node
+                self.warn_limited(srv_name, f"a request raised {type(e).__name__}: {str(e)[:200]}", "error")
+                return response
+
+        return super().create_service(srv_type, srv_name, guarded, **kwargs)
 
 
 # -- diagnostics --------------------------------------------------------------------------
@@ -100,6 +157,35 @@ def run_node(node_factory, args=None, threads: int = 1) -> int:
     return run_nodes([node_factory], args, threads)
 
 
+def _raised_taking_a_message(error: BaseException) -> bool:
+    tb = error.__traceback__
+    while tb is not None:
+        if tb.tb_frame.f_code.co_name == "_take_subscription":
+            return True
+        tb = tb.tb_next
+    return False
+
+
+def _spin(executor, nodes):
+    """executor.spin(), except that a message rclpy cannot take (its conversion to Python
+    fails: seen with malformed messages on the wire) is dropped with a warning, at most one
+    every 5 s, instead of ending the process."""
+    import time
+
+    dropped, last = 0, -math.inf
+    while executor.context.ok():
+        try:
+            executor.spin_once(timeout_sec=0.5)
+        except Exception as e:  # noqa: BLE001 - only what taking a message raised is dropped
+            if not _raised_taking_a_message(e):
+                raise
+            dropped += 1
+            if time.monotonic() - last >= 5.0:
+                nodes[0].get_logger().warning(f"dropped {dropped} message(s) that could not be taken: "
+                                              f"{type(e).__name__}: {str(e)[:120]}")
+                dropped, last = 0, time.monotonic()
+
+
 def run_nodes(node_factories, args=None, threads: int = 1) -> int:
     """run_node for several nodes on one executor in this process (the one-process container);
     each factory makes one node."""
@@ -114,7 +200,7 @@ def run_nodes(node_factories, args=None, threads: int = 1) -> int:
         for factory in node_factories:
             nodes.append(factory())
             executor.add_node(nodes[-1])
-        executor.spin()
+        _spin(executor, nodes)
     except (KeyboardInterrupt, ExternalShutdownException):
         code = 0
     except GlocDiffError as e:

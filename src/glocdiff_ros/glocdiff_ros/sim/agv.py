@@ -100,6 +100,19 @@ class AgvSim:
 
     # -- state -----------------------------------------------------------------------------
     def reset(self, pose, seed: int | None = None):
+        """Start again at pose; a pose that is not finite, lies outside the world or penetrates
+        its geometry is refused (ValueError) and the robot stays where it was."""
+        pose = tuple(float(v) for v in pose)
+        x0, y0, x1, y1 = self.world.bounds
+        if not all(math.isfinite(v) for v in pose) or not (x0 <= pose[0] <= x1 and y0 <= pose[1] <= y1):
+            raise ValueError(f"start pose {pose} is not finite or outside the world [{x0:.2f}, {x1:.2f}] x "
+                             f"[{y0:.2f}, {y1:.2f}]")
+        before = self.pose
+        self._set_pose(pose)
+        bad = self.penetrating()
+        self._set_pose(before)
+        if bad:
+            raise ValueError(f"start pose {tuple(round(v, 3) for v in pose)} penetrates geometry")
         if seed is not None:
             self.rng = np.random.default_rng(seed)
         self.v = self.w = 0.0
@@ -110,8 +123,6 @@ class AgvSim:
         self._set_pose(pose)
         self.odom = (0.0, 0.0, 0.0)   # wheel odometry in its own frame (starts at zero)
         self.odom_twist = (0.0, 0.0)
-        if self.penetrating():
-            raise ValueError(f"start pose {tuple(round(float(v), 3) for v in pose)} penetrates geometry")
 
     def _set_pose(self, pose):
         q = self.data.qpos
