@@ -11,7 +11,6 @@ import argparse
 import json
 import os
 import time
-from pathlib import Path
 
 import numpy as np
 
@@ -34,12 +33,9 @@ def main(argv=None) -> int:
     ap.add_argument("--one-process", action="store_true", help="the nodes in one process (glocdiff bringup "
                     "--one-process) instead of one each")
     args = ap.parse_args(argv)
-    from glocdiff_ros.tools.cli import parse_sets
+    from glocdiff_ros.tools.cli import sets_or_exit
 
-    try:
-        extra = parse_sets(args.set)
-    except ValueError as e:
-        ap.error(str(e))
+    extra = sets_or_exit(ap, args.set)
     from geometry_msgs.msg import Twist
     from sensor_msgs.msg import Image
 
@@ -47,24 +43,17 @@ def main(argv=None) -> int:
     from glocdiff_ros.navigator_client import GlocDiffNavigator
     from glocdiff_ros.ros.conversions import stamp_to_sec
     from glocdiff_ros.sim.world import WorldConfig, generate_world
-    from glocdiff_ros.tools.bringup import graph_session, load_graph, node_names, wait_for_graph
+    from glocdiff_ros.tools.bringup import graph_session, node_names, sim_episode_graph, wait_for_graph
     from glocdiff_ros.core.settings import project_root
 
     root = project_root()
     world = generate_world(args.seed, WorldConfig(style="apartment", size=(8.0, 14.0)))
-    folder = world.save(root / "out" / "bench_graph" / "world")
     ep = max(world.episodes, key=lambda e: e.geodesic)
-    models = Path(args.models).resolve()
-    overrides = {
-        "sim_agv_node": {"world_dir": str(folder), "episode": world.episodes.index(ep), "real_time_factor": 1.0},
-        "planner_node": {"yaml_filename": str(folder / "floorplan.yaml")},
-        "localization_node": {"mode": "ground_truth"},
-        "navigator_node": {"timeout": 1000.0},
-        "policy_node": {"model_path": str(models / "glocdiff.safetensors"),
-                        "depth_path": str(models / "depth_rgb.safetensors")}}
+    overrides = {"navigator_node": {"timeout": 1000.0}}
     for node, values in extra.items():
         overrides.setdefault(node, {}).update(values)
-    specs = load_graph(root / "params" / "sim_bringup.yaml", overrides=overrides, one_process=args.one_process)
+    specs = sim_episode_graph(world, root / "out" / "bench_graph" / "world", world.episodes.index(ep), args.models,
+                              overrides, one_process=args.one_process)
     frames, lat, pending, steps = {}, [], [], []
 
     def on_image(msg):

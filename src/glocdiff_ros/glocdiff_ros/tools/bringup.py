@@ -403,3 +403,23 @@ def wait_for_graph(graph: ProcessGraph, node, names, timeout: float = 120.0):
             raise GraphError(f"the graph did not come up ({', '.join(dead) or 'timeout'}):\n"
                              + "\n".join(graph.output(n)[-2000:] for n in dead))
         time.sleep(0.2)
+
+
+def sim_episode_graph(world, out_dir, episode, models="models", overrides=None, one_process: bool = False):
+    """params/sim_bringup.yaml on `world` (saved to out_dir), its `episode` loaded, the
+    shipped weights from `models`, ground-truth localization (what the benchmarks and the
+    fuzzer drive), then `overrides` ({node: {param: value}}) -> the graph's NodeSpecs."""
+    from glocdiff_ros.core.settings import project_root
+
+    root = project_root()
+    folder = world.save(Path(out_dir))
+    models = Path(models).resolve()
+    graph = {
+        "sim_agv_node": {"world_dir": str(folder), "episode": int(episode), "real_time_factor": 1.0},
+        "planner_node": {"yaml_filename": str(folder / "floorplan.yaml")},
+        "localization_node": {"mode": "ground_truth"},
+        "policy_node": {"model_path": str(models / "glocdiff.safetensors"),
+                        "depth_path": str(models / "depth_rgb.safetensors")}}
+    for node, values in (overrides or {}).items():
+        graph.setdefault(node, {}).update(values)
+    return load_graph(root / "params" / "sim_bringup.yaml", overrides=graph, one_process=one_process)

@@ -17,6 +17,14 @@ def _bringup(args) -> int:
     return run_graph(load_graph(args.graph, overrides, one_process=args.one_process))
 
 
+def sets_or_exit(parser, items) -> dict:
+    """parse_sets, a bad item ending the command with the parser's usage error."""
+    try:
+        return parse_sets(items)
+    except ValueError as e:
+        parser.error(str(e))
+
+
 def parse_sets(items) -> dict:
     """--set NODE.PARAM=VALUE items -> {node: {param: value}} (values read as YAML)."""
     import yaml

@@ -77,12 +77,9 @@ def main(argv=None) -> int:
     ap.add_argument("--log", default="out/fuzz/graph.log", help="every node's output, prefixed by its name")
     ap.add_argument("--set", action="append", metavar="NODE.PARAM=VALUE", help="override a node parameter")
     args = ap.parse_args(argv)
-    from glocdiff_ros.tools.cli import parse_sets
+    from glocdiff_ros.tools.cli import sets_or_exit
 
-    try:
-        extra = parse_sets(args.set)
-    except ValueError as e:
-        ap.error(str(e))
+    extra = sets_or_exit(ap, args.set)
     from geometry_msgs.msg import Twist
     from rclpy.action import ActionClient
 
@@ -92,22 +89,13 @@ def main(argv=None) -> int:
     from glocdiff_ros.navigator_client import GlocDiffNavigator
     from glocdiff_ros.ros.fuzz import MessageFuzzer, twist_key
     from glocdiff_ros.sim.world import WorldConfig, generate_world
-    from glocdiff_ros.tools.bringup import graph_session, load_graph, node_names, wait_for_graph
+    from glocdiff_ros.tools.bringup import graph_session, node_names, sim_episode_graph, wait_for_graph
 
     root = project_root()
     world = generate_world(args.world_seed, WorldConfig(style="apartment", size=(8.0, 10.0)))
-    folder = world.save(root / "out" / "fuzz" / "world")
     ep = min(world.episodes, key=lambda e: abs(e.geodesic - 5.0))       # a goal some 5 m away
-    models = Path(args.models).resolve()
-    overrides = {
-        "sim_agv_node": {"world_dir": str(folder), "episode": world.episodes.index(ep), "real_time_factor": 1.0},
-        "planner_node": {"yaml_filename": str(folder / "floorplan.yaml")},
-        "localization_node": {"mode": "ground_truth"},
-        "policy_node": {"model_path": str(models / "glocdiff.safetensors"),
-                        "depth_path": str(models / "depth_rgb.safetensors")}}
-    for node, values in extra.items():
-        overrides.setdefault(node, {}).update(values)
-    specs = load_graph(root / "params" / "sim_bringup.yaml", overrides=overrides)
+    specs = sim_episode_graph(world, root / "out" / "fuzz" / "world", world.episodes.index(ep), args.models, extra)
+    overrides = extra
     names = node_names(specs)
     params = {**read_params("controller_node"), **overrides.get("controller_node", {})}
     limits = ControllerConfig(**{k: v for k, v in params.items() if k in ControllerConfig.__dataclass_fields__})
