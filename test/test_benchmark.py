@@ -426,3 +426,22 @@ def test_agreement_pairs_one_row_across_two_folders_episode_by_episode(tmp_path)
     assert (tmp_path / "graph" / "agreement_glocdiff.md").read_text() == text
     with pytest.raises(SystemExit, match="share no episode"):
         tables.agreement(tmp_path / "graph", tmp_path, "glocdiff")
+
+
+def test_the_floor_plan_localizer_holds_drifting_odometry_to_the_truth():
+    """drift:<s>+floorplan: the same drift, corrected by the scan against the plan's walls,
+    stays within centimetres where the drift alone wanders off."""
+    world = small_world()
+    sim = AgvSim(world)
+    ep = world.episodes[0]
+    drifting, corrected = [], []
+    for seed in range(3):
+        for est, true in drive_floorplan_path(world, sim, ep, pose_source("drift:0.1"), 150, seed):
+            drifting.append(math.dist(est[:2], true[:2]))
+        for est, true in drive_floorplan_path(world, sim, ep, pose_source("drift:0.1+floorplan"), 150, seed):
+            corrected.append(math.dist(est[:2], true[:2]))
+    assert max(drifting) > 0.1                       # 15 s, 2 m driven: measured 0.043 m mean, 0.108 max
+    assert max(corrected) < 0.1 and np.mean(corrected) < 0.6 * np.mean(drifting)   # 0.019, 0.069
+    assert "floor-plan localizer" in pose_source("lidar+floorplan").name
+    with pytest.raises(ValueError, match="corrects odometry"):
+        pose_source("gt+floorplan")

@@ -11,7 +11,7 @@ class MethodSpec:
     """One row of the table: which navigator, on which pose, with which weights."""
     kind: str                       # loc_astar | map_astar | costmap_astar | glocdiff
     label: str
-    pose: str = "gt"                # sim.pose_sources: gt | lidar | noise:<a> | axis:<a> | drift:<s>
+    pose: str = "gt"                # sim.pose_sources: gt | lidar | noise:<a> | axis:<a> | drift:<s> | <odometry>+floorplan
     model: str = "glocdiff.safetensors"
     depth: str = "depth_rgb.safetensors"
     ablation: bool = False          # weights from --ablations (glocdiff train --ablation ...)
@@ -56,6 +56,11 @@ METHODS = {
     "glocdiff_drift": MethodSpec("glocdiff", "GlocDiff (drifting odometry)", pose="drift:0.05"),
     "glocdiff_noperturb_drift": MethodSpec("glocdiff", "w/o perturbation (drifting odometry)", pose="drift:0.05",
                                            model="glocdiff_noperturb.safetensors", ablation=True),
+    # odometry corrected against the floor plan's walls (localization_node mode floorplan)
+    "glocdiff_drift_floorplan": MethodSpec("glocdiff", "GlocDiff (drifting odometry + floor-plan localizer)",
+                                           pose="drift:0.05+floorplan"),
+    "glocdiff_lidar_floorplan": MethodSpec("glocdiff", "GlocDiff (LiDAR odometry + floor-plan localizer)",
+                                           pose="lidar+floorplan"),
     # the paper's robustness noise read as U(0, 1.0) m on each axis: 0.71 m of it persists (AxisNoisePose)
     "glocdiff_axis10": MethodSpec("glocdiff", "GlocDiff (GT + U(0, 1.0) m per axis)", pose="axis:1.0"),
     "glocdiff_noperturb_axis10": MethodSpec("glocdiff", "w/o perturbation (GT + U(0, 1.0) m per axis)",

@@ -2,7 +2,9 @@
 table): ground truth, ground truth with U(0, a) position noise (in a random direction, or on
 each axis), KISS-ICP LiDAR odometry
 on the simulated scan anchored at the known start pose (the same core/ code the
-odometry_node and localization_node run), or odometry that drifts like the paper's VO."""
+odometry_node and localization_node run), odometry that drifts like the paper's VO, or either
+odometry corrected by the floor-plan localizer against the plan's walls (`<odometry>+floorplan`,
+the localization_node's mode floorplan)."""
 from __future__ import annotations
 
 import math
@@ -111,8 +113,39 @@ class AxisNoisePose:
         return (x + float(dx), y + float(dy), yaw)
 
 
+class FloorPlanLocalizedPose:
+    """An odometry source (drift:<s>, lidar) corrected at every reading by matching the
+    simulated scan to the floor plan's walls (core.floorplan_localizer, as localization_node
+    runs it in mode floorplan), from the known start pose. The scan sees the furniture the plan
+    lacks; those returns are its outliers."""
+
+    def __init__(self, odometry, config=None):
+        self.odometry, self.config = odometry, config
+        self.name = f"{odometry.name} + floor-plan localizer"
+
+    def reset(self, sim, start, rng):
+        from glocdiff_ros.core.floorplan_localizer import FloorPlanLocalizer
+
+        self.odometry.reset(sim, start, rng)
+        self.loc = FloorPlanLocalizer(sim.world.floorplan, self.config)
+        self.loc.set_pose(start, odom=self.odometry.update(sim))
+
+    def update(self, sim):
+        from glocdiff_ros.core.floorplan_localizer import scan_points
+
+        self.loc.predict(self.odometry.update(sim))
+        self.loc.correct(scan_points(sim.scan().astype(np.float64)))
+        return self.loc.pose
+
+
 def pose_source(name: str):
-    """'gt', 'noise:<a>', 'axis:<a>', 'lidar', 'drift:<s>'."""
+    """'gt', 'noise:<a>', 'axis:<a>', 'lidar', 'drift:<s>', and '<lidar or drift:<s>>+floorplan'."""
+    if name.endswith("+floorplan"):
+        odometry = name[:-len("+floorplan")]
+        if odometry != "lidar" and not odometry.startswith("drift:"):
+            raise ValueError(f"pose source {name!r}: the floor-plan localizer corrects odometry "
+                             "(lidar+floorplan, drift:<s>+floorplan)")
+        return FloorPlanLocalizedPose(pose_source(odometry))
     if name == "gt":
         return GroundTruthPose()
     if name == "lidar":
@@ -124,4 +157,4 @@ def pose_source(name: str):
     if name.startswith("drift:"):
         return DriftingOdometryPose(float(name.split(":", 1)[1]))
     raise ValueError(f"unknown pose source {name!r} (gt, lidar, noise:<metres>, axis:<metres>, "
-                     "drift:<rad per sqrt(m)>)")
+                     "drift:<rad per sqrt(m)>, lidar+floorplan, drift:<s>+floorplan)")
