@@ -16,7 +16,7 @@ from sensor_msgs.msg import Image
 from glocdiff_msgs.action import NavigateToGoal
 from glocdiff_msgs.msg import WaypointPlan
 from glocdiff_ros.ros.conversions import msg_to_image, pose_msg_xyyaw, stamp_to_sec
-from glocdiff_ros.ros.qos import PLANS_OFFERED
+from glocdiff_ros.ros.qos import ALIVE_OFFERED, PLANS_OFFERED
 from glocdiff_ros.sim.world import WorldConfig, generate_world
 
 pytestmark = pytest.mark.ros
@@ -129,7 +129,7 @@ def test_controller_turns_the_recovery_the_way_the_navigator_says(ros_graph):
 
     ros_graph.start("controller_node", executable="controller_node")
     cmds = ros_graph.collect(Twist, "/cmd_vel")
-    pub = ros_graph.node.create_publisher(NavStatus, "/glocdiff/status", 10)
+    pub = ros_graph.node.create_publisher(NavStatus, "/glocdiff/status", ALIVE_OFFERED)   # as navigator_node
     while pub.get_subscription_count() == 0:
         time.sleep(0.05)
     for direction in (-1.0, 1.0):                     # touched on the left: clockwise; then the other way
@@ -253,24 +253,31 @@ def test_floorplan_localization_corrects_a_wrong_initial_pose_against_the_walls(
 
 
 @pytest.mark.parametrize("fault", ["kill", "freeze"])
-def test_a_killed_or_frozen_policy_stops_the_robot_before_its_last_plan_goes_stale(ros_graph, world_dir, helper, fault):
+@pytest.mark.parametrize("lost", ["policy", "localization"])
+def test_a_killed_or_frozen_input_stops_the_robot_before_its_last_plan_goes_stale(ros_graph, world_dir, helper,
+                                                                                 lost, fault):
     import signal
 
     world, folder = world_dir
     ros_graph.start("sim_agv_node", executable="sim_agv_node",
                     parameters={"world_dir": str(folder), "use_sim_time": False})
-    # a plan stays good for 30 s here: only the policy's liveliness can stop the robot in time
+    # a plan stays good for 30 s here: only the input's liveliness can stop the robot in time
     ros_graph.start("controller_node", executable="controller_node", use_sim_time=True,
                     parameters={"odom_topic": "/sim/ground_truth", "require_navigating": False,
                                 "waypoint_timeout": 30.0})
     cmds = []
     ros_graph.node.create_subscription(Twist, "/cmd_vel", lambda m: cmds.append((time.monotonic(), m)), 100)
     ros_graph.start("plans", command=helper("plan_publisher.py"), node_name="plan_publisher", use_sim_time=True)
+    ros_graph.start("localization_node", executable="localization_node", use_sim_time=True,
+                    parameters={"mode": "ground_truth"})
     deadline = time.monotonic() + 20
     while time.monotonic() < deadline and not any(m.linear.x > 0.05 for _, m in cmds):
         time.sleep(0.05)
     assert any(m.linear.x > 0.05 for _, m in cmds), "the controller never tracked the plan"
-    proc = ros_graph.graph.procs["plans"]
+    from geometry_msgs.msg import PoseWithCovarianceStamped
+    ros_graph.wait_for_message(PoseWithCovarianceStamped, "/localization/pose", timeout=15)
+    time.sleep(1.0)                                   # the controller has seen both alive
+    proc = ros_graph.graph.procs["plans" if lost == "policy" else "localization_node"]
     t_fault = time.monotonic()
     os.killpg(proc.pid, signal.SIGKILL if fault == "kill" else signal.SIGSTOP)
     try:
@@ -280,8 +287,8 @@ def test_a_killed_or_frozen_policy_stops_the_robot_before_its_last_plan_goes_sta
         assert stopped, "the robot did not stop"
         assert all(m.linear.x == 0.0 for t, m in after if t > stopped[0])      # and stayed stopped
         log = ros_graph.output("controller_node")
-        assert "policy lost" in log
-        print(f"{fault}: cmd_vel zero {1e3 * (stopped[0] - t_fault):.0f} ms after the fault")
+        assert f"{lost} lost" in log
+        print(f"{lost} {fault}: cmd_vel zero {1e3 * (stopped[0] - t_fault):.0f} ms after the fault")
     finally:
         if fault == "freeze":
             os.killpg(proc.pid, signal.SIGCONT)
@@ -290,7 +297,7 @@ def test_a_killed_or_frozen_policy_stops_the_robot_before_its_last_plan_goes_sta
         deadline = time.monotonic() + 10
         while time.monotonic() < deadline and not any(m.linear.x > 0.05 for _, m in cmds[n:]):
             time.sleep(0.05)
-        assert any(m.linear.x > 0.05 for _, m in cmds[n:]) and "policy back" in ros_graph.output("controller_node")
+        assert any(m.linear.x > 0.05 for _, m in cmds[n:]) and f"{lost} back" in ros_graph.output("controller_node")
 
 
 def test_a_goal_ends_with_pipeline_not_ready_when_the_policy_dies(ros_graph, world_dir, helper):

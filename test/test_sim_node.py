@@ -69,7 +69,7 @@ def test_cmd_vel_is_obeyed_and_the_robot_stops_when_commands_stop(sim):
     yaw_change = math.remainder(pose_msg_xyyaw(turning)[2] - start[2], 2 * math.pi)
     assert abs(yaw_change) > 0.5
     assert math.dist(pose_msg_xyyaw(turning)[:2], start[:2]) < 1e-6
-    time.sleep(1.0)  # 2 s of sim time without commands: past cmd_timeout (0.5 s)
+    time.sleep(1.0)  # 2 s of sim time without commands: past cmd_timeout (0.3 s)
     assert truth[-1].twist.twist.angular.z == 0.0
     yaw_a = pose_msg_xyyaw(truth[-1])[2]
     time.sleep(0.3)

@@ -96,6 +96,8 @@ class ControllerNodeConfig:
     # s; the plans' publisher (policy_node) must show it is alive this often, else: zero at once
     # (a killed or frozen policy). 0: ask nothing (plans from a bag player)
     policy_lease: float = 0.3
+    localization_lease: float = 0.3    # s; the same for /localization/pose (localization_node)
+    navigator_lease: float = 0.3       # s; the same for /glocdiff/status (navigator_node)
 
 
 @dataclasses.dataclass
@@ -130,7 +132,7 @@ class SimNodeConfig:
     episode: int = 0
     start: tuple = (float("nan"), float("nan"), 0.0)
     real_time_factor: float = 1.0      # sim seconds per wall second; 0 = as fast as possible
-    cmd_timeout: float = 0.5
+    cmd_timeout: float = 0.3          # s without /cmd_vel before the base stops (a killed controller: zero in time)
     use_twist_stamped: bool = False
     camera_rate: float = 10.0          # Hz, sim time
     scan_rate: float = 10.0

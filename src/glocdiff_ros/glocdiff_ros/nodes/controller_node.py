@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import threading
 
-from geometry_msgs.msg import Twist, TwistStamped
+from geometry_msgs.msg import PoseWithCovarianceStamped, Twist, TwistStamped
 from nav_msgs.msg import Odometry
 from rclpy.event_handler import SubscriptionEventCallbacks
 
@@ -20,7 +20,7 @@ from glocdiff_ros.core.settings import ControllerNodeConfig
 from glocdiff_ros.core.timeline import PoseHistory
 from glocdiff_ros.ros.conversions import msg_to_points, pose_msg_xyyaw, stamp_to_sec
 from glocdiff_ros.ros.node import Diagnostics, GuardedNode, declare_config, run_node
-from glocdiff_ros.ros.qos import plans_watched
+from glocdiff_ros.ros.qos import plans_watched, watched
 
 
 class ControllerNode(GuardedNode):
@@ -44,26 +44,37 @@ class ControllerNode(GuardedNode):
         self.last_time = None
         self.cmd_pub = self.create_publisher(TwistStamped if self.use_twist_stamped else Twist, "/cmd_vel", 10)
         self.diag = Diagnostics(self)
-        self.policy_alive = True
-        events = SubscriptionEventCallbacks(liveliness=self._on_policy_liveliness)
-        self.create_subscription(WaypointPlan, "/glocdiff/waypoints", self._on_plan, plans_watched(nc.policy_lease),
-                                 event_callbacks=events)
+        # inputs whose publisher showed it was alive and then stopped: the robot stops at once.
+        # One never seen alive is not missed (a controller driven by a test or a bag)
+        self.lost = {}                   # name -> topic, while lost
+        self._watch("policy", WaypointPlan, "/glocdiff/waypoints", self._on_plan, plans_watched(nc.policy_lease),
+                    nc.policy_lease)
+        self._watch("localization", PoseWithCovarianceStamped, "/localization/pose", lambda _: None,
+                    watched(nc.localization_lease), nc.localization_lease)
+        self._watch("navigator", NavStatus, "/glocdiff/status", self._on_status, watched(nc.navigator_lease),
+                    nc.navigator_lease)
         self.create_subscription(Odometry, odom_topic, self._on_odom, 50)
-        self.create_subscription(NavStatus, "/glocdiff/status", self._on_status, 10)
         self.create_timer(1.0 / self.rate, self._tick)
 
-    def _on_policy_liveliness(self, info):
-        alive = info.alive_count > 0
-        with self._lock:
-            if not alive:
-                self.plan = None         # its last plan is not followed on
-            was, self.policy_alive = self.policy_alive, alive
-        if was and not alive:
-            self.get_logger().error(f"policy lost: /glocdiff/waypoints' publisher not alive for "
-                                    f"{self.node_config.policy_lease} s; stopping")
-            self._tick()
-        elif alive and not was:
-            self.get_logger().info("policy back: following its next plan")
+    def _watch(self, name, msg_type, topic, callback, qos, lease):
+        def on_liveliness(info):
+            alive = info.alive_count > 0
+            with self._lock:
+                was_lost = name in self.lost
+                if alive:
+                    self.lost.pop(name, None)
+                else:
+                    self.lost[name] = topic
+                    if name == "policy":
+                        self.plan = None     # its last plan is not followed on
+            if not alive and not was_lost:
+                self.get_logger().error(f"{name} lost: {topic}'s publisher not alive for {lease} s; stopping")
+                self._tick()
+            elif alive and was_lost:
+                self.get_logger().info(f"{name} back" + (": following its next plan" if name == "policy" else ""))
+
+        events = SubscriptionEventCallbacks(liveliness=on_liveliness) if lease > 0 else None
+        self.create_subscription(msg_type, topic, callback, qos, event_callbacks=events)
 
     def _on_plan(self, msg: WaypointPlan):
         with self._lock:
@@ -100,9 +111,13 @@ class ControllerNode(GuardedNode):
         self.last_time = now
         with self._lock:
             plan, state, turn = self.plan, self.state, self.recovery_direction
+            lost = next(iter(self.lost), None)
             t_odom = self.history.latest[0]
             wp, why = plan_in_base_frame(plan[1], plan[0], now, self.history, self.waypoint_timeout) if plan else (None, "")
             age = now - plan[0] if plan else 0.0
+        if lost:                   # a killed or frozen input: zero, whatever the state
+            self._stop(dt, f"{lost} lost")
+            return
         if state == NavStatus.RECOVERING:
             self._publish(*self.pd.limit(*RecoveryTurn.command(turn, self.recovery), dt))
             return
@@ -111,9 +126,6 @@ class ControllerNode(GuardedNode):
             return
         if t_odom is None or now - t_odom > self.odom_timeout:
             self._stop(dt, "odometry lost" if t_odom is not None else "no odometry yet")
-            return
-        if not self.policy_alive:
-            self._stop(dt, "policy lost")
             return
         if wp is None:             # no plan yet (none made since the last recovery), or a stale one
             self._stop(dt, why or None)

@@ -24,7 +24,7 @@ from glocdiff_ros.core.localization import LocalizationConfig, Localizer, map_to
 from glocdiff_ros.core.settings import LocalizationNodeConfig
 from glocdiff_ros.ros.conversions import (covariance_from_msg, covariance_to_msg, msg_to_floorplan, pose_msg_xyyaw,
                                           xyyaw_to_pose)
-from glocdiff_ros.ros.qos import LATCHED
+from glocdiff_ros.ros.qos import ALIVE_OFFERED, LATCHED
 from glocdiff_ros.ros.node import Diagnostics, GuardedNode, declare_config, run_node
 from glocdiff_ros.ros.tf import TfBroadcaster, transform
 
@@ -38,7 +38,7 @@ class LocalizationNode(GuardedNode):
         self.localizer = Localizer(self.config)
         self.last_odom = None
         self.odom_now = None          # the newest /odom reading, for map -> odom
-        self.pub = self.create_publisher(PoseWithCovarianceStamped, "/localization/pose", 10)
+        self.pub = self.create_publisher(PoseWithCovarianceStamped, "/localization/pose", ALIVE_OFFERED)
         self.tf = TfBroadcaster(self) if nc.publish_tf else None
         self.diag = Diagnostics(self)
         topic = "/sim/ground_truth" if self.config.mode == "ground_truth" else "/odom"

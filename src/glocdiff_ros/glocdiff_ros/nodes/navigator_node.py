@@ -27,7 +27,7 @@ from glocdiff_ros.core.loop import REACHED, TIMEOUT, TOO_MANY_COLLISIONS, Recove
 from glocdiff_ros.core.settings import NavigatorConfig
 from glocdiff_ros.ros.conversions import covariance_from_msg, pose_msg_xyyaw, stamp_to_sec
 from glocdiff_ros.ros.node import Diagnostics, GuardedNode, declare_config, run_node
-from glocdiff_ros.ros.qos import LATCHED, plans_watched
+from glocdiff_ros.ros.qos import ALIVE_OFFERED, LATCHED, plans_watched
 
 R = NavigateToGoal.Result
 _PLANNER_CODES = {SetGoal.Response.GOAL_OUTSIDE_MAP: R.GOAL_OUTSIDE_MAP,
@@ -56,7 +56,7 @@ class NavigatorNode(GuardedNode):
         self.collision_count = 0     # events seen since start
         self.collision_bearing = math.nan   # of the newest event (base frame, rad)
         self.active = False
-        self.status_pub = self.create_publisher(NavStatus, "/glocdiff/status", 10)
+        self.status_pub = self.create_publisher(NavStatus, "/glocdiff/status", ALIVE_OFFERED)
         self.goal_pub = self.create_publisher(PoseStamped, "/glocdiff/goal", LATCHED)
         self.planner = self.create_client(SetGoal, "/planner/set_goal")
         self.create_subscription(PoseWithCovarianceStamped, "/localization/pose", self._on_pose, 10,

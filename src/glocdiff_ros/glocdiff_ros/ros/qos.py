@@ -21,7 +21,20 @@ PLANS_OFFERED = QoSProfile(depth=5, reliability=ReliabilityPolicy.RELIABLE, live
 def plans_watched(lease_s: float) -> QoSProfile:
     """A subscription to plans that asks its publisher to be alive every lease_s seconds (0:
     asks nothing, so that any publisher matches, e.g. a bag player with default QoS)."""
+    return watched(lease_s, depth=5)
+
+
+# /localization/pose and /glocdiff/status offer the same lease: controller_node stops the robot
+# when the localization or the navigator is gone or frozen, as it does for the policy
+ALIVE_OFFERED = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, liveliness=LivelinessPolicy.AUTOMATIC,
+                           liveliness_lease_duration=Duration(seconds=PLAN_LEASE_OFFERED))
+
+
+def watched(lease_s: float, depth: int = 10) -> QoSProfile:
+    """A reliable subscription that asks its publisher to be alive every lease_s seconds (0:
+    asks nothing). A subscriber that asks matches only publishers that offer a lease at least
+    as short: a bag player's default QoS does not."""
     if lease_s <= 0:
-        return QoSProfile(depth=5, reliability=ReliabilityPolicy.RELIABLE)
-    return QoSProfile(depth=5, reliability=ReliabilityPolicy.RELIABLE, liveliness=LivelinessPolicy.AUTOMATIC,
+        return QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE)
+    return QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE, liveliness=LivelinessPolicy.AUTOMATIC,
                       liveliness_lease_duration=Duration(seconds=lease_s))
