@@ -111,6 +111,29 @@ def test_goal_pose_topic_sets_the_goal_too(planner):
     assert got and got[-1].path_length > 2.0
 
 
+def test_a_restarted_planner_takes_the_running_goal_from_the_latched_goal_topic(planner):
+    """navigator_node latches the goal in use on /glocdiff/goal: a planner started after it
+    (a respawn) plans to it without a /planner/set_goal call."""
+    import time
+    goal_pub = planner.node.create_publisher(PoseStamped, "/glocdiff/goal", LATCHED)
+    goal = PoseStamped()
+    goal.header.frame_id = "map"
+    goal.pose = xyyaw_to_pose(4.5, 0.0, 0.0)
+    goal_pub.publish(goal)
+    pose_pub = planner.node.create_publisher(PoseWithCovarianceStamped, "/localization/pose", 10)
+    got = []
+    planner.node.create_subscription(PathGuidance, "/glocdiff/path_guidance", got.append, 10)
+    deadline = time.monotonic() + 15
+    while not got and time.monotonic() < deadline:
+        msg = PoseWithCovarianceStamped()
+        msg.header.stamp, msg.header.frame_id = planner.node.get_clock().now().to_msg(), "map"
+        msg.pose.pose = xyyaw_to_pose(0.0, 0.0, 0.0)
+        pose_pub.publish(msg)
+        time.sleep(0.1)
+    assert got and got[-1].path_length > 4.0
+    assert "goal from /glocdiff/goal" in planner.output("planner_node")
+
+
 def test_missing_or_bad_map_exits_with_a_clear_error(ros_graph, tmp_path):
     code, out = ros_graph.run_to_exit("planner_node", executable="planner_node",
                                       parameters={"yaml_filename": str(tmp_path / "absent.yaml")})

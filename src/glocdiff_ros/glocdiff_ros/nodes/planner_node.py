@@ -77,6 +77,9 @@ class PlannerNode(GuardedNode):
         self.create_subscription(PoseWithCovarianceStamped, "/localization/pose", self._on_pose, 10,
                                  frames=(self.frame_id,))
         self.create_subscription(PoseStamped, "/goal_pose", self._on_goal_pose, 10)
+        # the goal in use, latched by navigator_node: a restarted planner picks the drive up again
+        self.create_subscription(PoseStamped, "/glocdiff/goal", self._on_current_goal, LATCHED,
+                                 frames=(self.frame_id, ""))
         if self.contact_marks:
             self.create_subscription(CollisionEvent, collision_topic, self._on_collision, 10)
         self.create_service(SetGoal, "/planner/set_goal", self._on_set_goal)
@@ -131,6 +134,20 @@ class PlannerNode(GuardedNode):
             self.warn_limited("/planner/set_goal", f"goal refused: {message}", "error")
         else:
             self.get_logger().info(f"goal set to ({msg.pose.position.x:.2f}, {msg.pose.position.y:.2f}) {message}")
+
+    def _on_current_goal(self, msg: PoseStamped):
+        if msg.header.frame_id == "":                 # no goal running
+            return
+        xy = np.array([msg.pose.position.x, msg.pose.position.y])
+        with self._lock:
+            same = self.goal is not None and float(np.hypot(*(self.goal - xy))) < 1e-6
+        if same:                                      # the goal set through /planner/set_goal
+            return
+        code, message, _, _ = self._set_goal(msg)
+        if code == SetGoal.Response.NONE:
+            self.get_logger().info(f"goal from /glocdiff/goal: ({xy[0]:.2f}, {xy[1]:.2f})")
+        else:
+            self.warn_limited("/glocdiff/goal", f"goal refused: {message}", "error")
 
     def _on_set_goal(self, req: SetGoal.Request, resp: SetGoal.Response):
         if req.clear:

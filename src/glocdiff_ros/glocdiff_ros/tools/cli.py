@@ -93,6 +93,8 @@ def build_parser() -> argparse.ArgumentParser:
     sub.add_parser("export", help="the policy's networks as ONNX files (for ONNX Runtime, TensorRT)", add_help=False)
     sub.add_parser("fuzz", help="attack a running sim graph with malformed messages, then drive it to a goal",
                    add_help=False)
+    sub.add_parser("faults", help="kill and freeze each node of a running sim graph mid-goal; what the robot does",
+                   add_help=False)
     be = sub.add_parser("bench", help="benchmarks that print their figures (last line: JSON)")
     be.add_argument("what", choices=["planner", "sim", "policy", "graph", "bag", "localizer"])
     be.add_argument("rest", nargs=argparse.REMAINDER)
@@ -105,11 +107,11 @@ def main(argv=None) -> int:
 
     argv = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
-    if argv and argv[0] in ("train", "dataset", "eval", "bag", "export", "fuzz"):
+    if argv and argv[0] in ("train", "dataset", "eval", "bag", "export", "fuzz", "faults"):
         import importlib
 
         module = {"train": "train", "dataset": "dataset", "eval": "evaluate", "bag": "bag_cli",
-                  "export": "export", "fuzz": "fuzz"}[argv[0]]
+                  "export": "export", "fuzz": "fuzz", "faults": "faults"}[argv[0]]
         return int(importlib.import_module(f"glocdiff_ros.tools.{module}").main(argv[1:]) or 0)
     if argv and argv[0] in ("demo", "world", "bench"):
         # these hand their own arguments to their own parsers (options included)
