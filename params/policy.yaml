@@ -31,3 +31,4 @@ policy_node:
     image_queue: 100            # frames waiting for the worker; the oldest is dropped beyond
     replay_plans_topic: ""      # recorded plans to remake from their inputs (a bag's /glocdiff/waypoints remapped); "" = live
     map_frame: map              # the floor plan's, the pose's and the goal's frame; messages in another are refused
+    slowdown: 1.0               # each step takes this many times as long, on purpose (load tests); 1: as fast as it is

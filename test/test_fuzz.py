@@ -115,3 +115,10 @@ def test_a_short_fuzz_of_the_running_graph_kills_nothing_and_the_goal_is_still_r
     assert out["speeds_inside_limits"] and out["max_linear"] <= 0.5 and out["max_angular"] <= 1.5
     assert out["restarted"] and out["goal_reached_after"], (tmp_path / "graph.log").read_text()[-4000:]
     assert proc.returncode == 0
+
+
+def test_the_soak_reads_a_process_memory_threads_and_descriptors():
+    from glocdiff_ros.tools.soak import _proc_stats
+    rss, threads, fds = _proc_stats(os.getpid())
+    assert rss > 10 and threads >= 1 and fds >= 3
+    assert _proc_stats(2 ** 22 + 12345) is None                # no such process

@@ -79,6 +79,9 @@ class PolicyNodeConfig:
     # live, remake each recorded plan from the inputs its stamps name ("" = live)
     replay_plans_topic: str = ""
     map_frame: str = "map"             # the floor plan's, the pose's and the goal's; messages in others are refused
+    # each step takes this many times as long (it sleeps the rest): a slower computer on purpose,
+    # for load tests (glocdiff soak --policy-slowdown); 1: as fast as it is
+    slowdown: float = 1.0
 
 
 @dataclasses.dataclass

@@ -161,6 +161,7 @@ class PolicyNode(GuardedNode):
                     continue
                 batch = list(self.images)
                 self.images.clear()
+                self.diag.values["frames_waiting"] = str(len(batch))   # bounded by image_queue
                 latest = self.status.latest_stamp
                 drive = self.status.drive_at(latest)
                 goal = self.goal if self.status.always else (self.status.goal_at(latest) or self.goal)
@@ -202,6 +203,8 @@ class PolicyNode(GuardedNode):
             fp_key = id(floorplan)
         t0 = time.perf_counter()
         out = self.policy.step(pose, goal, guidance, seed=stamp_seed(self.config.seed, *_key(image.header.stamp)))
+        if self.node_config.slowdown > 1.0:              # a slower computer, on purpose
+            time.sleep((self.node_config.slowdown - 1.0) * (time.perf_counter() - t0))
         plan = self._plan_msg(image.header.stamp, out, time.perf_counter() - t0, now - t_img)
         plan.context_stamps = list(self.policy.context_stamps)
         plan.pose_stamp, plan.guidance_stamp = sec_to_stamp(used[0]), sec_to_stamp(used[1])

@@ -112,7 +112,7 @@ class Diagnostics:
         msg.header.stamp = self._node.get_clock().now().to_msg()
         status = DiagnosticStatus(level=self.level, name=self._node.get_fully_qualified_name(),
                                   message=self.message, hardware_id="glocdiff")
-        status.values = [KeyValue(key=k, value=v) for k, v in self.values.items()]
+        status.values = [KeyValue(key=k, value=v) for k, v in list(self.values.items())]   # set from threads too
         msg.status = [status]
         self._pub.publish(msg)
 

@@ -95,6 +95,8 @@ def build_parser() -> argparse.ArgumentParser:
                    add_help=False)
     sub.add_parser("faults", help="kill and freeze each node of a running sim graph mid-goal; what the robot does",
                    add_help=False)
+    sub.add_parser("soak", help="back-to-back episodes through the sim graph, each node's memory, threads and "
+                   "descriptors watched (a load test with --camera-rate, --policy-slowdown)", add_help=False)
     be = sub.add_parser("bench", help="benchmarks that print their figures (last line: JSON)")
     be.add_argument("what", choices=["planner", "sim", "policy", "graph", "bag", "localizer"])
     be.add_argument("rest", nargs=argparse.REMAINDER)
@@ -107,11 +109,11 @@ def main(argv=None) -> int:
 
     argv = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
-    if argv and argv[0] in ("train", "dataset", "eval", "bag", "export", "fuzz", "faults"):
+    if argv and argv[0] in ("train", "dataset", "eval", "bag", "export", "fuzz", "faults", "soak"):
         import importlib
 
         module = {"train": "train", "dataset": "dataset", "eval": "evaluate", "bag": "bag_cli",
-                  "export": "export", "fuzz": "fuzz", "faults": "faults"}[argv[0]]
+                  "export": "export", "fuzz": "fuzz", "faults": "faults", "soak": "soak"}[argv[0]]
         return int(importlib.import_module(f"glocdiff_ros.tools.{module}").main(argv[1:]) or 0)
     if argv and argv[0] in ("demo", "world", "bench"):
         # these hand their own arguments to their own parsers (options included)
