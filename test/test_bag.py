@@ -1,6 +1,4 @@
 """rosbag2-layout MCAP bags: readable by rosbags, robust to truncation and corruption."""
-import os
-import shutil
 import subprocess
 import sys
 import time

@@ -5,12 +5,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from geometry_msgs.msg import Twist
-from rosgraph_msgs.msg import Clock
 
-from glocdiff_msgs.msg import NavStatus, WaypointPlan
+from glocdiff_msgs.msg import WaypointPlan
 from glocdiff_ros.navigator_client import GlocDiffNavigator
-from glocdiff_ros.ros.conversions import stamp_to_sec
 from glocdiff_ros.sim.world import WorldConfig, generate_world
 from glocdiff_ros.tools.bringup import load_graph
 

@@ -1,6 +1,5 @@
 """The GlocDiff network: shapes, diffusion round trip, learning, safetensors, and that the
 policy uses both its conditions (C_g and C_l)."""
-import math
 
 import numpy as np
 import pytest

@@ -10,7 +10,6 @@ from __future__ import annotations
 import dataclasses
 import os
 import re
-import time
 import warnings
 from pathlib import Path
 

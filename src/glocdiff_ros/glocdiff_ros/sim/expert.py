@@ -15,7 +15,7 @@ from glocdiff_ros.core.errors import PlanningError
 from glocdiff_ros.core.geometry import world_to_agent
 from glocdiff_ros.core.guidance import GuidanceConfig, guidance_points, resample_path, smooth_path
 from glocdiff_ros.core.planner import FloorPlanPlanner, PlannerConfig
-from glocdiff_ros.sim.agv import AgvSim, SimConfig
+from glocdiff_ros.sim.agv import AgvSim
 from glocdiff_ros.sim.world import World
 
 

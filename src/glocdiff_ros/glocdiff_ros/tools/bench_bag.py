@@ -37,7 +37,6 @@ def main(argv=None) -> int:
     ap.add_argument("--rate", type=float, default=300.0)
     ap.add_argument("--seconds", type=float, default=10.0)
     args = ap.parse_args(argv)
-    import os
 
     from glocdiff_ros.bag import BagReader
     from glocdiff_ros.tools.bringup import DomainLease, child_env
