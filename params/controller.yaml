@@ -9,6 +9,7 @@ controller_node:
     recovery_angular_speed: 1.0 # rad/s while the navigator recovers from a collision
     odom_topic: /odom
     policy_lease: 0.3           # s: policy_node must show it is alive this often, else zero at once; 0: plans from a bag
+                                # (a bag's status too: navigator_lease 0; leases under 0.2 s match no publisher)
     localization_lease: 0.3     # s: the same for localization_node's /localization/pose (0: not watched)
     navigator_lease: 0.3        # s: the same for navigator_node's /glocdiff/status (0: not watched)
     lookahead: 0.35

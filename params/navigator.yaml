@@ -12,5 +12,5 @@ navigator_node:
     frame_id: map
     collision_topic: /sim/collision
     policy_lease: 0.3           # s: policy_node must show it is alive this often during a goal (0: not watched)
-    max_pose_sigma: 0.5         # m; a pose less certain than this is lost: the robot stops, the goal is held
+    max_pose_sigma: 0.5         # m; a pose less certain than this is lost: the robot stops, the goal is held (0: off)
     lost_hold_timeout: 30.0     # s held in a row before the goal ends with LOCALIZATION_LOST

@@ -84,13 +84,15 @@ def test_a_guarded_node_refuses_other_frames_and_outlives_a_callback_that_raises
         msg = PoseWithCovarianceStamped()
         msg.header.frame_id = "odom"
         sub.callback(msg)                          # refused: another frame
+        sub.callback(msg)                          # again: counted, not logged
         msg.header.frame_id = "map"
         msg.pose.pose.position.x = math.nan
         sub.callback(msg)                          # raised inside: dropped, the node lives on
         msg.pose.pose.position.x = 1.0
         sub.callback(msg)
         assert len(got) == 1 and got[0].pose.pose.position.x == 1.0
-        assert node._refused["/probe_pose"][0] == 1     # two refused: the first warned, the second counted
+        assert node._refused["/probe_pose (frame)"][0] == 1     # the first warned, the second counted
+        assert "/probe_pose (error)" in node._refused            # the raise warned on its own
         node.destroy_node()
     finally:
         rclpy.try_shutdown(context=context)
@@ -122,3 +124,45 @@ def test_the_soak_reads_a_process_memory_threads_and_descriptors():
     rss, threads, fds = _proc_stats(os.getpid())
     assert rss > 10 and threads >= 1 and fds >= 3
     assert _proc_stats(2 ** 22 + 12345) is None                # no such process
+
+
+def test_a_message_that_cannot_be_taken_is_dropped_and_the_subscription_hears_the_next():
+    import threading
+    import time
+
+    from rclpy.executors import SingleThreadedExecutor
+    from std_msgs.msg import String
+
+    from glocdiff_ros.ros.node import GuardedNode, _spin
+
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=int(os.environ.get("ROS_DOMAIN_ID", "0")))
+    node = GuardedNode("take_probe", context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    got, calls = [], [0]
+    node.create_subscription(String, "/take_probe", lambda m: got.append(m.data), 10)
+    pub = node.create_publisher(String, "/take_probe", 10)
+    take = executor._take_subscription
+
+    def _take_subscription(sub):                  # the first take fails as rclpy's conversion can
+        calls[0] += 1
+        if calls[0] == 1:
+            raise RuntimeError("Unable to convert call argument '0' to Python object")
+        return take(sub)
+
+    executor._take_subscription = _take_subscription
+    spinner = threading.Thread(target=_spin, args=(executor, [node]), daemon=True)
+    spinner.start()
+    try:
+        deadline = time.monotonic() + 10
+        k = 0
+        while len(got) < 3 and time.monotonic() < deadline:
+            pub.publish(String(data=str(k)))
+            k += 1
+            time.sleep(0.05)
+        assert calls[0] >= 4 and len(got) >= 3        # the failed one dropped, the rest heard
+    finally:
+        rclpy.try_shutdown(context=context)
+        spinner.join(timeout=5)
+        node.destroy_node()

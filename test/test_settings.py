@@ -68,3 +68,12 @@ def test_config_from_takes_prefixed_fields_and_keeps_other_defaults():
 
     g = config_from(GuidanceConfig, {"guidance.horizon": 16, "horizon": 99, "robot_radius": 1.0}, "guidance.")
     assert g.horizon == 16 and g.spacing == GuidanceConfig().spacing
+
+
+def test_a_lease_shorter_than_the_publishers_offer_is_refused_by_name():
+    from glocdiff_ros.core.errors import GlocDiffError
+    from glocdiff_ros.ros.qos import check_lease
+    check_lease("controller_node", "navigator_lease", 0.0)      # not watched
+    check_lease("controller_node", "navigator_lease", 0.3)
+    with pytest.raises(GlocDiffError, match="navigator_lease 0.1 s is shorter than the 0.2 s"):
+        check_lease("controller_node", "navigator_lease", 0.1)

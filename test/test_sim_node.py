@@ -104,6 +104,32 @@ def test_load_episode_resets_pose_and_driving_into_a_wall_publishes_a_collision(
     assert pose_msg_xyyaw(events[0].pose)[0] >= 0.1 + 0.18 - 1e-6
 
 
+def test_a_refused_load_leaves_the_robot_and_the_clock_where_they_were(sim):
+    import threading
+
+    from glocdiff_ros.ros.conversions import xyyaw_to_pose
+    client = sim.node.create_client(LoadEpisode, "/sim/load_episode")
+    assert client.wait_for_service(timeout_sec=10)
+    clocks = sim.collect(Clock, "/clock")
+    truth = sim.collect(Odometry, "/sim/ground_truth")
+    deadline = time.monotonic() + 10
+    while (len(clocks) < 20 or not truth) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    before, n0 = pose_msg_xyyaw(truth[-1]), len(clocks)
+    for req in (LoadEpisode.Request(episode=-1), LoadEpisode.Request(episode=99)):
+        req.start = xyyaw_to_pose(-1e9, 428.0, 0.0)             # outside the world (episode -1)
+        fut = client.call_async(req)
+        done = threading.Event()
+        fut.add_done_callback(lambda _: done.set())
+        assert done.wait(10)
+        resp = fut.result()
+        assert not resp.success and ("outside the world" in resp.message or "does not exist" in resp.message)
+    time.sleep(0.5)
+    ticks = [stamp_to_sec(c.clock) for c in clocks[n0 - 1:]]
+    assert max(b - a for a, b in zip(ticks, ticks[1:])) < 0.2   # no jump: sim time runs on
+    assert math.dist(pose_msg_xyyaw(truth[-1])[:2], before[:2]) < 0.05
+
+
 def test_bad_world_dir_exits_with_a_clear_error(ros_graph, tmp_path):
     code, out = ros_graph.run_to_exit("sim_agv_node", executable="sim_agv_node",
                                       parameters={"world_dir": str(tmp_path)})

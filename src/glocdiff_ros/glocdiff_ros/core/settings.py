@@ -119,7 +119,7 @@ class NavigatorConfig:
     # often (killed or frozen). 0: not watched
     policy_lease: float = 0.3
     # m; a pose whose position standard deviation (from its covariance) is larger is lost: the
-    # robot stops and the goal is held (HOLDING) until the pose is good again
+    # robot stops and the goal is held (HOLDING) until the pose is good again. 0: not watched
     max_pose_sigma: float = 0.5
     lost_hold_timeout: float = 30.0    # s held in a row; then the goal ends with LOCALIZATION_LOST
 

@@ -20,7 +20,7 @@ from glocdiff_ros.core.settings import ControllerNodeConfig
 from glocdiff_ros.core.timeline import PoseHistory
 from glocdiff_ros.ros.conversions import msg_to_points, pose_msg_xyyaw, stamp_to_sec
 from glocdiff_ros.ros.node import Diagnostics, GuardedNode, declare_config, run_node
-from glocdiff_ros.ros.qos import plans_watched, watched
+from glocdiff_ros.ros.qos import check_lease, plans_watched, watched
 
 
 class ControllerNode(GuardedNode):
@@ -47,6 +47,8 @@ class ControllerNode(GuardedNode):
         # inputs whose publisher showed it was alive and then stopped: the robot stops at once.
         # One never seen alive is not missed (a controller driven by a test or a bag)
         self.lost = {}                   # name -> topic, while lost
+        for name in ("policy_lease", "localization_lease", "navigator_lease"):
+            check_lease("controller_node", name, getattr(nc, name))
         self._watch("policy", WaypointPlan, "/glocdiff/waypoints", self._on_plan, plans_watched(nc.policy_lease),
                     nc.policy_lease)
         self._watch("localization", PoseWithCovarianceStamped, "/localization/pose", lambda _: None,

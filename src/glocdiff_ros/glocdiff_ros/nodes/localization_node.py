@@ -112,7 +112,8 @@ class LocalizationNode(GuardedNode):
             self.get_logger().warn(str(e), throttle_duration_sec=2.0)
             return
         self.last_odom = reading
-        var = max(self.config.noise, 0.01) ** 2
+        # U(0, a) in a random direction: a^2 / 6 on each axis; at least 1 cm
+        var = max(self.config.noise ** 2 / 6.0, 0.01 ** 2)
         self._publish(msg.header.stamp, pose, [[var, 0, 0], [0, var, 0], [0, 0, 0.01]],
                       reading if self.config.mode != "ground_truth" else self.odom_now)
         if self.config.mode != "floorplan":       # floorplan: the scan match reports

@@ -27,7 +27,7 @@ from glocdiff_ros.core.loop import REACHED, TIMEOUT, TOO_MANY_COLLISIONS, Recove
 from glocdiff_ros.core.settings import NavigatorConfig
 from glocdiff_ros.ros.conversions import covariance_from_msg, pose_msg_xyyaw, stamp_to_sec
 from glocdiff_ros.ros.node import Diagnostics, GuardedNode, declare_config, run_node
-from glocdiff_ros.ros.qos import ALIVE_OFFERED, LATCHED, plans_watched
+from glocdiff_ros.ros.qos import ALIVE_OFFERED, LATCHED, check_lease, plans_watched
 
 R = NavigateToGoal.Result
 _PLANNER_CODES = {SetGoal.Response.GOAL_OUTSIDE_MAP: R.GOAL_OUTSIDE_MAP,
@@ -64,6 +64,7 @@ class NavigatorNode(GuardedNode):
         self.create_subscription(CollisionEvent, collision_topic, self._on_collision, 10)
         self.create_subscription(PoseStamped, "/goal_pose", self._on_goal_pose, 10)
         self.policy_lost = None      # why, once policy_node stopped showing it is alive
+        check_lease("navigator_node", "policy_lease", c.policy_lease)
         if c.policy_lease > 0:
             self.create_subscription(WaypointPlan, "/glocdiff/waypoints", lambda _: None, plans_watched(c.policy_lease),
                                      event_callbacks=SubscriptionEventCallbacks(liveliness=self._on_policy_liveliness))
@@ -96,7 +97,7 @@ class NavigatorNode(GuardedNode):
 
     def _on_goal_request(self, goal_request):
         if self.active:
-            self.warn_limited("navigate_to_goal", "a goal is already running; rejecting the new one (cancel it first)")
+            self.warn_limited("navigate_to_goal (rejected)", "a goal is already running; rejecting the new one (cancel it first)")
             return GoalResponse.REJECT
         return GoalResponse.ACCEPT
 
@@ -154,7 +155,7 @@ class NavigatorNode(GuardedNode):
         level = Diagnostics.OK if code in (R.NONE, R.CANCELED) else Diagnostics.WARN
         self.diag.set(level, message or "goal reached")
         if code != R.NONE:
-            self.warn_limited("navigate_to_goal", f"goal ended: {message}")
+            self.warn_limited(f"navigate_to_goal ({message.split(':')[0][:40]})", f"goal ended: {message}")
         else:
             self.get_logger().info(f"goal reached: {stats['driven']:.2f} m, {stats['collisions']} collisions")
         return result
@@ -208,7 +209,7 @@ class NavigatorNode(GuardedNode):
                                     f"/localization/pose is {now - self.pose_time:.1f} s old", stats)
             if self.policy_lost:
                 return self._finish(handle, R.PIPELINE_NOT_READY, self.policy_lost, stats)
-            if not self.pose_sigma <= self.config.max_pose_sigma:
+            if self.config.max_pose_sigma > 0 and not self.pose_sigma <= self.config.max_pose_sigma:
                 if held_since is None:
                     held_since = now
                     self.recovery.reset()

@@ -104,17 +104,26 @@ class SimAgvNode(GuardedNode):
             else:
                 world = self.sim.world
             with self._lock:
-                self.t_base += self.sim.time
-                if world is not self.sim.world:
-                    self._retired.append(self.sim)  # its GL context belongs to the loop thread
-                    self.sim = AgvSim(world, self.sim_config)
-                    self.floorplan_yaml = self._floorplan_yaml(world)
-                if req.episode >= 0:
-                    if req.episode >= len(world.episodes):
-                        raise GlocDiffError(f"episode {req.episode} does not exist ({len(world.episodes)} episodes)")
-                    self._start(world, req.episode, [math.nan, math.nan, 0.0])
-                else:
-                    self._start(world, -1, list(pose_to_xyyaw(req.start)))
+                before = (self.t_base, self.sim, self.floorplan_yaml, self.goal)
+                try:
+                    self.t_base += self.sim.time
+                    if world is not self.sim.world:
+                        self.sim = AgvSim(world, self.sim_config)
+                        self.floorplan_yaml = self._floorplan_yaml(world)
+                    if req.episode >= 0:
+                        if req.episode >= len(world.episodes):
+                            raise GlocDiffError(f"episode {req.episode} does not exist ({len(world.episodes)} episodes)")
+                        self._start(world, req.episode, [math.nan, math.nan, 0.0])
+                    else:
+                        self._start(world, -1, list(pose_to_xyyaw(req.start)))
+                except Exception:
+                    # refused: the robot stays in its world, where it was, and the clock runs on
+                    if self.sim is not before[1]:
+                        self._retired.append(self.sim)      # its GL context belongs to the loop thread
+                    self.t_base, self.sim, self.floorplan_yaml, self.goal = before
+                    raise
+                if self.sim is not before[1]:
+                    self._retired.append(before[1])
                 self.cmd, self.cmd_time = (0.0, 0.0), -math.inf
         except (GlocDiffError, ValueError, OSError) as e:
             resp.success, resp.message = False, str(e)[:500]

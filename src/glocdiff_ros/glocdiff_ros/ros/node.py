@@ -67,15 +67,15 @@ class GuardedNode(Node):
     def create_subscription(self, msg_type, topic, callback, qos_profile, *, frames=None, **kwargs):
         def guarded(msg, *info):
             if frames is not None and msg.header.frame_id not in frames:
-                self.warn_limited(topic, f"refusing a message in frame {msg.header.frame_id[:40]!r}, not "
+                self.warn_limited(f"{topic} (frame)", f"refusing a message in frame {msg.header.frame_id[:40]!r}, not "
                                     + " or ".join(repr(f) for f in frames))
                 return None
             try:
                 return callback(msg, *info)
             except GlocDiffError as e:
-                self.warn_limited(topic, f"refusing a message: {e}")
+                self.warn_limited(f"{topic} (refused)", f"refusing a message: {e}")
             except Exception as e:  # noqa: BLE001 - a malformed message must not end the node
-                self.warn_limited(topic, f"dropped a message that raised {type(e).__name__}: {str(e)[:200]}", "error")
+                self.warn_limited(f"{topic} (error)", f"dropped a message that raised {type(e).__name__}: {str(e)[:200]}", "error")
             return None
 
         return super().create_subscription(msg_type, topic, guarded, qos_profile, **kwargs)
@@ -166,10 +166,28 @@ def _raised_taking_a_message(error: BaseException) -> bool:
     return False
 
 
+def _release_after_failed_take(error: BaseException) -> bool:
+    """rclpy's executor (7.1) claims the subscription's callback group and takes it off the
+    wait list before it takes the message; a take that raises leaves both so, and the node
+    would hear nothing more. Undo that; False when the executor's frame is not found."""
+    tb = error.__traceback__
+    while tb is not None:
+        frame = tb.tb_frame
+        if frame.f_code.co_name == "handler" and "entity" in frame.f_locals:
+            entity, gc = frame.f_locals["entity"], frame.f_locals.get("gc")
+            entity._executor_event = False
+            entity.callback_group.ending_execution(entity)
+            if gc is not None:
+                gc.trigger()
+            return True
+        tb = tb.tb_next
+    return False
+
+
 def _spin(executor, nodes):
     """executor.spin(), except that a message rclpy cannot take (its conversion to Python
     fails: seen with malformed messages on the wire) is dropped with a warning, at most one
-    every 5 s, instead of ending the process."""
+    every 5 s, and the subscription goes on, instead of ending the process."""
     import time
 
     dropped, last = 0, -math.inf
@@ -177,7 +195,7 @@ def _spin(executor, nodes):
         try:
             executor.spin_once(timeout_sec=0.5)
         except Exception as e:  # noqa: BLE001 - only what taking a message raised is dropped
-            if not _raised_taking_a_message(e):
+            if not (_raised_taking_a_message(e) and _release_after_failed_take(e)):
                 raise
             dropped += 1
             if time.monotonic() - last >= 5.0:

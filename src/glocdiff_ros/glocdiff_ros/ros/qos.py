@@ -30,6 +30,15 @@ ALIVE_OFFERED = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, liv
                            liveliness_lease_duration=Duration(seconds=PLAN_LEASE_OFFERED))
 
 
+def check_lease(node_name: str, name: str, lease_s: float):
+    """A lease the publishers cannot keep matches none of them: refused by name."""
+    from glocdiff_ros.core.errors import GlocDiffError
+
+    if 0 < lease_s < PLAN_LEASE_OFFERED:
+        raise GlocDiffError(f"{node_name}: {name} {lease_s} s is shorter than the {PLAN_LEASE_OFFERED} s lease "
+                            "its publishers offer, so it would match none (0: not watched)")
+
+
 def watched(lease_s: float, depth: int = 10) -> QoSProfile:
     """A reliable subscription that asks its publisher to be alive every lease_s seconds (0:
     asks nothing). A subscriber that asks matches only publishers that offer a lease at least
