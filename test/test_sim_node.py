@@ -113,7 +113,7 @@ def test_a_refused_load_leaves_the_robot_and_the_clock_where_they_were(sim):
     clocks = sim.collect(Clock, "/clock")
     truth = sim.collect(Odometry, "/sim/ground_truth")
     deadline = time.monotonic() + 10
-    while (len(clocks) < 20 or not truth) and time.monotonic() < deadline:
+    while (not clocks or stamp_to_sec(clocks[-1].clock) < 3.0 or not truth) and time.monotonic() < deadline:
         time.sleep(0.05)
     before, n0 = pose_msg_xyyaw(truth[-1]), len(clocks)
     for req in (LoadEpisode.Request(episode=-1), LoadEpisode.Request(episode=99)):
@@ -126,7 +126,9 @@ def test_a_refused_load_leaves_the_robot_and_the_clock_where_they_were(sim):
         assert not resp.success and ("outside the world" in resp.message or "does not exist" in resp.message)
     time.sleep(0.5)
     ticks = [stamp_to_sec(c.clock) for c in clocks[n0 - 1:]]
-    assert max(b - a for a, b in zip(ticks, ticks[1:])) < 0.2   # no jump: sim time runs on
+    # no jump (refused, the clock once leapt by the whole sim time so far, here > 3 s); a
+    # starved simulator may publish its clock in steps of a few tenths
+    assert max(b - a for a, b in zip(ticks, ticks[1:])) < 1.5
     assert math.dist(pose_msg_xyyaw(truth[-1])[:2], before[:2]) < 0.05
 
 
