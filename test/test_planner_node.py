@@ -90,46 +90,41 @@ def test_pose_and_goal_give_plan_and_guidance_ahead(planner):
     assert p.poses[-1].pose.position.x == pytest.approx(4.5)
 
 
-def test_goal_pose_topic_sets_the_goal_too(planner):
-    pub = planner.node.create_publisher(PoseStamped, "/goal_pose", 10)
-    pose_pub = planner.node.create_publisher(PoseWithCovarianceStamped, "/localization/pose", 10)
+def _guidance_while_at_origin(g, before_each=lambda: None, timeout=15.0):
+    """Publish the pose (0, 0, 0) in the map frame until guidance comes: the guidance seen."""
     import time
+    pose_pub = g.node.create_publisher(PoseWithCovarianceStamped, "/localization/pose", 10)
     got = []
-    planner.node.create_subscription(PathGuidance, "/glocdiff/path_guidance", got.append, 10)
-    deadline = time.monotonic() + 15
+    g.node.create_subscription(PathGuidance, "/glocdiff/path_guidance", got.append, 10)
+    deadline = time.monotonic() + timeout
     while not got and time.monotonic() < deadline:
-        goal = PoseStamped()
-        goal.header.frame_id = "map"
-        goal.pose = xyyaw_to_pose(2.0, 1.0, 0.0)
-        pub.publish(goal)
+        before_each()
         msg = PoseWithCovarianceStamped()
-        msg.header.stamp = planner.node.get_clock().now().to_msg()
-        msg.header.frame_id = "map"
+        msg.header.stamp, msg.header.frame_id = g.node.get_clock().now().to_msg(), "map"
         msg.pose.pose = xyyaw_to_pose(0.0, 0.0, 0.0)
         pose_pub.publish(msg)
         time.sleep(0.1)
+    return got
+
+
+def test_goal_pose_topic_sets_the_goal_too(planner):
+    pub = planner.node.create_publisher(PoseStamped, "/goal_pose", 10)
+    goal = PoseStamped()
+    goal.header.frame_id = "map"
+    goal.pose = xyyaw_to_pose(2.0, 1.0, 0.0)
+    got = _guidance_while_at_origin(planner, lambda: pub.publish(goal))
     assert got and got[-1].path_length > 2.0
 
 
 def test_a_restarted_planner_takes_the_running_goal_from_the_latched_goal_topic(planner):
     """navigator_node latches the goal in use on /glocdiff/goal: a planner started after it
     (a respawn) plans to it without a /planner/set_goal call."""
-    import time
     goal_pub = planner.node.create_publisher(PoseStamped, "/glocdiff/goal", LATCHED)
     goal = PoseStamped()
     goal.header.frame_id = "map"
     goal.pose = xyyaw_to_pose(4.5, 0.0, 0.0)
     goal_pub.publish(goal)
-    pose_pub = planner.node.create_publisher(PoseWithCovarianceStamped, "/localization/pose", 10)
-    got = []
-    planner.node.create_subscription(PathGuidance, "/glocdiff/path_guidance", got.append, 10)
-    deadline = time.monotonic() + 15
-    while not got and time.monotonic() < deadline:
-        msg = PoseWithCovarianceStamped()
-        msg.header.stamp, msg.header.frame_id = planner.node.get_clock().now().to_msg(), "map"
-        msg.pose.pose = xyyaw_to_pose(0.0, 0.0, 0.0)
-        pose_pub.publish(msg)
-        time.sleep(0.1)
+    got = _guidance_while_at_origin(planner)
     assert got and got[-1].path_length > 4.0
     assert "goal from /glocdiff/goal" in planner.output("planner_node")
 

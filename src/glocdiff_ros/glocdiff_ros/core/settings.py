@@ -118,6 +118,9 @@ class NavigatorConfig:
     # s; a goal ends with PIPELINE_NOT_READY when policy_node stops showing it is alive this
     # often (killed or frozen). 0: not watched
     policy_lease: float = 0.3
+    # s the policy may stay lost before the goal ends (the controller stops the robot at once;
+    # a lapse shorter than this, a starved machine's, does not end the goal)
+    policy_lost_timeout: float = 1.0
     # m; a pose whose position standard deviation (from its covariance) is larger is lost: the
     # robot stops and the goal is held (HOLDING) until the pose is good again. 0: not watched
     max_pose_sigma: float = 0.5

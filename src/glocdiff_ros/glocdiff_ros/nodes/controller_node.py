@@ -60,6 +60,10 @@ class ControllerNode(GuardedNode):
 
     def _watch(self, name, msg_type, topic, callback, qos, lease):
         def on_liveliness(info):
+            # lost: a publisher that was alive stopped (a writer just matched may be reported
+            # not alive until it first asserts itself: that is not a loss)
+            if info.alive_count == 0 and info.alive_count_change >= 0:
+                return
             alive = info.alive_count > 0
             with self._lock:
                 was_lost = name in self.lost

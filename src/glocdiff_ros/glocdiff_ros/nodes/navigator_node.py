@@ -64,6 +64,7 @@ class NavigatorNode(GuardedNode):
         self.create_subscription(CollisionEvent, collision_topic, self._on_collision, 10)
         self.create_subscription(PoseStamped, "/goal_pose", self._on_goal_pose, 10)
         self.policy_lost = None      # why, once policy_node stopped showing it is alive
+        self.policy_lost_since = None
         check_lease("navigator_node", "policy_lease", c.policy_lease)
         if c.policy_lease > 0:
             self.create_subscription(WaypointPlan, "/glocdiff/waypoints", lambda _: None, plans_watched(c.policy_lease),
@@ -88,8 +89,11 @@ class NavigatorNode(GuardedNode):
         self.pose_sigma = position_sigma(covariance_from_msg(msg.pose.covariance))
 
     def _on_policy_liveliness(self, info):
+        if info.alive_count == 0 and info.alive_count_change >= 0:
+            return               # a writer just matched, not yet asserted alive: not a loss
         self.policy_lost = None if info.alive_count > 0 else (
             f"policy_node lost: /glocdiff/waypoints' publisher not alive for {self.config.policy_lease} s")
+        self.policy_lost_since = None if self.policy_lost is None else self._steady.now().nanoseconds * 1e-9
 
     def _on_collision(self, msg):
         self.collision_count += 1
@@ -207,7 +211,8 @@ class NavigatorNode(GuardedNode):
             if now - self.pose_time > self.pose_timeout:
                 return self._finish(handle, R.NO_LOCALIZATION,
                                     f"/localization/pose is {now - self.pose_time:.1f} s old", stats)
-            if self.policy_lost:
+            if self.policy_lost and (self._steady.now().nanoseconds * 1e-9 - self.policy_lost_since
+                                     > self.config.policy_lost_timeout):
                 return self._finish(handle, R.PIPELINE_NOT_READY, self.policy_lost, stats)
             if self.config.max_pose_sigma > 0 and not self.pose_sigma <= self.config.max_pose_sigma:
                 if held_since is None:

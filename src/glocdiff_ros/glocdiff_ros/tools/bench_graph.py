@@ -42,18 +42,12 @@ def main(argv=None) -> int:
     from glocdiff_msgs.msg import WaypointPlan
     from glocdiff_ros.navigator_client import GlocDiffNavigator
     from glocdiff_ros.ros.conversions import stamp_to_sec
-    from glocdiff_ros.sim.world import WorldConfig, generate_world
-    from glocdiff_ros.tools.bringup import graph_session, node_names, sim_episode_graph, wait_for_graph
+    from glocdiff_ros.tools.bringup import graph_session, long_episode_graph, node_names, wait_for_graph
     from glocdiff_ros.core.settings import project_root
 
     root = project_root()
-    world = generate_world(args.seed, WorldConfig(style="apartment", size=(8.0, 14.0)))
-    ep = max(world.episodes, key=lambda e: e.geodesic)
-    overrides = {"navigator_node": {"timeout": 1000.0}}
-    for node, values in extra.items():
-        overrides.setdefault(node, {}).update(values)
-    specs = sim_episode_graph(world, root / "out" / "bench_graph" / "world", world.episodes.index(ep), args.models,
-                              overrides, one_process=args.one_process)
+    world, ep, specs = long_episode_graph(args.seed, root / "out" / "bench_graph" / "world", args.models, extra,
+                                          one_process=args.one_process)
     frames, lat, pending, steps = {}, [], [], []
 
     def on_image(msg):

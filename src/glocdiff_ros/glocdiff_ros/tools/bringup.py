@@ -423,3 +423,18 @@ def sim_episode_graph(world, out_dir, episode, models="models", overrides=None, 
     for node, values in (overrides or {}).items():
         graph.setdefault(node, {}).update(values)
     return load_graph(root / "params" / "sim_bringup.yaml", overrides=graph, one_process=one_process)
+
+
+def long_episode_graph(seed: int, out_dir, models="models", extra=None, one_process: bool = False):
+    """sim_episode_graph on a generated 8 x 14 m apartment's longest episode, with a navigator
+    that never times the goal out (for measuring the graph while it drives) -> (world,
+    episode, specs); `extra` ({node: {param: value}}) on top."""
+    from glocdiff_ros.sim.world import WorldConfig, generate_world
+
+    world = generate_world(seed, WorldConfig(style="apartment", size=(8.0, 14.0)))
+    ep = max(world.episodes, key=lambda e: e.geodesic)
+    overrides = {"navigator_node": {"timeout": 1000.0}}
+    for node, values in (extra or {}).items():
+        overrides.setdefault(node, {}).update(values)
+    specs = sim_episode_graph(world, out_dir, world.episodes.index(ep), models, overrides, one_process=one_process)
+    return world, ep, specs

@@ -45,17 +45,10 @@ def main(argv=None) -> int:
     from glocdiff_msgs.msg import NavStatus
     from glocdiff_ros.core.settings import project_root
     from glocdiff_ros.navigator_client import GlocDiffNavigator
-    from glocdiff_ros.sim.world import WorldConfig, generate_world
-    from glocdiff_ros.tools.bringup import graph_session, node_names, sim_episode_graph, wait_for_graph
+    from glocdiff_ros.tools.bringup import graph_session, long_episode_graph, node_names, wait_for_graph
 
     root = project_root()
-    world = generate_world(args.seed, WorldConfig(style="apartment", size=(8.0, 14.0)))
-    ep = max(world.episodes, key=lambda e: e.geodesic)
-    overrides = {"navigator_node": {"timeout": 1000.0}}
-    for node, values in extra.items():
-        overrides.setdefault(node, {}).update(values)
-    specs = sim_episode_graph(world, root / "out" / "faults" / "world", world.episodes.index(ep), args.models,
-                              overrides)
+    world, ep, specs = long_episode_graph(args.seed, root / "out" / "faults" / "world", args.models, extra)
     by_name = {s.name: s for s in specs}
     lock = threading.Lock()
     cmds, speeds, status = [], [], {"state": None, "message": ""}
