@@ -59,12 +59,15 @@ class ControllerNode(GuardedNode):
         self.create_timer(1.0 / self.rate, self._tick)
 
     def _watch(self, name, msg_type, topic, callback, qos, lease):
+        seen = [False]
+
         def on_liveliness(info):
-            # lost: a publisher that was alive stopped (a writer just matched may be reported
-            # not alive until it first asserts itself: that is not a loss)
-            if info.alive_count == 0 and info.alive_count_change >= 0:
-                return
+            # lost: a publisher seen alive stopped (a writer just matched may be reported not
+            # alive until it first asserts itself: that is not a loss)
             alive = info.alive_count > 0
+            seen[0] = seen[0] or alive
+            if not alive and not seen[0]:
+                return
             with self._lock:
                 was_lost = name in self.lost
                 if alive:

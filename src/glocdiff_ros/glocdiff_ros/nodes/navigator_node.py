@@ -89,7 +89,8 @@ class NavigatorNode(GuardedNode):
         self.pose_sigma = position_sigma(covariance_from_msg(msg.pose.covariance))
 
     def _on_policy_liveliness(self, info):
-        if info.alive_count == 0 and info.alive_count_change >= 0:
+        self.policy_seen = getattr(self, "policy_seen", False) or info.alive_count > 0
+        if info.alive_count == 0 and not self.policy_seen:
             return               # a writer just matched, not yet asserted alive: not a loss
         self.policy_lost = None if info.alive_count > 0 else (
             f"policy_node lost: /glocdiff/waypoints' publisher not alive for {self.config.policy_lease} s")
