@@ -65,6 +65,7 @@ class NavigatorNode(GuardedNode):
         self.create_subscription(PoseStamped, "/goal_pose", self._on_goal_pose, 10)
         self.policy_lost = None      # why, once policy_node stopped showing it is alive
         self.policy_lost_since = None
+        self.policy_seen = False     # a loss is a publisher seen alive that stopped
         check_lease("navigator_node", "policy_lease", c.policy_lease)
         if c.policy_lease > 0:
             self.create_subscription(WaypointPlan, "/glocdiff/waypoints", lambda _: None, plans_watched(c.policy_lease),
@@ -89,7 +90,7 @@ class NavigatorNode(GuardedNode):
         self.pose_sigma = position_sigma(covariance_from_msg(msg.pose.covariance))
 
     def _on_policy_liveliness(self, info):
-        self.policy_seen = getattr(self, "policy_seen", False) or info.alive_count > 0
+        self.policy_seen = self.policy_seen or info.alive_count > 0
         if info.alive_count == 0 and not self.policy_seen:
             return               # a writer just matched, not yet asserted alive: not a loss
         self.policy_lost = None if info.alive_count > 0 else (
