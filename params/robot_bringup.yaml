@@ -29,3 +29,10 @@ nodes:
     executable: navigator_node
     params: [navigator.yaml]
     parameters: {collision_topic: /bumper/collision}
+# glocdiff bringup's lifecycle manager: configured and activated in this order; one that dies or
+# stops answering for heartbeat_timeout s takes the others down (cmd_vel zero, the goal ends
+# with DEACTIVATED). Add `respawn: true` to a node above to have it restarted and brought back.
+lifecycle:
+  nodes: [camera_node, odometry_node, localization_node, planner_node, policy_node, controller_node, navigator_node]
+  heartbeat_period: 0.5
+  heartbeat_timeout: 4.0

@@ -29,3 +29,11 @@ nodes:
   - name: navigator_node
     executable: navigator_node
     params: [navigator.yaml]
+# glocdiff bringup's lifecycle manager: these nodes start unconfigured and are configured and
+# activated in this order; one that dies or stops answering takes the others down (the
+# controller publishes zero, a running goal ends with DEACTIVATED). The simulator is not
+# managed: it is the robot, and its /clock must keep running.
+lifecycle:
+  nodes: [camera_node, odometry_node, localization_node, planner_node, policy_node, controller_node, navigator_node]
+  heartbeat_period: 0.5
+  heartbeat_timeout: 4.0

@@ -159,6 +159,33 @@ def test_params_and_inline_parameters_become_ros_args(tmp_path):
     assert "__node:=planner_node" in args
 
 
+def test_the_lifecycle_section_is_checked_and_only_its_nodes_start_unconfigured(tmp_path):
+    def graph(lifecycle):
+        return _write(tmp_path, {"nodes": [{"name": "planner_node", "executable": "planner_node"},
+                                           {"name": "policy_node", "executable": "policy_node"}],
+                                 "lifecycle": lifecycle})
+
+    with pytest.raises(GraphError, match="lifecycle: 'camera_node' is not a node of the graph"):
+        load_graph(graph({"nodes": ["planner_node", "camera_node"]}))
+    with pytest.raises(GraphError, match="lifecycle: unknown key 'bond_timeout'"):
+        load_graph(graph({"nodes": ["planner_node"], "bond_timeout": 4.0}))
+    with pytest.raises(GraphError, match="heartbeat_timeout must be a number > 0"):
+        load_graph(graph({"nodes": ["planner_node"], "heartbeat_timeout": 0}))
+    g = graph({"nodes": ["policy_node"]})
+    managed = {s.name: s for s in load_graph(g, manage=True)}
+    assert managed["policy_node"].managed and "autostart:=false" in managed["policy_node"].argv
+    assert not managed["planner_node"].managed and "autostart:=false" not in managed["planner_node"].argv
+    # without a manager (tests, benchmarks, the container) every node brings itself up
+    assert not any("autostart:=false" in s.argv for s in load_graph(g))
+    assert not any("autostart:=false" in s.argv for s in load_graph(g, manage=True, one_process=True))
+
+
+def _write(tmp_path, doc):
+    path = tmp_path / "graph.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    return path
+
+
 @pytest.mark.parametrize("graph", ["sim_bringup.yaml", "robot_bringup.yaml"])
 def test_every_node_of_a_shipped_graph_hears_the_same_collisions(graph):
     """navigator_node counts collisions and planner_node marks them: both on one topic."""

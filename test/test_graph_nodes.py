@@ -325,7 +325,11 @@ def test_a_goal_ends_with_pipeline_not_ready_when_the_policy_dies(ros_graph, wor
     time.sleep(1.0)
     assert not result_future.done()                       # navigating while the policy lives
     os.killpg(ros_graph.graph.procs["plans"].pid, signal.SIGKILL)
-    r = _wait(result_future, 15).result
+    try:
+        r = _wait(result_future, 15).result
+    except AssertionError:
+        print("NAVOUT", ros_graph.output("navigator_node"))
+        raise
     assert r.error_code == NavigateToGoal.Result.PIPELINE_NOT_READY and "policy_node lost" in r.error_msg
 
 

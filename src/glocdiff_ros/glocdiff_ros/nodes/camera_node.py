@@ -22,6 +22,8 @@ from glocdiff_ros.ros.node import Diagnostics, GuardedNode, declare_config, run_
 class CameraNode(GuardedNode):
     def __init__(self, **node_args):   # node_args: rclpy Node options (the one-process container passes cli_args)
         super().__init__("camera_node", **node_args)
+
+    def configure(self):
         c = declare_config(self, CameraNodeConfig)
         self.device, self.video_path, self.input_topic = str(c.device), str(c.video_path), str(c.input_topic)
         self.fps, self.width, self.height = float(c.fps), int(c.width), int(c.height)
@@ -109,10 +111,9 @@ class CameraNode(GuardedNode):
         self.published += 1
         self.diag.set(Diagnostics.OK, "publishing", published=self.published, dropped=self.dropped)
 
-    def destroy_node(self):
+    def cleanup(self):
         if self.capture is not None:
             self.capture.release()
-        return super().destroy_node()
 
 
 def main(args=None):

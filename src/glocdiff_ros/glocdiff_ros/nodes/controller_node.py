@@ -26,6 +26,8 @@ from glocdiff_ros.ros.qos import check_lease, plans_watched, watched
 class ControllerNode(GuardedNode):
     def __init__(self, **node_args):   # node_args: rclpy Node options (the one-process container passes cli_args)
         super().__init__("controller_node", **node_args)
+
+    def configure(self):
         self.node_config = nc = declare_config(self, ControllerNodeConfig)
         self.rate = float(nc.controller_frequency)
         if not self.rate > 0:
@@ -58,6 +60,14 @@ class ControllerNode(GuardedNode):
         self.create_subscription(Odometry, odom_topic, self._on_odom, 50)
         self.create_timer(1.0 / self.rate, self._tick)
 
+    def deactivate(self):
+        """Taken down by the lifecycle manager (another node died): the robot stops now."""
+        with self._lock:
+            self.plan = None
+        self.pd.reset()
+        self._publish(0.0, 0.0)
+        self.diag.set(Diagnostics.WARN, "inactive")
+
     def _watch(self, name, msg_type, topic, callback, qos, lease):
         seen = [False]
 
@@ -82,8 +92,12 @@ class ControllerNode(GuardedNode):
             elif alive and was_lost:
                 self.get_logger().info(f"{name} back" + (": following its next plan" if name == "policy" else ""))
 
+        def on_message(msg):
+            seen[0] = True           # liveliness events may come late and merged: a message is proof enough
+            return callback(msg)
+
         events = SubscriptionEventCallbacks(liveliness=on_liveliness) if lease > 0 else None
-        self.create_subscription(msg_type, topic, callback, qos, event_callbacks=events)
+        self.create_subscription(msg_type, topic, on_message, qos, event_callbacks=events)
 
     def _on_plan(self, msg: WaypointPlan):
         with self._lock:

@@ -32,6 +32,8 @@ from glocdiff_ros.ros.tf import TfBroadcaster, transform
 class LocalizationNode(GuardedNode):
     def __init__(self, **node_args):   # node_args: rclpy Node options (the one-process container passes cli_args)
         super().__init__("localization_node", **node_args)
+
+    def configure(self):
         self.config = declare_config(self, LocalizationConfig)
         nc = declare_config(self, LocalizationNodeConfig)
         self.frame_id, self.odom_frame = str(nc.frame_id), str(nc.odom_frame)

@@ -38,6 +38,8 @@ _PLANNER_CODES = {SetGoal.Response.GOAL_OUTSIDE_MAP: R.GOAL_OUTSIDE_MAP,
 class NavigatorNode(GuardedNode):
     def __init__(self, **node_args):   # node_args: rclpy Node options (the one-process container passes cli_args)
         super().__init__("navigator_node", **node_args)
+
+    def configure(self):
         self.config = c = declare_config(self, NavigatorConfig)
         for name in ("feedback_rate", "status_period"):
             if not getattr(c, name) > 0:
@@ -68,12 +70,14 @@ class NavigatorNode(GuardedNode):
         self.policy_seen = False     # a loss is a publisher seen alive that stopped
         check_lease("navigator_node", "policy_lease", c.policy_lease)
         if c.policy_lease > 0:
-            self.create_subscription(WaypointPlan, "/glocdiff/waypoints", lambda _: None, plans_watched(c.policy_lease),
+            self.create_subscription(WaypointPlan, "/glocdiff/waypoints", self._on_plan, plans_watched(c.policy_lease),
                                      event_callbacks=SubscriptionEventCallbacks(liveliness=self._on_policy_liveliness))
         self.diag = Diagnostics(self)
-        self.server = ActionServer(self, NavigateToGoal, "navigate_to_goal", execute_callback=self._execute,
-                                   goal_callback=self._on_goal_request, cancel_callback=lambda _: CancelResponse.ACCEPT)
-        self._self_client = ActionClient(self, NavigateToGoal, "navigate_to_goal")
+        self.server = self.own(ActionServer(self, NavigateToGoal, "navigate_to_goal", execute_callback=self._execute,
+                                            goal_callback=self._on_goal_request,
+                                            cancel_callback=lambda _: CancelResponse.ACCEPT))
+        self._self_client = self.own(ActionClient(self, NavigateToGoal, "navigate_to_goal"))
+        self.abort_reason = None     # set on deactivation while a goal runs: the goal ends with DEACTIVATED
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.status = NavStatus(state=NavStatus.IDLE)
         # a heartbeat: policy_node decides by the status as of an image's stamp and waits for a
@@ -89,6 +93,9 @@ class NavigatorNode(GuardedNode):
         self.pose, self.pose_time = pose_msg_xyyaw(msg), stamp_to_sec(msg.header.stamp)
         self.pose_sigma = position_sigma(covariance_from_msg(msg.pose.covariance))
 
+    def _on_plan(self, _msg):
+        self.policy_seen = True      # its liveliness events may come late and merged: a plan is proof enough
+
     def _on_policy_liveliness(self, info):
         self.policy_seen = self.policy_seen or info.alive_count > 0
         if info.alive_count == 0 and not self.policy_seen:
@@ -101,7 +108,15 @@ class NavigatorNode(GuardedNode):
         self.collision_count += 1
         self.collision_bearing = float(msg.bearing)
 
+    def deactivate(self):
+        if self.active:
+            self.abort_reason = ("navigator_node deactivated: its lifecycle manager took the graph down "
+                                 "(a node died or stopped answering)")
+
     def _on_goal_request(self, goal_request):
+        if not self.is_active:
+            self.warn_limited("navigate_to_goal (rejected)", "navigator_node is not active; rejecting the goal")
+            return GoalResponse.REJECT
         if self.active:
             self.warn_limited("navigate_to_goal (rejected)", "a goal is already running; rejecting the new one (cancel it first)")
             return GoalResponse.REJECT
@@ -157,7 +172,7 @@ class NavigatorNode(GuardedNode):
             handle.canceled()
         else:
             handle.abort()
-        self.active = False
+        self.active, self.abort_reason = False, None
         level = Diagnostics.OK if code in (R.NONE, R.CANCELED) else Diagnostics.WARN
         self.diag.set(level, message or "goal reached")
         if code != R.NONE:
@@ -210,6 +225,8 @@ class NavigatorNode(GuardedNode):
             now = self._now()
             if handle.is_cancel_requested:
                 return self._finish(handle, R.CANCELED, "canceled", stats)
+            if self.abort_reason:
+                return self._finish(handle, R.DEACTIVATED, self.abort_reason, stats)
             if now - self.pose_time > self.pose_timeout:
                 return self._finish(handle, R.NO_LOCALIZATION,
                                     f"/localization/pose is {now - self.pose_time:.1f} s old", stats)

@@ -17,6 +17,8 @@ from glocdiff_ros.ros.tf import StaticTfBroadcaster, TfBroadcaster, transform
 class OdometryNode(GuardedNode):
     def __init__(self, **node_args):   # node_args: rclpy Node options (the one-process container passes cli_args)
         super().__init__("odometry_node", **node_args)
+
+    def configure(self):
         nc = declare_config(self, OdometryNodeConfig)
         self.source, self.odom_frame, self.base_frame = str(nc.source), str(nc.odom_frame), str(nc.base_frame)
         self.config = declare_config(self, ScanOdometryConfig)

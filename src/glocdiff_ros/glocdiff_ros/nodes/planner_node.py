@@ -42,6 +42,8 @@ _CODES = {
 class PlannerNode(GuardedNode):
     def __init__(self, **node_args):   # node_args: rclpy Node options (the one-process container passes cli_args)
         super().__init__("planner_node", **node_args)
+
+    def configure(self):
         self.node_config = nc = declare_config(self, PlannerNodeConfig)
         yaml_filename, self.frame_id, self.robot_frame = nc.yaml_filename, nc.frame_id, nc.robot_frame
         rate = float(nc.publish_rate)

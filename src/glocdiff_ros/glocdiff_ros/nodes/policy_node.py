@@ -56,6 +56,8 @@ def _time(key) -> Time:
 class PolicyNode(GuardedNode):
     def __init__(self, **node_args):   # node_args: rclpy Node options (the one-process container passes cli_args)
         super().__init__("policy_node", **node_args)
+
+    def configure(self):
         self.config = declare_config(self, PolicyConfig)
         self.node_config = nc = declare_config(self, PolicyNodeConfig)
         self.replay = bool(nc.replay_plans_topic)
@@ -274,12 +276,11 @@ class PolicyNode(GuardedNode):
                                    f"{', '.join(missing)}", throttle_duration_sec=2.0)
         return None, None, None
 
-    def destroy_node(self):
+    def cleanup(self):
         self._running = False
         with self._cv:
             self._cv.notify_all()
         self._worker.join(timeout=2.0)
-        return super().destroy_node()
 
 
 def main(args=None):

@@ -29,6 +29,8 @@ from glocdiff_ros.sim.world import World, load_world
 class SimAgvNode(GuardedNode):
     def __init__(self, **node_args):   # node_args: rclpy Node options (the one-process container passes cli_args)
         super().__init__("sim_agv_node", **node_args)
+
+    def configure(self):
         c = declare_config(self, SimNodeConfig)
         self.world_params = dict(world_dir=c.world_dir, map_yaml=c.map_yaml, furniture_seed=int(c.furniture_seed),
                                  world_seed=int(c.world_seed), style=c.world_style, out_dir=c.world_out_dir)
@@ -211,11 +213,10 @@ class SimAgvNode(GuardedNode):
         ev.bearing = float(bearing)
         self.collision_pub.publish(ev)
 
-    def destroy_node(self):
+    def cleanup(self):
         self._running = False
         self._thread.join(timeout=2.0)
         self.sim.close()
-        return super().destroy_node()
 
 
 def main(args=None):

@@ -1,5 +1,5 @@
-"""What every node shares: config dataclasses as ROS parameters, diagnostics, and a main()
-that exits cleanly on Ctrl-C / SIGTERM."""
+"""What every node shares: the managed lifecycle, config dataclasses as ROS parameters,
+diagnostics, and a main() that exits cleanly on Ctrl-C / SIGTERM."""
 from __future__ import annotations
 
 import dataclasses
@@ -12,7 +12,9 @@ import traceback
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor, SingleThreadedExecutor
+from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
 from glocdiff_ros.core.errors import GlocDiffError
@@ -26,7 +28,10 @@ def declare_config(node: Node, cls, prefix: str = ""):
     for f in dataclasses.fields(cls):
         default = f.default if f.default is not dataclasses.MISSING else f.default_factory()
         name = prefix + f.name
-        value = node.declare_parameter(name, list(default) if isinstance(default, tuple) else default).value
+        if node.has_parameter(name):     # configured again after a cleanup
+            value = node.get_parameter(name).value
+        else:
+            value = node.declare_parameter(name, list(default) if isinstance(default, tuple) else default).value
         if isinstance(default, tuple):
             value = tuple(value)
         elif isinstance(default, float) and isinstance(value, int):
@@ -35,19 +40,168 @@ def declare_config(node: Node, cls, prefix: str = ""):
     return cls(**values)
 
 
-# -- guarded callbacks --------------------------------------------------------------------
-class GuardedNode(Node):
-    """A Node whose subscription and service callbacks never kill the process: a message
-    whose header names another frame than the topic's (`frames=`) is refused, and an
-    exception in a callback drops that message; both are named in a warning, at most one per
-    topic every `warn_period` seconds (with the count since the last). A robot's stack must
-    outlive a malformed message; the fuzzer (`glocdiff fuzz`) checks that it does."""
+def _latched(qos_profile) -> bool:
+    return getattr(qos_profile, "durability", None) == DurabilityPolicy.TRANSIENT_LOCAL
+
+
+# -- managed, guarded nodes ---------------------------------------------------------------
+class GuardedNode(LifecycleNode):
+    """A managed (lifecycle) node whose callbacks never kill the process.
+
+    Lifecycle, as Nav2's nodes: the subclass's `configure()` reads its parameters and creates
+    its publishers, subscriptions, timers and services (on the configure transition); active,
+    its callbacks and timers run and its publishers publish; inactive, streamed messages are
+    dropped and nothing is published but latched state (a latched topic, sent once: the floor
+    plan, the goal, /tf_static, is published and heard from configure on); `deactivate()` (optional) runs first, while the publishers still
+    work (the controller publishes zero there); cleanup destroys what configure made, after the
+    subclass's `cleanup()` (threads, devices). With the parameter `autostart` (default true) the
+    node configures and activates itself; `glocdiff bringup` sets it false for the nodes its
+    lifecycle manager brings up in order (the graph file's `lifecycle:`).
+
+    Guarded: a message whose header names another frame than the topic's (`frames=`) is
+    refused, and an exception in a callback drops that message; both are named in a warning, at
+    most one per topic every `warn_period` seconds (with the count since the last). A robot's
+    stack must outlive a malformed message; the fuzzer (`glocdiff fuzz`) checks that it does."""
 
     warn_period = 5.0
 
     def __init__(self, *args, **kwargs):
         super().__init__(*args, **kwargs)
         self._refused: dict = {}                      # topic -> [count since the last warning, last time]
+        self._active = False
+        self._made = None                             # entities configure created (None: not configuring)
+        self._configured: list = []
+        self._configure_error = None
+        self._autostart = bool(self.declare_parameter("autostart", True).value)
+        if self._autostart:
+            self.trigger_configure()
+            if self._configure_error is not None:
+                raise self._configure_error
+            self.trigger_activate()
+
+    # the subclass's part; configure() is required
+    def configure(self):
+        raise NotImplementedError
+
+    def deactivate(self):
+        pass
+
+    def cleanup(self):
+        pass
+
+    @property
+    def is_active(self) -> bool:
+        return self._active
+
+    # -- transitions -----------------------------------------------------------------------
+    def on_configure(self, state) -> TransitionCallbackReturn:
+        self._made, self._configure_error = [], None
+        try:
+            self.configure()
+        except Exception as e:  # noqa: BLE001 - a node that cannot configure says why and stays unconfigured
+            self._configure_error = e
+            if self._autostart:
+                pass                     # raised from the constructor: run_node says why
+            elif isinstance(e, GlocDiffError):
+                self.get_logger().error(f"cannot configure: {e}")
+            else:
+                self.get_logger().error(f"cannot configure: {type(e).__name__}: {e}\n{traceback.format_exc()}")
+            self._configured, self._made = self._made, None
+            self._destroy_configured()
+            return TransitionCallbackReturn.FAILURE
+        self._configured, self._made = self._made, None
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_activate(self, state) -> TransitionCallbackReturn:
+        result = super().on_activate(state)        # the lifecycle publishers publish from here on
+        self._active = result == TransitionCallbackReturn.SUCCESS
+        return result
+
+    def on_deactivate(self, state) -> TransitionCallbackReturn:
+        try:
+            self.deactivate()
+        except Exception as e:  # noqa: BLE001 - deactivating must not fail on the subclass's part
+            self.get_logger().error(f"deactivate: {type(e).__name__}: {e}")
+        self._active = False
+        return super().on_deactivate(state)
+
+    def on_cleanup(self, state) -> TransitionCallbackReturn:
+        self._cleanup()
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_shutdown(self, state) -> TransitionCallbackReturn:
+        if self._active:
+            self.on_deactivate(state)
+        self._cleanup()
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_error(self, state) -> TransitionCallbackReturn:
+        self._active = False
+        self._cleanup()
+        return TransitionCallbackReturn.SUCCESS
+
+    def _cleanup(self):
+        if self._configured:
+            try:
+                self.cleanup()
+            except Exception as e:  # noqa: BLE001 - what configure made is destroyed regardless
+                self.get_logger().error(f"cleanup: {type(e).__name__}: {e}")
+        self._destroy_configured()
+
+    def _destroy_configured(self):
+        for kind, entity in reversed(self._configured):
+            try:
+                if kind == "publisher":
+                    self.destroy_lifecycle_publisher(entity)
+                elif kind == "waitable":
+                    entity.destroy()
+                else:
+                    getattr(self, f"destroy_{kind}")(entity)
+            except Exception:  # noqa: BLE001 - already gone with the node
+                pass
+        self._configured = []
+
+    def destroy_node(self):
+        if self._configured:
+            if self._active:
+                self._active = False
+            self._cleanup()
+        return super().destroy_node()
+
+    @property
+    def _configuring(self) -> bool:
+        return getattr(self, "_made", None) is not None   # rclpy's Node makes its own entities before ours exist
+
+    def _track(self, kind, entity):
+        if self._configuring:
+            self._made.append((kind, entity))
+        return entity
+
+    def own(self, entity):
+        """An entity made outside create_* (an ActionServer, ActionClient): destroyed on cleanup."""
+        return self._track("waitable", entity)
+
+    # -- entities: made by configure, gated by the state -----------------------------------
+    def create_publisher(self, msg_type, topic, qos_profile, **kwargs):
+        if not self._configuring:      # rclpy's own (parameter events): always on
+            return super().create_publisher(msg_type, topic, qos_profile, **kwargs)
+        if _latched(qos_profile):      # state, sent once (the floor plan, /tf_static): on from configure
+            return self._track("publisher", super().create_publisher(msg_type, topic, qos_profile, **kwargs))
+        return self._track("publisher", self.create_lifecycle_publisher(msg_type, topic, qos_profile, **kwargs))
+
+    def create_timer(self, timer_period_sec, callback, *args, **kwargs):
+        if not self._configuring:      # made at run time (a sleep): not gated, its maker destroys it
+            return super().create_timer(timer_period_sec, callback, *args, **kwargs)
+
+        def gated():
+            if self._active:
+                return callback()
+            return None
+
+        return self._track("timer", super().create_timer(timer_period_sec, gated, *args, **kwargs))
+
+    def create_client(self, *args, **kwargs):
+        return self._track("client", super().create_client(*args, **kwargs))
 
     def warn_limited(self, topic: str, why: str, level: str = "warn"):
         """Log `topic: why` at most once every warn_period s per topic, with the count since."""
@@ -65,7 +219,15 @@ class GuardedNode(Node):
             entry[:] = [0, now]
 
     def create_subscription(self, msg_type, topic, callback, qos_profile, *, frames=None, **kwargs):
+        if not self._configuring:      # rclpy's own (/clock for sim time): always on
+            return super().create_subscription(msg_type, topic, callback, qos_profile, **kwargs)
+        # a latched input (the floor plan, the goal) is state and is sent once: kept while
+        # inactive; a stream is dropped until the node is active
+        latched = _latched(qos_profile)
+
         def guarded(msg, *info):
+            if not (self._active or latched):
+                return None
             if frames is not None and msg.header.frame_id not in frames:
                 self.warn_limited(f"{topic} (frame)", f"refusing a message in frame {msg.header.frame_id[:40]!r}, not "
                                     + " or ".join(repr(f) for f in frames))
@@ -78,7 +240,7 @@ class GuardedNode(Node):
                 self.warn_limited(f"{topic} (error)", f"dropped a message that raised {type(e).__name__}: {str(e)[:200]}", "error")
             return None
 
-        return super().create_subscription(msg_type, topic, guarded, qos_profile, **kwargs)
+        return self._track("subscription", super().create_subscription(msg_type, topic, guarded, qos_profile, **kwargs))
 
     def create_service(self, srv_type, srv_name, callback, **kwargs):
         def guarded(request, response):
@@ -88,7 +250,7 @@ class GuardedNode(Node):
                 self.warn_limited(srv_name, f"a request raised {type(e).__name__}: {str(e)[:200]}", "error")
                 return response
 
-        return super().create_service(srv_type, srv_name, guarded, **kwargs)
+        return self._track("service", super().create_service(srv_type, srv_name, guarded, **kwargs))
 
 
 # -- diagnostics --------------------------------------------------------------------------

@@ -13,8 +13,21 @@ Graph file:
         params: [planner.yaml]    # relative to the graph file
         parameters: {publish_rate: 5.0}   # inline overrides
         exit_on_done: false       # true: when it exits 0, stop the graph and return 0
+        respawn: false            # true: started again when it exits (respawn_delay s later)
       - name: helper
         command: [python, helper.py]      # instead of executable: any command
+    lifecycle:                    # optional: the lifecycle manager (nav2_lifecycle_manager's job)
+      nodes: [planner_node]       # managed nodes, brought up in this order
+      heartbeat_period: 0.5       # s between GetState calls to each active node
+      heartbeat_timeout: 4.0      # s without an answer: the node has failed (Nav2's bond_timeout)
+      transition_timeout: 60.0    # s for one configure or activate
+
+With `lifecycle:`, `glocdiff bringup` starts the managed nodes with autostart false, configures
+and activates them in order, and watches them. When one dies or stops answering, the others
+are deactivated in reverse order (the controller publishes zero, the navigator ends its goal
+with DEACTIVATED); one with `respawn: true` is started again (a frozen one killed first),
+brought back to active, and the others are activated again; one without stops the graph.
+Ctrl-C deactivates them all, in reverse order, before the processes are stopped.
 """
 from __future__ import annotations
 
@@ -48,6 +61,7 @@ class NodeSpec:
     nodes: tuple = ()          # the ROS nodes the process runs, where not just `name` (the container)
     respawn: bool = False      # restarted when it exits (Nav2's respawn), respawn_delay s later
     respawn_delay: float = 1.0
+    managed: bool = False      # brought up and watched by the lifecycle manager
 
 
 def node_names(specs) -> list[str]:
@@ -104,7 +118,8 @@ def node_argv(entry: dict, base: Path, use_sim_time=None, where: str = "") -> li
     return argv
 
 
-GRAPH_KEYS = ("nodes", "use_sim_time")
+GRAPH_KEYS = ("nodes", "use_sim_time", "lifecycle")
+LIFECYCLE_KEYS = ("nodes", "heartbeat_period", "heartbeat_timeout", "transition_timeout")
 NODE_KEYS = ("name", "executable", "package", "command", "args", "params", "parameters", "remappings", "exit_on_done",
              "respawn", "respawn_delay")
 
@@ -164,21 +179,49 @@ def graph_nodes(path, overrides: dict | None = None) -> tuple[list[dict], dict]:
         entry["parameters"] = inline
         entry["where"] = where
         out.append(entry)
+    lifecycle = doc.get("lifecycle")
+    if lifecycle is not None:
+        where = f"{path}: lifecycle"
+        if not isinstance(lifecycle, dict):
+            raise GraphError(f"{where}: a mapping with a 'nodes' list")
+        _unknown_keys(lifecycle, LIFECYCLE_KEYS, where)
+        managed = lifecycle.get("nodes")
+        if not isinstance(managed, list) or not managed:
+            raise GraphError(f"{where}: needs a non-empty 'nodes' list")
+        for name in managed:
+            if name not in names:
+                raise GraphError(f"{where}: '{name}' is not a node of the graph")
+        for key in LIFECYCLE_KEYS[1:]:
+            if key in lifecycle and not (isinstance(lifecycle[key], (int, float)) and lifecycle[key] > 0):
+                raise GraphError(f"{where}: {key} must be a number > 0, got {lifecycle[key]!r}")
     return out, doc
 
 
-def load_graph(path, overrides: dict | None = None, one_process: bool = False) -> list[NodeSpec]:
+def lifecycle_options(path) -> dict:
+    """The graph file's `lifecycle:` (checked by graph_nodes), {} without one."""
+    _, doc = graph_nodes(path)
+    return dict(doc.get("lifecycle") or {})
+
+
+def load_graph(path, overrides: dict | None = None, one_process: bool = False, manage: bool = False) -> list[NodeSpec]:
     """Parse a graph file into NodeSpecs (command lines). one_process: this package's nodes
     become one spec, the container (tools/container.py) running them all on one executor;
-    other entries (commands) stay processes of their own."""
+    other entries (commands) stay processes of their own. manage: the nodes of the file's
+    `lifecycle:` start unconfigured (autostart false) for run_graph's lifecycle manager;
+    without it (and in the container) every node configures and activates itself."""
     import json
 
     from glocdiff_ros.tools.container import contained
 
-    entries, _ = graph_nodes(path, overrides)
+    entries, doc = graph_nodes(path, overrides)
     inside = {e["name"] for e in contained(entries)} if one_process else set()
+    managed = set((doc.get("lifecycle") or {}).get("nodes", [])) if manage and not one_process else set()
+    for e in entries:
+        if e["name"] in managed:
+            e["parameters"] = {**e["parameters"], "autostart": False}
     specs = [NodeSpec(e["name"], node_argv(e, Path(path).parent, None, e["where"]), bool(e.get("exit_on_done", False)),
-                      respawn=bool(e.get("respawn", False)), respawn_delay=float(e.get("respawn_delay", 1.0)))
+                      respawn=bool(e.get("respawn", False)), respawn_delay=float(e.get("respawn_delay", 1.0)),
+                      managed=e["name"] in managed)
              for e in entries if e["name"] not in inside]
     if inside:
         specs.insert(0, NodeSpec("container", [sys.executable, "-m", "glocdiff_ros.tools.container", str(path),
@@ -295,28 +338,71 @@ class ProcessGraph:
             t.join(timeout=1.0)
 
 
-def run_graph(specs: list[NodeSpec], env: dict | None = None) -> int:
+def run_graph(specs: list[NodeSpec], env: dict | None = None, lifecycle: dict | None = None) -> int:
     """Run until Ctrl-C/SIGTERM (-> 0), a node exits non-zero (-> its code), an exit_on_done
     node exits 0 (-> 0), or every node has exited (-> 0). A node with respawn is started again
-    respawn_delay s after it exits, whatever its code."""
+    respawn_delay s after it exits, whatever its code. With managed specs, `lifecycle` (the
+    graph file's `lifecycle:`) runs the lifecycle manager over them (see the module's doc)."""
     graph = ProcessGraph(env=env)
     stop = threading.Event()
     previous = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT, signal.SIGTERM)}
+    order = [n for n in (lifecycle or {}).get("nodes", []) if n in {s.name for s in specs if s.managed}]
+    manager = _ManagerSession(graph.env, order, lifecycle or {}) if order else None
     code = 0
+
+    def alive(name):
+        return graph.procs[name].poll() is None
+
     try:
         for spec in specs:
             graph.start(spec)
+        if manager:
+            failed = manager.lm.bring_up(order, alive=alive)
+            if failed:
+                print(f"[bringup] {failed} could not be brought up; stopping the graph", file=sys.stderr, flush=True)
+                return 2
+            print(f"[bringup] lifecycle: {len(order)} nodes active", flush=True)
+        frozen: list = []
+
+        def should_stop():
+            if manager and not frozen:
+                frozen.extend(manager.lm.unresponsive())
+            return stop.is_set() or bool(frozen)
+
         while True:
-            event = graph.wait_any(should_stop=stop.is_set)
+            event = graph.wait_any(poll=0.02, should_stop=should_stop)
+            if event is None and frozen:       # a managed node stopped answering: killed, handled as dead
+                name = frozen.pop(0)
+                print(f"[bringup] {name} did not answer for {manager.lm.heartbeat_timeout:g} s; killing it",
+                      file=sys.stderr, flush=True)
+                manager.lm.forget(name)
+                _kill(graph.procs[name])
+                frozen.clear()
+                continue
             if event is None:
                 break
             name, rc = event
             spec = graph.specs[name]
+            down = []
+            if manager:
+                manager.lm.forget(name)
+                down = manager.lm.take_down()
+                if down:
+                    print(f"[bringup] {name} exited with code {rc}; deactivated {', '.join(down)}", flush=True)
             if spec.respawn:
                 print(f"[bringup] {name} exited with code {rc}; respawning in {spec.respawn_delay:g} s", flush=True)
                 if stop.wait(spec.respawn_delay):
                     break
                 graph.start(spec)
+                if manager:
+                    again = [n for n in order if n == name or n in down]
+                    failed = manager.lm.bring_up(again, alive=alive)
+                    if failed:
+                        print(f"[bringup] {failed} could not be brought back up; stopping the graph",
+                              file=sys.stderr, flush=True)
+                        code = 2
+                        break
+                    print(f"[bringup] lifecycle: {name} respawned; {len(again)} nodes active again", flush=True)
                 continue
             if rc != 0:
                 print(f"[bringup] {name} exited with code {rc}; stopping the graph", file=sys.stderr, flush=True)
@@ -326,10 +412,51 @@ def run_graph(specs: list[NodeSpec], env: dict | None = None) -> int:
                 print(f"[bringup] {name} finished; stopping the graph", flush=True)
                 break
     finally:
+        if manager:
+            with contextlib.suppress(Exception):
+                manager.lm.take_down()          # the controller publishes zero before anything stops
+            manager.close()
         graph.stop_all()
         for s, h in previous.items():
             signal.signal(s, h)
     return code
+
+
+def _kill(proc):
+    try:
+        os.killpg(proc.pid, signal.SIGKILL)
+    except ProcessLookupError:
+        pass
+
+
+class _ManagerSession:
+    """The lifecycle manager's own rclpy node, on the graph's domain, spinning in a thread."""
+
+    def __init__(self, env: dict, names, options: dict):
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.signals import SignalHandlerOptions
+
+        from glocdiff_ros.ros.lifecycle_manager import LifecycleManager
+        from glocdiff_ros.ros.node import BackgroundSpinner
+
+        self._rclpy = rclpy
+        self.context = rclpy.Context()
+        domain = env.get("ROS_DOMAIN_ID")
+        rclpy.init(context=self.context, domain_id=int(domain) if domain else None,
+                   signal_handler_options=SignalHandlerOptions.NO)
+        self.node = rclpy.create_node("lifecycle_manager", context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.spinner = BackgroundSpinner(self.executor)
+        self.lm = LifecycleManager(self.node, names, log=lambda m: print(f"[lifecycle] {m}", flush=True),
+                                   **{k: float(v) for k, v in options.items() if k != "nodes"})
+
+    def close(self):
+        self.spinner.stop()
+        self.executor.shutdown(timeout_sec=1.0)
+        self.node.destroy_node()
+        self._rclpy.try_shutdown(context=self.context)
 
 
 class DomainLease:

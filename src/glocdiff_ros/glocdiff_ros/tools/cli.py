@@ -7,14 +7,15 @@ import sys
 
 
 def _bringup(args) -> int:
-    from glocdiff_ros.tools.bringup import load_graph, run_graph
+    from glocdiff_ros.tools.bringup import lifecycle_options, load_graph, run_graph
 
     try:
         overrides = parse_sets(args.set)
     except ValueError as e:
         print(f"glocdiff bringup: {e}", file=sys.stderr)
         return 2
-    return run_graph(load_graph(args.graph, overrides, one_process=args.one_process))
+    specs = load_graph(args.graph, overrides, one_process=args.one_process, manage=True)
+    return run_graph(specs, lifecycle=lifecycle_options(args.graph))
 
 
 def sets_or_exit(parser, items) -> dict:
