@@ -1,7 +1,6 @@
 """Nodes of the graph at the topic level: separate processes, sim time."""
 import math
 import os
-import threading
 import time
 
 import cv2
@@ -9,7 +8,6 @@ import numpy as np
 import pytest
 from geometry_msgs.msg import Point, Twist, Vector3
 from nav_msgs.msg import Odometry
-from rclpy.action import ActionClient
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Image
 
@@ -22,11 +20,22 @@ from glocdiff_ros.sim.world import WorldConfig, generate_world
 pytestmark = pytest.mark.ros
 
 
-def _wait(future, timeout=20.0):
-    done = threading.Event()
-    future.add_done_callback(lambda _: done.set())
-    assert done.wait(timeout), "future did not complete"
-    return future.result()
+def _navigator(ros_graph):
+    """A client that sends from the spinning thread (rclpy's ActionClient is not thread-safe:
+    a goal sent from the test's thread can lose its answer)."""
+    from glocdiff_ros.navigator_client import GlocDiffNavigator
+
+    nav = GlocDiffNavigator(node=ros_graph.node)
+    assert nav.wait_for_server(20)
+    return nav
+
+
+def _result(nav, timeout):
+    deadline = time.monotonic() + timeout
+    while not nav.is_task_complete(0.1) and time.monotonic() < deadline:
+        pass
+    assert nav.get_result() is not None, f"no result within {timeout} s"
+    return nav.get_result()
 
 
 def test_camera_node_reads_a_generated_video_file(ros_graph, tmp_path):
@@ -102,17 +111,12 @@ def test_goal_in_wall_and_off_map_are_rejected_with_error_codes(ros_graph, world
     ros_graph.start("localization_node", executable="localization_node", use_sim_time=True,
                     parameters={"mode": "ground_truth"})
     ros_graph.start("navigator_node", executable="navigator_node", use_sim_time=True)
-    client = ActionClient(ros_graph.node, NavigateToGoal, "navigate_to_goal")
-    assert client.wait_for_server(timeout_sec=20)
+    nav = _navigator(ros_graph)
     statuses = ros_graph.collect(__import__("glocdiff_msgs.msg", fromlist=["NavStatus"]).NavStatus, "/glocdiff/status")
 
     def send(x, y):
-        goal = NavigateToGoal.Goal()
-        goal.pose.header.frame_id = "map"
-        goal.pose.pose.position.x, goal.pose.pose.position.y = x, y
-        handle = _wait(client.send_goal_async(goal))
-        assert handle.accepted
-        return _wait(handle.get_result_async(), 30).result
+        assert nav.go_to_pose(x, y)
+        return _result(nav, 30)
 
     r = send(100.0, 100.0)
     assert r.error_code == NavigateToGoal.Result.GOAL_OUTSIDE_MAP and "outside the map" in r.error_msg
@@ -314,22 +318,12 @@ def test_a_goal_ends_with_pipeline_not_ready_when_the_policy_dies(ros_graph, wor
                     parameters={"mode": "ground_truth"})
     ros_graph.start("navigator_node", executable="navigator_node", use_sim_time=True)
     ros_graph.start("plans", command=helper("plan_publisher.py"), node_name="plan_publisher", use_sim_time=True)
-    client = ActionClient(ros_graph.node, NavigateToGoal, "navigate_to_goal")
-    assert client.wait_for_server(timeout_sec=20)
-    goal = NavigateToGoal.Goal()
-    goal.pose.header.frame_id = "map"
-    goal.pose.pose.position.x, goal.pose.pose.position.y = float(ep.goal[0]), float(ep.goal[1])
-    handle = _wait(client.send_goal_async(goal))
-    assert handle.accepted
-    result_future = handle.get_result_async()
+    nav = _navigator(ros_graph)
+    assert nav.go_to_pose(*ep.goal)
     time.sleep(1.0)
-    assert not result_future.done()                       # navigating while the policy lives
+    assert not nav.is_task_complete(0.0)                  # navigating while the policy lives
     os.killpg(ros_graph.graph.procs["plans"].pid, signal.SIGKILL)
-    try:
-        r = _wait(result_future, 15).result
-    except AssertionError:
-        print("NAVOUT", ros_graph.output("navigator_node"))
-        raise
+    r = _result(nav, 15)
     assert r.error_code == NavigateToGoal.Result.PIPELINE_NOT_READY and "policy_node lost" in r.error_msg
 
 
@@ -360,15 +354,8 @@ def test_the_navigator_holds_the_goal_while_localization_is_lost(ros_graph, worl
 
     ros_graph.node.create_timer(0.05, publish)
     statuses = ros_graph.collect(NavStatus, "/glocdiff/status")
-    client = ActionClient(ros_graph.node, NavigateToGoal, "navigate_to_goal")
-    assert client.wait_for_server(timeout_sec=20)
-    goal = NavigateToGoal.Goal()
-    goal.pose.header.frame_id = "map"
-    goal.pose.pose.position.x, goal.pose.pose.position.y = float(ep.goal[0]), float(ep.goal[1])
-    goal.timeout = 60.0
-    handle = _wait(client.send_goal_async(goal))
-    assert handle.accepted
-    result_future = handle.get_result_async()
+    nav = _navigator(ros_graph)
+    assert nav.go_to_pose(*ep.goal, timeout=60.0)
 
     def wait_state(state, timeout=10.0):
         deadline = time.monotonic() + timeout
@@ -383,11 +370,11 @@ def test_the_navigator_holds_the_goal_while_localization_is_lost(ros_graph, worl
     held = wait_state(NavStatus.HOLDING)
     assert "localization lost" in held.message and "1.50 m" in held.message
     time.sleep(1.0)
-    assert not result_future.done()                        # held, not ended
+    assert not nav.is_task_complete(0.0)                        # held, not ended
     sigma[0] = 0.05                                        # found again
     wait_state(NavStatus.NAVIGATING)
     time.sleep(2.5)                                        # longer than lost_hold_timeout, but not lost
-    assert not result_future.done()
+    assert not nav.is_task_complete(0.0)
     sigma[0] = 2.0
-    r = _wait(result_future, 15).result
+    r = _result(nav, 15)
     assert r.error_code == NavigateToGoal.Result.LOCALIZATION_LOST and "localization lost for" in r.error_msg
