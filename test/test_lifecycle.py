@@ -227,3 +227,30 @@ def test_a_killed_policy_takes_the_graph_down_and_its_respawn_brings_it_back_to_
     result = nav.get_result()
     assert result.error_code == 0, f"{nav.code_name(result.error_code)}: {result.error_msg}"
     print(f"cmd_vel zero {1e3 * (zero[0] - t_kill):.0f} ms after the kill")
+
+
+def test_the_manager_brings_a_node_up_and_finds_it_frozen_by_its_heartbeat(ros_graph):
+    from glocdiff_ros.ros.lifecycle_manager import LifecycleManager
+
+    ros_graph.start("controller_node", executable="controller_node", parameters={"autostart": False})
+    logs = []
+    lm = LifecycleManager(ros_graph.node, ["controller_node"], heartbeat_period=0.2, heartbeat_timeout=1.0,
+                          log=logs.append)
+    assert lm.state("controller_node") == "unconfigured"
+    assert lm.bring_up() is None and lm.state("controller_node") == "active"
+    assert logs == ["controller_node: active"]
+    t0 = time.monotonic()
+    while time.monotonic() < t0 + 2.0:                      # alive: it answers every heartbeat
+        assert lm.unresponsive() == []
+        time.sleep(0.05)
+    proc = ros_graph.graph.procs["controller_node"]
+    os.killpg(proc.pid, signal.SIGSTOP)
+    try:
+        assert _until(lambda: lm.unresponsive() == ["controller_node"], 5.0)
+    finally:
+        os.killpg(proc.pid, signal.SIGCONT)
+    lm.forget("controller_node")
+    assert lm.take_down() == []                             # forgotten: nothing to take down
+    assert lm.state("controller_node") == "active"          # thawed, it answers again
+    assert lm.bring_up() is None
+    assert lm.take_down() == ["controller_node"] and lm.state("controller_node") == "inactive"
