@@ -28,7 +28,7 @@ from glocdiff_ros.core.guidance import GuidanceConfig, path_guidance
 from glocdiff_ros.core.planner import MarkedPlanner, PlannerConfig
 from glocdiff_ros.core.settings import PlannerNodeConfig
 from glocdiff_ros.ros.conversions import finite_pose, floorplan_to_msg, points_to_msg, pose_msg_xyyaw, stamp_to_sec, xyyaw_to_pose
-from glocdiff_ros.ros.qos import LATCHED
+from glocdiff_ros.ros.qos import LATCHED, STREAM
 from glocdiff_ros.ros.node import Diagnostics, GuardedNode, declare_config, run_node
 
 _CODES = {
@@ -75,7 +75,7 @@ class PlannerNode(GuardedNode):
         self.map_pub = self.create_publisher(OccupancyGrid, "/floorplan", LATCHED)
         self.map_pub.publish(floorplan_to_msg(self.floorplan, self.get_clock().now().to_msg(), self.frame_id))
         self.plan_pub = self.create_publisher(Path, "/plan", 10)
-        self.guidance_pub = self.create_publisher(PathGuidance, "/glocdiff/path_guidance", 10)
+        self.guidance_pub = self.create_publisher(PathGuidance, "/glocdiff/path_guidance", STREAM)
         self.create_subscription(PoseWithCovarianceStamped, "/localization/pose", self._on_pose, 10,
                                  frames=(self.frame_id,))
         self.create_subscription(PoseStamped, "/goal_pose", self._on_goal_pose, 10)

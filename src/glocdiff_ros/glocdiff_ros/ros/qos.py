@@ -8,6 +8,8 @@ from rclpy.qos import DurabilityPolicy, LivelinessPolicy, QoSProfile, Reliabilit
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
 # only the newest sample matters and a lost one is replaced by the next: camera frames
 LATEST = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
+# every message matters and bursts come (guidance on every pose at 50 Hz): a second of history
+STREAM = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
 
 
 # /glocdiff/waypoints: policy_node offers liveliness with this lease, so that a subscriber
@@ -25,8 +27,11 @@ def plans_watched(lease_s: float) -> QoSProfile:
 
 
 # /localization/pose and /glocdiff/status offer the same lease: controller_node stops the robot
-# when the localization or the navigator is gone or frozen, as it does for the policy
-ALIVE_OFFERED = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, liveliness=LivelinessPolicy.AUTOMATIC,
+# when the localization or the navigator is gone or frozen, as it does for the policy. A
+# reliable writer keeps only its last `depth` samples for a reader that has not taken them: 50
+# is a second of poses at 50 Hz, so that a recorder stalled that long still gets every pose a
+# plan was made from
+ALIVE_OFFERED = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE, liveliness=LivelinessPolicy.AUTOMATIC,
                            liveliness_lease_duration=Duration(seconds=PLAN_LEASE_OFFERED))
 
 
