@@ -73,6 +73,28 @@ def _run_scene_args(a):
     return run_scene(*a)
 
 
+class RaySceneRunner:
+    """A scene_runner for run_rows: run_scene as Ray tasks (glocdiff_ros.ray_tasks), the fast
+    evaluator's rows, yielded in the order of the jobs."""
+
+    loop = "fast"
+
+    def __init__(self, address: str = "local", workers: int | None = None):
+        from glocdiff_ros.ray_tasks import start
+
+        start(address, workers)
+
+    def __call__(self, jobs):
+        from glocdiff_ros.ray_tasks import ordered_map
+
+        def absolute(job):     # a worker's working directory is not the driver's
+            s, m, episodes, models, map_yaml, ablations, left, cfg = job
+            return (s, m, episodes, str(Path(models).absolute()), map_yaml and str(Path(map_yaml).absolute()),
+                    str(Path(ablations).absolute()), left, cfg)
+
+        return ordered_map(run_scene, [absolute(j) for j in jobs])
+
+
 def check_log(path, recovery: str, loop: str = "fast", policy_latency: float = 0.0):
     """A log may be appended to only by the loop and settings its episodes ran with."""
     old = load_rows(path)
@@ -112,7 +134,7 @@ def run_rows(out, methods, seeds, episodes, models, ablations, workers, recovery
         for log in (path, traces_path(path)):
             if drop_unfinished_line(log):
                 print(f"eval: {log}: dropped an unfinished last line (an interrupted run); that episode runs again")
-        loop = "fast" if scene_runner is None else "graph"
+        loop = "fast" if scene_runner is None else getattr(scene_runner, "loop", "graph")
         done = {(r["scene"], r["episode"]) for r in check_log(path, recovery, loop, cfg.policy_latency)}
         todo = {s: [i for i in range(episodes) if (s, i) not in done] for s in seeds}
         todo = {s: left for s, left in todo.items() if left}

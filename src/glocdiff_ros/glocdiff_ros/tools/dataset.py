@@ -1,7 +1,8 @@
 """`glocdiff dataset`: expert driving in procedural worlds -> training chunks on disk.
 
-One compressed .npz chunk per world (numpy arrays only, no pickles), written by a pool of
-workers (one per core), seeded by the world seed, skipped when present (resumable)."""
+One compressed .npz chunk per world (numpy arrays only, no pickles), made by a pool of workers
+(one per core) or by Ray tasks (`--ray`), seeded by the world seed, skipped when present
+(resumable)."""
 from __future__ import annotations
 
 import argparse
@@ -25,6 +26,31 @@ def chunk_world(seed: int, episodes: int, style_mix: bool = True, size=None):
 
 
 def build_chunk(seed: int, out_dir: str, episodes: int, style_mix: bool = True, size=None) -> tuple[int, int, int]:
+    """make_chunk, written to out_dir/chunk_<seed>.npz (skipped when there) -> (seed, frames
+    or -1 when skipped, goals reached)."""
+    path = chunk_path(out_dir, seed)
+    if path.exists():
+        return seed, -1, 0
+    out, n, reached = make_chunk(seed, episodes, style_mix, size)
+    write_chunk(path, out)
+    return seed, n, reached
+
+
+def chunk_path(out_dir, seed: int) -> Path:
+    return Path(out_dir) / f"chunk_{seed:07d}.npz"
+
+
+def write_chunk(path: Path, arrays: dict):
+    """Atomic: a chunk is there whole or not at all (a killed run resumes)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".tmp.npz")
+    np.savez_compressed(tmp, **arrays)
+    tmp.rename(path)
+
+
+def make_chunk(seed: int, episodes: int, style_mix: bool = True, size=None) -> tuple[dict, int, int]:
+    """The expert's episodes in world `seed` -> (arrays of the chunk, frames, goals reached).
+    Deterministic in the seed, wherever it runs."""
     import os
 
     os.environ.setdefault("MUJOCO_GL", "egl")
@@ -34,10 +60,6 @@ def build_chunk(seed: int, out_dir: str, episodes: int, style_mix: bool = True, 
     from glocdiff_ros.sim.agv import AgvSim
     from glocdiff_ros.sim.expert import ExpertConfig, expert_planner_for, record_episode
 
-    Path(out_dir).mkdir(parents=True, exist_ok=True)
-    path = Path(out_dir) / f"chunk_{seed:07d}.npz"
-    if path.exists():
-        return seed, -1, 0
     rng = np.random.default_rng(seed)
     world = chunk_world(seed, episodes, style_mix, size)
     cfg = ExpertConfig()
@@ -70,10 +92,7 @@ def build_chunk(seed: int, out_dir: str, episodes: int, style_mix: bool = True, 
     out["fp_origin"] = np.asarray(world.floorplan.origin[:2], np.float64)
     out["fp_resolution"] = np.float64(world.floorplan.resolution)
     out["fp_scale"] = np.float64(fpi.scale)
-    tmp = path.with_suffix(".tmp.npz")
-    np.savez_compressed(tmp, **out)
-    tmp.rename(path)
-    return seed, n, reached
+    return out, n, reached
 
 
 def main(argv=None) -> int:
@@ -83,27 +102,46 @@ def main(argv=None) -> int:
     ap.add_argument("--first-seed", type=int, default=TRAIN_FIRST_SEED)
     ap.add_argument("--episodes", type=int, default=6, help="episodes per world")
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--ray", nargs="?", const="local", default=None, metavar="ADDRESS",
+                    help="worlds as Ray tasks on the cluster at ADDRESS (with no ADDRESS: a local one, "
+                         "loopback only); the chunks are written here, as without it")
     args = ap.parse_args(argv)
     from tqdm import tqdm
 
     Path(args.out).mkdir(parents=True, exist_ok=True)
-    seeds = list(range(args.first_seed, args.first_seed + args.worlds))
+    seeds = [s for s in range(args.first_seed, args.first_seed + args.worlds)
+             if not chunk_path(args.out, s).exists()]
     t0 = time.time()
     frames = reached = done = 0
-    ctx = mp.get_context("spawn")
-    with ctx.Pool(args.workers) as pool, tqdm(total=len(seeds), desc="worlds", unit="world") as bar:
-        jobs = [pool.apply_async(build_chunk, (s, args.out, args.episodes)) for s in seeds]
-        for job in jobs:
-            seed, n, r = job.get()
-            if n >= 0:
-                frames += n
-                reached += r
-                done += 1
+    with tqdm(total=len(seeds), desc="worlds", unit="world") as bar:
+        for n, r in _build(seeds, args):
+            frames += n
+            reached += r
+            done += 1
             bar.update(1)
             bar.set_postfix(frames=frames)
     print(f"dataset: {done} new chunks, {frames} frames, expert reached {reached}/{done * args.episodes} goals, "
           f"{time.time() - t0:.0f} s -> {args.out}")
     return 0
+
+
+def _build(seeds, args):
+    """Each seed's chunk, written -> (frames, goals reached), in seed order. Local: a pool of
+    workers that write their own chunks. Ray: tasks that return the arrays, written here (a
+    cluster's workers need not share this disk)."""
+    if args.ray:
+        from glocdiff_ros.ray_tasks import ordered_map, start
+
+        start(args.ray, args.workers)
+        for seed, (arrays, n, r) in zip(seeds, ordered_map(make_chunk, [(s, args.episodes) for s in seeds])):
+            write_chunk(chunk_path(args.out, seed), arrays)
+            yield n, r
+        return
+    with mp.get_context("spawn").Pool(args.workers) as pool:
+        jobs = [pool.apply_async(build_chunk, (s, args.out, args.episodes)) for s in seeds]
+        for job in jobs:
+            _, n, r = job.get()
+            yield max(n, 0), r
 
 
 if __name__ == "__main__":

@@ -8,6 +8,7 @@
 
     glocdiff eval --out docs/results/procedural-test --compare glocdiff,map_astar   # pair two logged rows
     glocdiff eval --graph --scenes 2 --episodes 10 --methods glocdiff --out results/graph   # through the node graph
+    glocdiff eval --ray 10.0.0.5:6379                  # the scenes as Ray tasks on a cluster
 
 The fast evaluator runs the nodes' loop (core.loop) with the settings in params/, without DDS;
 --graph runs the same episodes through the deployed graph of separate processes, so that any
@@ -75,8 +76,13 @@ def main(argv=None) -> int:
                     help="with --graph: override a node parameter of the graph (as glocdiff bringup --set)")
     ap.add_argument("--graph-rtf", type=float, default=1.0, help="with --graph: the simulator's real-time "
                     "factor (1: the policy's compute time costs the robot what it would on this CPU)")
+    ap.add_argument("--ray", nargs="?", const="local", default=None, metavar="ADDRESS",
+                    help="the fast evaluator's scenes as Ray tasks on the cluster at ADDRESS (with no ADDRESS: "
+                         "a local one of --workers CPUs, loopback only); the same log rows, written here")
     ap.add_argument("--out", default="results/eval")
     args = ap.parse_args(argv)
+    if args.ray and args.graph:
+        ap.error("--ray runs the fast evaluator; --graph drives this machine's node graph: one or the other")
     if args.quick:
         args.scenes, args.episodes = 3, 1
     compare = [m.strip() for m in args.compare.split(",") if m.strip()] if args.compare else []
@@ -121,6 +127,10 @@ def main(argv=None) -> int:
         except ValueError as e:
             ap.error(str(e))
         scene_runner = GraphSceneRunner(real_time_factor=args.graph_rtf, overrides=sets)
+    elif args.ray:
+        from glocdiff_ros.benchmark.runner import RaySceneRunner
+
+        scene_runner = RaySceneRunner(args.ray, args.workers)
     run_rows(out, methods, seeds, args.episodes, args.models, args.ablations, args.workers, args.recovery,
              args.map, scene_runner, policy_latency=args.policy_latency)
     elapsed = time.time() - t0

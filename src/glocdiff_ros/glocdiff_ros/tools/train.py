@@ -311,7 +311,7 @@ def train_policy(data_dir, out, iters, batch, seed, lr=3e-4, epochs=20, alpha=0.
     ema.requires_grad_(False)
     model = torch.nn.parallel.DistributedDataParallel(net) if world > 1 else net
     opt = torch.optim.AdamW(net.parameters(), lr=lr, weight_decay=1e-6)
-    warmup = min(200, iters // 10)
+    warmup = max(1, min(200, iters // 10))   # at least one step: fewer than 10 iterations divided by 0
     sched = torch.optim.lr_scheduler.LambdaLR(
         opt, lambda s: min(1.0, (s + 1) / warmup) * 0.5 * (1 + math.cos(math.pi * min(s, iters) / iters)))
     ckpt = Path(ckpt_dir)
@@ -422,6 +422,8 @@ def main(argv=None) -> int:
     ap.add_argument("--out-name", default="glocdiff.safetensors")
     ap.add_argument("--stages", default="data,depth,features,policy")
     ap.add_argument("--force", action="store_true")
+    ap.add_argument("--ray", nargs="?", const="local", default=None, metavar="ADDRESS",
+                    help="the data stage's worlds as Ray tasks (glocdiff dataset --ray)")
     args = ap.parse_args(argv)
     import torch
 
@@ -445,7 +447,8 @@ def main(argv=None) -> int:
     if "data" in stages:
         from glocdiff_ros.tools.dataset import main as dataset_main
 
-        dataset_main(["--out", args.data, "--worlds", str(args.worlds), "--workers", str(os.cpu_count() or 2)])
+        dataset_main(["--out", args.data, "--worlds", str(args.worlds), "--workers", str(os.cpu_count() or 2)]
+                     + (["--ray", args.ray] if args.ray else []))
     if "depth" in stages and (args.force or not depth_w.exists()):
         t = time.time()
         loss = train_depth(args.data, depth_w, args.depth_iters, args.depth_batch, args.seed)
