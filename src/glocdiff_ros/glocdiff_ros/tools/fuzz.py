@@ -2,7 +2,7 @@
 
 Starts params/sim_bringup.yaml on a generated apartment (a private ROS domain, loopback
 only), finds every topic and service that the graph's nodes subscribe to or serve (not
-/clock, the parameter services or the simulator's episode loader), and for --seconds sends each of them generated
+/clock, the parameter and lifecycle services or the simulator's episode loader), and for --seconds sends each of them generated
 malformed messages (ros/fuzz.py: NaN and inf in every float, empty and huge arrays, images
 whose data is not their size, wrong encodings and frame ids, stamps far in the past and
 future), plus malformed NavigateToGoal goals. Meanwhile it watches the controller's /cmd_vel
@@ -135,7 +135,9 @@ def main(argv=None) -> int:
                     if topic not in SKIPPED_TOPICS and "/_action/" not in topic:   # actions: as goals
                         topics.setdefault(topic, types[0])
                 for service, types in node.get_service_names_and_types_by_node(name, "/"):
-                    if not types[0].startswith(("rcl_interfaces/", "type_description_interfaces/")) \
+                    # the parameter and lifecycle services are management, not input: a well-formed
+                    # request to shut a node down is obeyed, as it should be
+                    if not types[0].startswith(("rcl_interfaces/", "type_description_interfaces/", "lifecycle_msgs/")) \
                             and "/_action/" not in service and service not in SKIPPED_SERVICES:
                         services.setdefault(service, types[0])
             pubs = {t: node.create_publisher(_import_type(ty), t,
