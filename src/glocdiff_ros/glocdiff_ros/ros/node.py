@@ -51,10 +51,11 @@ class GuardedNode(LifecycleNode):
     Lifecycle, as Nav2's nodes: the subclass's `configure()` reads its parameters and creates
     its publishers, subscriptions, timers and services (on the configure transition); active,
     its callbacks and timers run and its publishers publish; inactive, streamed messages are
-    dropped and nothing is published but latched state (a latched topic, sent once: the floor
-    plan, the goal, /tf_static, is published and heard from configure on); `deactivate()` (optional) runs first, while the publishers still
-    work (the controller publishes zero there); cleanup destroys what configure made, after the
-    subclass's `cleanup()` (threads, devices). With the parameter `autostart` (default true) the
+    dropped and nothing is published but latched state (a latched topic is sent once: the floor
+    plan, the goal and /tf_static are published and heard from configure on). On deactivation
+    the subclass's `deactivate()` runs first, while the publishers still work (the controller
+    publishes zero there); cleanup destroys what configure made, after the subclass's
+    `cleanup()` (threads, devices). With the parameter `autostart` (default true) the
     node configures and activates itself; `glocdiff bringup` sets it false for the nodes its
     lifecycle manager brings up in order (the graph file's `lifecycle:`).
 
@@ -79,9 +80,9 @@ class GuardedNode(LifecycleNode):
                 raise self._configure_error
             self.trigger_activate()
 
-    # the subclass's part; configure() is required
+    # the subclass's part
     def configure(self):
-        raise NotImplementedError
+        pass
 
     def deactivate(self):
         pass
@@ -219,7 +220,7 @@ class GuardedNode(LifecycleNode):
             entry[:] = [0, now]
 
     def create_subscription(self, msg_type, topic, callback, qos_profile, *, frames=None, **kwargs):
-        if not self._configuring:      # rclpy's own (/clock for sim time): always on
+        if not hasattr(self, "_made"):   # rclpy's own, made before ours exist (/clock for sim time): always on
             return super().create_subscription(msg_type, topic, callback, qos_profile, **kwargs)
         # a latched input (the floor plan, the goal) is state and is sent once: kept while
         # inactive; a stream is dropped until the node is active
