@@ -187,15 +187,23 @@ def main(argv=None) -> int:
                     nav._in_executor(lambda h=handle: h.cancel_goal_async())
             time.sleep(3.0)                                   # the navigator ends what was accepted
             dead = sorted(n for n, p in graph.procs.items() if p.poll() is not None)
-            reached, result, restarted = False, None, False
-            if not dead:                                      # the fuzzed /cmd_vel drove the robot somewhere:
+            reached, result, restarted, attempts = False, None, False, 0
+            # the policy misses some goals on its own (the benchmark measures how many): a second
+            # try from the start tells a graph that still works from one the fuzz broke
+            while not dead and not reached and attempts < 2:
+                attempts += 1                                 # the fuzzed /cmd_vel drove the robot somewhere:
                 restarted = _restart_episode(node, nav, world.episodes.index(ep))   # back to the start
-            if not dead and nav.go_to_pose(*ep.goal, timeout=args.goal_timeout):
-                deadline = time.monotonic() + args.goal_timeout * 2 + 30
-                while not nav.is_task_complete(0.5) and time.monotonic() < deadline:
-                    pass
-                result = nav.get_result()
-                reached = result is not None and result.error_code == 0
+                if restarted and nav.go_to_pose(*ep.goal, timeout=args.goal_timeout):
+                    deadline = time.monotonic() + args.goal_timeout * 2 + 30
+                    while not nav.is_task_complete(0.5) and time.monotonic() < deadline:
+                        pass
+                    result = nav.get_result()
+                    reached = result is not None and result.error_code == 0
+                    if not reached:
+                        print(f"goal afterwards, try {attempts}: "
+                              f"{nav.code_name(result.error_code) + ': ' + result.error_msg if result else 'no result'}",
+                              flush=True)
+                dead = sorted(n for n, p in graph.procs.items() if p.poll() is not None)
             dead = sorted(n for n, p in graph.procs.items() if p.poll() is not None)
             outputs = {n: graph.output(n) for n in graph.procs}
         finally:
@@ -223,7 +231,7 @@ def main(argv=None) -> int:
                       "seconds": round(fuzz_wall, 1), "node_deaths": len(dead), "dead": dead,
                       "max_linear": round(speeds["linear"], 4), "max_angular": round(speeds["angular"], 4),
                       "nonfinite_commands": speeds["nonfinite"], "speeds_inside_limits": inside,
-                      "goal_reached_after": reached, "restarted": restarted, "tracebacks": sum(tracebacks.values()),
+                      "goal_reached_after": reached, "goal_attempts": attempts, "restarted": restarted, "tracebacks": sum(tracebacks.values()),
                       "warnings": warnings, "per_topic": dict(sorted(counts.items()))}))
     return 0 if not dead and inside and reached else 1
 
