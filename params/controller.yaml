@@ -7,6 +7,7 @@ controller_node:
     use_twist_stamped: false
     require_navigating: true
     recovery_angular_speed: 1.0 # rad/s while the navigator recovers from a collision
+    recovery_backup_speed: 0.15 # m/s backwards while the navigator's recovery backs out
     odom_topic: /odom
     policy_lease: 0.3           # s: policy_node must show it is alive this often, else zero at once; 0: plans from a bag
                                 # (a bag's status too: navigator_lease 0; leases under 0.2 s match no publisher)

@@ -81,6 +81,36 @@ def test_the_recovery_turns_the_way_the_protocol_says():
         run_episode(world, ep, LocAStar(world), AgvSim(world), EvalConfig(recovery_direction="left"))
 
 
+def test_a_wedged_robot_backs_out_before_it_turns_again():
+    import dataclasses
+    import math
+
+    world, ep = _blocked_corridor()
+
+    class Recorder(LocAStar):
+        def on_collision(self, pose, bearing):
+            self.touched = self.sim.pose
+
+        def plan(self, pose, t):                 # the first call after a recovery: how far it went
+            if getattr(self, "touched", None) is not None:
+                self.moved.append(math.dist(self.sim.pose[:2], self.touched[:2]))
+                self.touched = None
+            return super().plan(pose, t)
+
+    moved = {}
+    for backup in (0.0, 0.3):
+        cfg = EvalConfig(max_time=20.0, max_collisions=4)
+        cfg = dataclasses.replace(cfg, recovery=dataclasses.replace(cfg.recovery, backup_distance=backup))
+        method, sim = Recorder(world), AgvSim(world)
+        method.moved, method.sim = [], sim
+        run_episode(world, ep, method, sim, cfg)
+        moved[backup] = method.moved
+    assert len(moved[0.0]) >= 3 and len(moved[0.3]) >= 3, moved
+    assert all(m < 0.05 for m in moved[0.0]), moved            # turning on the spot
+    assert moved[0.3][0] < 0.05                                 # the first collision: a turn only
+    assert all(0.28 <= m < 0.4 for m in moved[0.3][1:]), moved  # wedged: backed out 0.3 m first
+
+
 def _shipped_policy():
     from pathlib import Path
 

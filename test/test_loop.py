@@ -8,7 +8,7 @@ import pytest
 
 from glocdiff_ros.core.geometry import agent_to_world, reexpress
 from glocdiff_ros.core.loop import (REACHED, TIMEOUT, TOO_MANY_COLLISIONS, ContextSchedule, RecoveryConfig,
-                                    RecoveryTurn, episode_end, plan_in_base_frame)
+                                    Recovery, episode_end, plan_in_base_frame)
 from glocdiff_ros.core.timeline import PoseHistory
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -33,15 +33,36 @@ def test_a_new_drive_restarts_the_context_and_the_same_drive_keeps_it():
 
 
 def test_the_recovery_turns_until_its_angle_or_its_timeout():
-    turn = RecoveryTurn(RecoveryConfig(angle=math.pi / 4, timeout=3.0, angular_speed=1.0))
+    turn = Recovery(RecoveryConfig(angle=math.pi / 4, timeout=3.0, angular_speed=1.0))
     d = turn.start(bearing=0.3, pose=(1.0, 2.0, 0.5), t=10.0)        # touched on the left: turn right
-    assert d == -1.0 and turn.active
-    assert RecoveryTurn.command(d, turn.config) == (0.0, -1.0)
-    assert turn.update(0.5 - 0.4, 10.4)                               # 0.4 rad: on
-    assert not turn.update(0.5 - 0.79, 10.8) and not turn.active      # 45 degrees: done
+    assert d == -1.0 and turn.active and not turn.backing
+    assert Recovery.command(d, turn.config) == (0.0, -1.0)
+    assert turn.update((1.0, 2.0, 0.5 - 0.4), 10.4)                   # 0.4 rad: on
+    assert not turn.update((1.0, 2.0, 0.5 - 0.79), 10.8) and not turn.active   # 45 degrees: done
     turn.start(bearing=0.3, pose=(1.0, 2.02, 0.5), t=20.0)           # touched again where it turned: wedged
-    assert turn.direction == -1.0
-    assert turn.update(0.5, 22.9) and not turn.update(0.5, 23.1)     # stuck: the timeout ends it
+    assert turn.direction == -1.0 and not turn.backing and turn.backups == 0   # backing out is off
+    assert turn.update((1.0, 2.02, 0.5), 22.9) and not turn.update((1.0, 2.02, 0.5), 23.1)   # the timeout ends it
+
+
+def test_a_wedged_robot_backs_out_before_it_turns():
+    cfg = RecoveryConfig(angle=math.pi / 4, timeout=3.0, backup_distance=0.3, backup_speed=0.15)
+    rec = Recovery(cfg)
+    rec.start(bearing=0.0, pose=(1.0, 2.0, 0.0), t=0.0)              # a first collision: only a turn
+    assert not rec.backing and not rec.update((1.0, 2.0, 0.8), 1.0)
+    rec.start(bearing=0.0, pose=(1.03, 2.0, 0.8), t=2.0)             # touched again on the spot: wedged
+    assert rec.backing and rec.backups == 1
+    assert Recovery.command(rec.direction, cfg, rec.backing) == (-0.15, 0.0)
+    assert rec.update((0.9, 2.0, 0.8), 3.0) and rec.backing          # 0.13 m back: on
+    assert rec.update((0.7, 2.0, 0.8), 4.0) and not rec.backing      # 0.33 m back: now the turn
+    assert rec.update((0.7, 2.0, 1.0), 4.5)
+    assert not rec.update((0.7, 2.0, 0.8 + math.pi / 4 + 0.01), 5.0) and not rec.active
+    rec.start(bearing=0.0, pose=(5.0, 5.0, 0.0), t=10.0)             # far from the last: not wedged
+    assert not rec.backing
+    rec.start(bearing=0.0, pose=(5.0, 5.0, 0.0), t=20.0)             # wedged, and the way back is blocked:
+    assert rec.backing and rec.update((5.0, 5.0, 0.0), 22.9)
+    assert rec.update((5.0, 5.0, 0.0), 23.1) and not rec.backing     # the timeout turns it anyway
+    with pytest.raises(ValueError, match="backup_speed"):
+        Recovery(RecoveryConfig(backup_distance=0.3, backup_speed=0.0))
 
 
 def test_a_plan_is_followed_in_the_current_base_frame_until_it_is_stale():

@@ -36,3 +36,7 @@ float32 distance_driven
 # touched, the same way again while the robot is wedged; head-on or unknown: counter-clockwise).
 # 0 from an older navigator: counter-clockwise.
 float32 recovery_direction
+
+# True while a RECOVERING robot backs straight out (wedged: turning alone did not free it),
+# before its turn; false while it turns.
+bool recovery_backing

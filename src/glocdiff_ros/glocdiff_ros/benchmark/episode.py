@@ -3,7 +3,7 @@ the CPU goes. The simulator steps at its physics step; on that clock the camera 
 frames at sim_agv_node's camera_rate, the policy takes context frames and predicts as
 policy_node does (core.loop.ContextSchedule), the PD controller acts at controller_node's
 controller_frequency on the newest plan re-expressed by the odometry since its stamp, and a
-collision starts the navigator's recovery turn (core.loop.RecoveryTurn). Rates and limits
+collision starts the navigator's recovery (core.loop.Recovery). Rates and limits
 come from params/ (EvalConfig.from_params); the protocol (paper section 6): success within
 tau_d of the goal and the time limit, collisions counted on the true pose.
 
@@ -20,7 +20,7 @@ import numpy as np
 from glocdiff_ros.core.controller import (ControllerConfig, PDController, guided_turn_direction,
                                           recovery_turn_direction)
 from glocdiff_ros.core.errors import PlanningError
-from glocdiff_ros.core.loop import REACHED, RecoveryConfig, RecoveryTurn, episode_end
+from glocdiff_ros.core.loop import REACHED, Recovery, RecoveryConfig, episode_end
 from glocdiff_ros.core.timeline import PoseHistory
 from glocdiff_ros.sim.agv import AgvSim
 
@@ -66,7 +66,9 @@ class EvalConfig:
                       frame_spacing=spacing, guidance_timeout=pol.guidance_timeout,
                       recovery=RecoveryConfig(angle=nav.recovery_angle, timeout=nav.recovery_timeout,
                                               angular_speed=ctl.recovery_angular_speed,
-                                              stuck_distance=nav.recovery_stuck_distance))
+                                              stuck_distance=nav.recovery_stuck_distance,
+                                              backup_distance=nav.recovery_backup_distance,
+                                              backup_speed=ctl.recovery_backup_speed))
         values.update(overrides)
         return cls(**values)
 
@@ -109,8 +111,8 @@ class _Ticker:
         return True
 
 
-def _turn_direction(cfg: EvalConfig, recovery: RecoveryTurn, method, bearing, pose, rng) -> float:
-    """The recovery's direction under --recovery (escape: the navigator's own, RecoveryTurn)."""
+def _turn_direction(cfg: EvalConfig, recovery: Recovery, method, bearing, pose, rng) -> float:
+    """The recovery's direction under --recovery (escape: the navigator's own, Recovery)."""
     if cfg.recovery_direction == "escape":
         return recovery.direction
     if cfg.recovery_direction == "clockwise":
@@ -145,7 +147,7 @@ def run_episode(world, episode, method, sim: AgvSim, cfg: EvalConfig | None = No
     pose_source.reset(sim, episode.start, np.random.default_rng(rng.integers(0, 2 ** 31)))
     method.reset(sim, goal)
     pd = PDController(controller or ControllerConfig())
-    recovery = RecoveryTurn(cfg.recovery)
+    recovery = Recovery(cfg.recovery)
     dt = sim.config.dt
     camera, control, scan = (_Ticker(r, dt) for r in (cfg.camera_rate, cfg.controller_frequency, cfg.scan_rate))
     control_dt = 1.0 / cfg.controller_frequency
@@ -170,7 +172,7 @@ def run_episode(world, episode, method, sim: AgvSim, cfg: EvalConfig | None = No
                           cfg.max_collisions)
         if end is not None:
             break
-        if recovery.active and not recovery.update(told[2], t):
+        if recovery.active and not recovery.update(told, t):
             pd.reset()                        # NAVIGATING again: only plans made after the turn
             method.on_recovered()
         if camera.due(t) and not recovery.active:
@@ -180,7 +182,7 @@ def run_episode(world, episode, method, sim: AgvSim, cfg: EvalConfig | None = No
                 pass
         if control.due(t):
             if recovery.active:
-                v, w = pd.limit(*RecoveryTurn.command(recovery.direction, cfg.recovery), control_dt)
+                v, w = pd.limit(*Recovery.command(recovery.direction, cfg.recovery, recovery.backing), control_dt)
             else:
                 try:
                     plan = method.plan(told, t)

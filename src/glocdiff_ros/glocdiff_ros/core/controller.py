@@ -60,6 +60,7 @@ class RecoveryTurns:
 
     def reset(self):
         self._last_xy, self._last_direction = None, 0.0
+        self.stuck = False        # the last direction() was asked while wedged
 
     def direction(self, bearing: float, xy) -> float:
         """+1 (counter-clockwise) or -1 for a turn starting at xy (map frame, m); bearing as
@@ -68,6 +69,7 @@ class RecoveryTurns:
         here = (x, y) if math.isfinite(x) and math.isfinite(y) else None
         stuck = (here is not None and self._last_xy is not None
                  and math.dist(here, self._last_xy) < self.stuck_distance)
+        self.stuck = stuck
         d = self._last_direction if stuck else recovery_turn_direction(bearing)
         self._last_xy = here
         self._last_direction = d

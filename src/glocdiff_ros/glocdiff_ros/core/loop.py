@@ -4,8 +4,9 @@ benchmark measures is what the robot runs:
 
     ContextSchedule      which camera frame enters the policy's context, when to predict,
                          when the context starts afresh
-    RecoveryTurn         the paper's recovery after a collision (turn 45 degrees, then
-                         re-predict) as one behaviour with start / update, like Nav2's Spin
+    Recovery             the paper's recovery after a collision (turn 45 degrees, then
+                         re-predict; wedged, back out first) as one behaviour with start /
+                         update, like Nav2's Spin and BackUp
     plan_in_base_frame   a plan re-expressed in the current base frame by the odometry since
                          its stamp; none once it is older than the waypoint timeout
     episode_end          goal reached / timeout / too many collisions
@@ -68,46 +69,78 @@ class ContextSchedule:
 @dataclasses.dataclass
 class RecoveryConfig:
     angle: float = 0.785398           # rad (45 degrees) turned on the spot after a collision (navigator_node recovery_angle)
-    timeout: float = 3.0              # s; the turn ends here even if short (recovery_timeout)
+    timeout: float = 3.0              # s; each phase (backing out, turning) ends here even if short (recovery_timeout)
     angular_speed: float = 1.0        # rad/s commanded (controller_node recovery_angular_speed)
-    stuck_distance: float = 0.1       # m; a collision this near the last turn's start turns the same way
+    stuck_distance: float = 0.1       # m; a collision this near the last recovery's start: wedged
+    backup_distance: float = 0.0      # m backed straight out before the turn when wedged; 0: never (recovery_backup_distance)
+    backup_speed: float = 0.15        # m/s backwards while backing out (controller_node recovery_backup_speed)
 
 
-class RecoveryTurn:
+class Recovery:
     """The paper's recovery: on a collision, turn `angle` on the spot, then re-predict. Which
     way: away from the side that touched, the same way again while wedged (RecoveryTurns).
-    One drive's turns share that memory; reset() for a new goal."""
+    Wedged (touching again within stuck_distance of where the last recovery began: turning
+    alone did not free it), it first backs straight out `backup_distance`, as Nav2 backs up
+    after its Spin: a robot pressed into a table corner cannot turn free on the spot.
+    One drive's recoveries share that memory; reset() for a new goal."""
+
+    TURN, BACK_UP = "turn", "back_up"
 
     def __init__(self, config: RecoveryConfig | None = None):
         self.config = config or RecoveryConfig()
+        if not (self.config.backup_distance >= 0.0 and self.config.backup_speed > 0.0):
+            raise ValueError(f"recovery backup_distance must be >= 0 m and backup_speed > 0 m/s, got "
+                             f"{self.config.backup_distance} and {self.config.backup_speed}")
         self.turns = RecoveryTurns(self.config.stuck_distance)
         self.reset()
 
     def reset(self):
         self.turns.reset()
         self.active = False
+        self.phase = self.TURN
         self.direction = 1.0
+        self.backups = 0                  # backing-out phases since the reset
         self._since = self._yaw = 0.0
+        self._xy = (math.nan, math.nan)
+
+    @property
+    def backing(self) -> bool:
+        """True while the recovery backs out (then it turns)."""
+        return self.active and self.phase == self.BACK_UP
 
     def start(self, bearing: float, pose, t: float) -> float:
         """A collision at pose (x, y, yaw, map frame) touching at bearing (rad, base frame)
         at time t -> the turn's direction (+1 counter-clockwise)."""
         self.direction = self.turns.direction(bearing, pose[:2])
-        self.active, self._since, self._yaw = True, float(t), float(pose[2])
+        wedged = self.turns.stuck and self.config.backup_distance > 0.0
+        self.phase = self.BACK_UP if wedged else self.TURN
+        self.backups += int(wedged)
+        self.active, self._since = True, float(t)
+        self._xy, self._yaw = (float(pose[0]), float(pose[1])), float(pose[2])
         return self.direction
 
-    def update(self, yaw: float, t: float) -> bool:
-        """The robot's yaw at time t -> True while the turn goes on (False once it has turned
-        `angle`, or after `timeout`)."""
-        if self.active:
-            turned = abs(float(wrap_angle(yaw - self._yaw)))
-            if turned >= self.config.angle or t - self._since > self.config.timeout:
-                self.active = False
+    def update(self, pose, t: float) -> bool:
+        """The robot's pose (x, y, yaw) at time t -> True while the recovery goes on: backing
+        out until `backup_distance` from where it touched, then turning until `angle` (each
+        at most `timeout`; a non-finite pose ends a phase at its timeout only)."""
+        if not self.active:
+            return False
+        cfg = self.config
+        if self.phase == self.BACK_UP:
+            moved = math.dist((float(pose[0]), float(pose[1])), self._xy)
+            if moved >= cfg.backup_distance or t - self._since > cfg.timeout:
+                self.phase, self._since, self._yaw = self.TURN, float(t), float(pose[2])
+            return True
+        turned = abs(float(wrap_angle(float(pose[2]) - self._yaw)))
+        if turned >= cfg.angle or t - self._since > cfg.timeout:
+            self.active = False
         return self.active
 
     @staticmethod
-    def command(direction: float, config: RecoveryConfig) -> tuple[float, float]:
-        """(v, w) the controller drives while turning, before its acceleration limits."""
+    def command(direction: float, config: RecoveryConfig, backing: bool = False) -> tuple[float, float]:
+        """(v, w) the controller drives while recovering, before its acceleration limits."""
+        if backing:
+            return -config.backup_speed, 0.0
         return 0.0, (-1.0 if direction < 0 else 1.0) * config.angular_speed
 
 

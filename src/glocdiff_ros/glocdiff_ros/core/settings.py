@@ -95,6 +95,7 @@ class ControllerNodeConfig:
     use_twist_stamped: bool = False
     require_navigating: bool = True
     recovery_angular_speed: float = 1.0   # rad/s while the navigator recovers from a collision
+    recovery_backup_speed: float = 0.15   # m/s backwards while the navigator's recovery backs out
     odom_topic: str = "/odom"
     # s; the plans' publisher (policy_node) must show it is alive this often, else: zero at once
     # (a killed or frozen policy). 0: ask nothing (plans from a bag player)
@@ -110,6 +111,7 @@ class NavigatorConfig:
     recovery_angle: float = 0.785398   # rad (45 degrees)
     recovery_timeout: float = 3.0
     recovery_stuck_distance: float = 0.1   # m; a collision this close to the last turn's start turns the same way
+    recovery_backup_distance: float = 0.0  # m backed out before the turn when wedged (0: never)
     pose_timeout: float = 2.0
     feedback_rate: float = 2.0
     status_period: float = 0.05        # s between status heartbeats and between the goal's checks

@@ -15,7 +15,7 @@ from rclpy.event_handler import SubscriptionEventCallbacks
 from glocdiff_msgs.msg import NavStatus, WaypointPlan
 from glocdiff_ros.core.controller import ControllerConfig, PDController
 from glocdiff_ros.core.errors import GlocDiffError
-from glocdiff_ros.core.loop import RecoveryConfig, RecoveryTurn, plan_in_base_frame
+from glocdiff_ros.core.loop import Recovery, RecoveryConfig, plan_in_base_frame
 from glocdiff_ros.core.settings import ControllerNodeConfig
 from glocdiff_ros.core.timeline import PoseHistory
 from glocdiff_ros.ros.conversions import msg_to_points, pose_msg_xyyaw, stamp_to_sec
@@ -34,7 +34,10 @@ class ControllerNode(GuardedNode):
             raise GlocDiffError(f"controller_node: controller_frequency must be > 0 Hz, got {self.rate}")
         self.waypoint_timeout, self.odom_timeout = float(nc.waypoint_timeout), float(nc.odom_timeout)
         self.use_twist_stamped, self.require_navigating = bool(nc.use_twist_stamped), bool(nc.require_navigating)
-        self.recovery = RecoveryConfig(angular_speed=float(nc.recovery_angular_speed))
+        self.recovery = RecoveryConfig(angular_speed=float(nc.recovery_angular_speed),
+                                       backup_speed=float(nc.recovery_backup_speed))
+        if not self.recovery.backup_speed > 0:
+            raise GlocDiffError(f"controller_node: recovery_backup_speed must be > 0 m/s, got {self.recovery.backup_speed}")
         odom_topic = str(nc.odom_topic)
         self.config = declare_config(self, ControllerConfig)
         self.pd = PDController(self.config)
@@ -43,6 +46,7 @@ class ControllerNode(GuardedNode):
         self.plan = None                 # (stamp seconds, (T, 2) waypoints)
         self.state = NavStatus.IDLE if self.require_navigating else NavStatus.NAVIGATING
         self.recovery_direction = 1.0    # the navigator's (core.controller.RecoveryTurns)
+        self.recovery_backing = False    # the navigator's recovery backs out (core.loop.Recovery)
         self.last_time = None
         self.cmd_pub = self.create_publisher(TwistStamped if self.use_twist_stamped else Twist, "/cmd_vel", 10)
         self.diag = Diagnostics(self)
@@ -116,6 +120,7 @@ class ControllerNode(GuardedNode):
                     self.plan = None     # only plans made after a recovery or a new goal
             self.state = msg.state
             self.recovery_direction = -1.0 if msg.recovery_direction < 0 else 1.0
+            self.recovery_backing = bool(msg.recovery_backing)
 
     def _publish(self, v, w):
         twist = Twist()
@@ -133,7 +138,7 @@ class ControllerNode(GuardedNode):
         dt = 1.0 / self.rate if self.last_time is None else max(0.0, now - self.last_time)
         self.last_time = now
         with self._lock:
-            plan, state, turn = self.plan, self.state, self.recovery_direction
+            plan, state, turn, backing = self.plan, self.state, self.recovery_direction, self.recovery_backing
             lost = next(iter(self.lost), None)
             t_odom = self.history.latest[0]
             wp, why = plan_in_base_frame(plan[1], plan[0], now, self.history, self.waypoint_timeout) if plan else (None, "")
@@ -142,7 +147,7 @@ class ControllerNode(GuardedNode):
             self._stop(dt, f"{lost} lost")
             return
         if state == NavStatus.RECOVERING:
-            self._publish(*self.pd.limit(*RecoveryTurn.command(turn, self.recovery), dt))
+            self._publish(*self.pd.limit(*Recovery.command(turn, self.recovery, backing), dt))
             return
         if state != NavStatus.NAVIGATING:
             self._stop(dt, None)

@@ -23,7 +23,7 @@ from glocdiff_msgs.msg import CollisionEvent, NavStatus, WaypointPlan
 from glocdiff_msgs.srv import SetGoal
 from glocdiff_ros.core.errors import GlocDiffError
 from glocdiff_ros.core.localization import position_sigma
-from glocdiff_ros.core.loop import REACHED, TIMEOUT, TOO_MANY_COLLISIONS, RecoveryConfig, RecoveryTurn, episode_end
+from glocdiff_ros.core.loop import REACHED, TIMEOUT, TOO_MANY_COLLISIONS, Recovery, RecoveryConfig, episode_end
 from glocdiff_ros.core.settings import NavigatorConfig
 from glocdiff_ros.ros.conversions import covariance_from_msg, pose_msg_xyyaw, stamp_to_sec
 from glocdiff_ros.ros.node import Diagnostics, GuardedNode, declare_config, run_node
@@ -45,9 +45,11 @@ class NavigatorNode(GuardedNode):
             if not getattr(c, name) > 0:
                 raise GlocDiffError(f"navigator_node: {name} must be > 0, got {getattr(c, name)}")
         self.goal_tolerance, self.default_timeout = float(c.goal_tolerance), float(c.timeout)
-        # the paper's recovery: turn 45 degrees away from the touched side (the same way again while wedged)
-        self.recovery = RecoveryTurn(RecoveryConfig(angle=float(c.recovery_angle), timeout=float(c.recovery_timeout),
-                                                    stuck_distance=float(c.recovery_stuck_distance)))
+        # the paper's recovery: turn 45 degrees away from the touched side (the same way again
+        # while wedged, backing out first when recovery_backup_distance > 0)
+        self.recovery = Recovery(RecoveryConfig(angle=float(c.recovery_angle), timeout=float(c.recovery_timeout),
+                                                stuck_distance=float(c.recovery_stuck_distance),
+                                                backup_distance=float(c.recovery_backup_distance)))
         self.pose_timeout = float(c.pose_timeout)
         self.feedback_period = 1.0 / float(c.feedback_rate)
         self.frame_id = str(c.frame_id)
@@ -273,11 +275,17 @@ class NavigatorNode(GuardedNode):
             if new_collisions and not self.recovery.active:
                 stats["recoveries"] += 1
                 self.status.recovery_direction = self.recovery.start(self.collision_bearing, self.pose, now)
+                self.status.recovery_backing = self.recovery.backing
                 side = "left" if self.status.recovery_direction > 0 else "right"
-                self._set_state(NavStatus.RECOVERING,
-                                f"collision: turning {math.degrees(self.recovery.config.angle):.0f} degrees {side}")
-            elif self.recovery.active and not self.recovery.update(self.pose[2], now):
-                self._set_state(NavStatus.NAVIGATING)
+                turn = f"turning {math.degrees(self.recovery.config.angle):.0f} degrees {side}"
+                self._set_state(NavStatus.RECOVERING, f"collision while wedged: backing out "
+                                f"{self.recovery.config.backup_distance:.2f} m, then {turn}"
+                                if self.recovery.backing else f"collision: {turn}")
+            elif self.recovery.active:
+                going_on = self.recovery.update(self.pose, now)
+                self.status.recovery_backing = self.recovery.backing
+                if not going_on:
+                    self._set_state(NavStatus.NAVIGATING)
             if now - last_feedback >= self.feedback_period:
                 last_feedback = now
                 fb = NavigateToGoal.Feedback(distance_remaining=float(dist), collisions=stats["collisions"],
