@@ -18,6 +18,8 @@ planner_node:
     lethal_threshold: 65
     unknown_is_obstacle: true
     cache_goals: 4
+    window_replan_cells: 250000   # after a new mark, larger maps re-plan in a window around the robot
+    replan_window: 3.0       # m, that window's half width (it doubles, then the whole map, when it cannot show the path)
     # GuidanceConfig
     guidance.horizon: 32
     guidance.spacing: 0.045

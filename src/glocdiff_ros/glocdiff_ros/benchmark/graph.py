@@ -78,6 +78,8 @@ class GraphSceneRunner:
             "localization_node": {"mode": GRAPH_POSES[spec.pose], "initial_pose": [float(v) for v in ep.start]},
             "policy_node": {"model_path": str(Path(model).resolve()), "depth_path": str(Path(depth).resolve()),
                             "selection": spec.selection}}
+        if spec.backup_distance is not None:
+            overrides["navigator_node"] = {"recovery_backup_distance": float(spec.backup_distance)}
         for node_name, values in self.overrides.items():
             overrides.setdefault(node_name, {}).update(values)
         specs = load_graph(self.graph_file, overrides=overrides)

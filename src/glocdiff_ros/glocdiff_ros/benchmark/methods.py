@@ -23,6 +23,7 @@ class MethodSpec:
     contact_map: bool = True        # collisions marked on the floor plan the guidance is planned on (MarkedPlanner),
     contact_depth: float | None = None   # this deep beyond the touched arc (None: planner_node's contact_depth)
     oracle_depth: bool = False      # diagnostic: the choice by clearance uses the simulator's true depth
+    backup_distance: float | None = None   # m a wedged robot backs out before its turn (None: navigator_node's)
 
 
 METHODS = {
@@ -41,6 +42,8 @@ METHODS = {
     "glocdiff_oracle_depth": MethodSpec("glocdiff", "diagnostic: choice by true depth (GT)", oracle_depth=True),
     "glocdiff_ddim5": MethodSpec("glocdiff", "GlocDiff, 5 DDIM steps (GT)", diffusion_steps=5),
     "glocdiff_first": MethodSpec("glocdiff", "GlocDiff, first sample (GT)", selection="first"),
+    # wedged, back out 0.3 m before the turn (navigator_node recovery_backup_distance: 0.3)
+    "glocdiff_backup": MethodSpec("glocdiff", "GlocDiff, backing out when wedged (GT)", backup_distance=0.3),
     "glocdiff_nodepth": MethodSpec("glocdiff", "w/o depth: RGB encoder (GT)", model="glocdiff_rgb.safetensors",
                                    depth="rgb_encoder.safetensors", ablation=True, selection="first"),
     "glocdiff_nopath": MethodSpec("glocdiff", "w/o path: goal only (GT)", model="glocdiff_nopath.safetensors",

@@ -2,6 +2,7 @@
 episode a JSON line in <out>/<method>.jsonl (pose trace in <method>.traces.jsonl)."""
 from __future__ import annotations
 
+import dataclasses
 import json
 import multiprocessing as mp
 import os
@@ -52,6 +53,9 @@ def run_scene(seed, method, episodes, models, map_yaml=None, ablations="runs/abl
 
     world = world or scene_world(seed, episodes, map_yaml)
     cfg = eval_config or EvalConfig.from_params(params_dir)
+    if METHODS[method].backup_distance is not None:
+        cfg = dataclasses.replace(cfg, recovery=dataclasses.replace(cfg.recovery,
+                                                                    backup_distance=METHODS[method].backup_distance))
     sim = AgvSim(world, node_config("sim_agv_node", SimConfig, params_dir))
     controller = node_config("controller_node", ControllerConfig, params_dir)
     m = make_method(method, world, cfg, models, ablations, params_dir)

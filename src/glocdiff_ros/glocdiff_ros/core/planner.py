@@ -38,6 +38,10 @@ class PlannerConfig:
     lethal_threshold: int = 65        # OccupancyGrid value from which a cell is an obstacle
     unknown_is_obstacle: bool = True  # -1 cells are obstacles
     cache_goals: int = 4              # goal fields kept
+    # after a new mark, maps of more cells than this re-plan in a window of replan_window m
+    # around the robot (core.replanning; the same path, in milliseconds); smaller ones re-plan whole
+    window_replan_cells: int = 250000
+    replan_window: float = 3.0        # m
 
 
 @dataclasses.dataclass
@@ -152,13 +156,14 @@ class FloorPlanPlanner:
                             f"start ({start_xy[0]:.2f}, {start_xy[1]:.2f}) is in an obstacle and no free "
                             f"cell is within snap_distance {self.config.snap_distance} m")
 
-    def _snap(self, cell, xy, allowed: np.ndarray, reached: bool = False):
+    def _snap(self, cell, xy, allowed: np.ndarray, reached: bool = False, offset=(0, 0)):
         """Nearest allowed cell within snap_distance of xy -> ((col, row), metres moved), or None.
 
-        allowed: a boolean mask, or (reached=True) a distance field whose reached cells count."""
+        allowed: a boolean mask, or (reached=True) a distance field whose reached cells count;
+        cell indexes it; offset: the map cell (col, row) of its [0, 0] (a window of the map)."""
         c, r = int(cell[0]), int(cell[1])
         if (allowed[r, c] != _UNREACHED) if reached else allowed[r, c]:
-            return (c, r), 0.0
+            return (c + offset[0], r + offset[1]), 0.0
         res = self.floorplan.resolution
         k = int(math.ceil(self.config.snap_distance / res)) + 1
         r0, r1 = max(0, r - k), min(allowed.shape[0], r + k + 1)
@@ -167,7 +172,7 @@ class FloorPlanPlanner:
         rows, cols = np.nonzero(window != _UNREACHED if reached else window)
         if len(rows) == 0:
             return None
-        cand = np.stack([cols + c0, rows + r0], axis=1)
+        cand = np.stack([cols + c0 + offset[0], rows + r0 + offset[1]], axis=1)
         centres = self.floorplan.cell_to_world(cand)
         d = np.linalg.norm(centres - np.asarray(xy, dtype=float), axis=1)
         i = int(np.argmin(d))
@@ -254,7 +259,16 @@ class MarkedPlanner:
 
     def _marked(self) -> FloorPlanPlanner:
         if self.grid.version != self._version:
-            self.planner, self._version = FloorPlanPlanner(self.grid.floorplan(), self.config), self.grid.version
+            self._version = self.grid.version
+            if self.base.cost.size <= self.config.window_replan_cells:
+                self.planner = FloorPlanPlanner(self.grid.floorplan(), self.config)
+                return self.planner
+            from glocdiff_ros.core.replanning import WindowReplanner
+
+            marked = self.grid.hits >= self.grid.config.min_hits
+            if self.planner is self.base or (self.planner.marks & ~marked).any():   # new, or marks removed
+                self.planner = WindowReplanner(self.base, self.config.replan_window)
+            self.planner.add_obstacles(np.argwhere(marked & ~self.planner.marks)[:, ::-1])
         return self.planner
 
 

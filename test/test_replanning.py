@@ -1,0 +1,99 @@
+"""Re-planning in a window after new marks gives the path a whole new field gives."""
+import dataclasses
+
+import numpy as np
+import pytest
+
+from glocdiff_ros.core.costmap import contact_points
+from glocdiff_ros.core.errors import PlanningError
+from glocdiff_ros.core.geometry import agent_to_world
+from glocdiff_ros.core.planner import FloorPlanPlanner, MarkedPlanner, PlannerConfig
+from glocdiff_ros.core.replanning import WindowReplanner
+from glocdiff_ros.sim.layout import LayoutConfig, generate_layout
+
+
+def _maze(cells=300, seed=3):
+    layout = generate_layout(seed, LayoutConfig(width=cells * 0.05, height=cells * 0.05, max_room=6.0))
+    return layout.rasterize(0.05)
+
+
+def _bumps_along(path, every=25):
+    """A bump ahead, with its depth, at every `every`-th cell of a path: (pose, contact points)."""
+    for k in range(5, len(path) - 10, every):
+        d = path[k + 5] - path[k]
+        pose = np.array([*path[k], np.arctan2(d[1], d[0])])
+        yield pose, agent_to_world(contact_points(0.0, 0.18, depth=0.5), pose)
+
+
+def test_the_window_path_costs_what_a_whole_new_field_gives():
+    plan = _maze()
+    base = FloorPlanPlanner(plan)
+    goal, start = np.array([13.5, 13.5]), np.array([1.0, 1.0])
+    route = base.plan(start, goal).path
+    replanner = WindowReplanner(base, replan_window=1.5)
+    marks = plan.grid.copy()
+    checked = 0
+    for pose, points in _bumps_along(route):
+        cells = plan.world_to_cell(points)
+        replanner.add_obstacles(cells)
+        marks[cells[:, 1], cells[:, 0]] = 100
+        whole = FloorPlanPlanner(dataclasses.replace(plan, grid=marks))
+        try:
+            expected = whole.plan(pose[:2], goal)
+        except PlanningError as e:                     # the marks closed the way: the same answer
+            with pytest.raises(PlanningError) as got:
+                replanner.plan(pose[:2], goal)
+            assert got.value.code == e.code
+            continue
+        assert np.array_equal(replanner.cost, whole.cost)
+        result = replanner.plan(pose[:2], goal)
+        assert result.cost == pytest.approx(expected.cost, rel=1e-9)
+        cells_on = plan.world_to_cell(result.path[1:-1])
+        assert replanner.traversable[cells_on[:, 1], cells_on[:, 0]].all()
+        checked += 1
+    assert checked >= 5
+    assert replanner.window_solves > replanner.full_solves       # mostly windows
+
+
+def test_a_closed_way_falls_back_to_a_whole_field():
+    plan = _maze()
+    base = FloorPlanPlanner(plan)
+    goal, start = np.array([13.5, 13.5]), np.array([1.0, 1.0])
+    route = base.plan(start, goal)
+    replanner = WindowReplanner(base, replan_window=0.5)
+    # a wall of marks across the route, 1 m long, far from where the query starts
+    mid = route.path[len(route.path) // 2]
+    d = route.path[len(route.path) // 2 + 3] - mid
+    normal = np.array([-d[1], d[0]]) / np.linalg.norm(d)
+    wall = mid + np.linspace(-0.6, 0.6, 60)[:, None] * normal
+    replanner.add_obstacles(plan.world_to_cell(wall))
+    result = replanner.plan(start, goal)
+    marks = plan.grid.copy()
+    cells = plan.world_to_cell(wall)
+    marks[cells[:, 1], cells[:, 0]] = 100
+    expected = FloorPlanPlanner(dataclasses.replace(plan, grid=marks)).plan(start, goal)
+    assert result.cost == pytest.approx(expected.cost, rel=1e-9)
+    assert result.cost > route.cost                                 # it goes around
+    assert replanner.full_solves == 1                               # the window could not show it
+
+
+def test_marked_planner_replans_large_maps_in_a_window_with_the_same_paths():
+    plan = _maze()
+    goal, start = np.array([13.5, 13.5]), np.array([1.0, 1.0])
+    whole = MarkedPlanner(plan, PlannerConfig(window_replan_cells=10 ** 9), contact_depth=0.5)
+    window = MarkedPlanner(plan, PlannerConfig(window_replan_cells=0, replan_window=1.5), contact_depth=0.5)
+    route = whole.plan(start, goal).path
+    window.plan(start, goal)
+    for pose, _ in _bumps_along(route, every=30):
+        for planner in (whole, window):
+            planner.mark_contact(pose, 0.0)
+        a, b = whole.plan(pose[:2], goal), window.plan(pose[:2], goal)
+        assert b.cost == pytest.approx(a.cost, rel=1e-9)
+    assert isinstance(window.planner, WindowReplanner) and not isinstance(whole.planner, WindowReplanner)
+    window.reset()
+    assert window.plan(start, goal).cost == pytest.approx(FloorPlanPlanner(plan).plan(start, goal).cost)
+
+
+def test_a_bad_window_is_refused():
+    with pytest.raises(PlanningError, match="replan_window"):
+        WindowReplanner(FloorPlanPlanner(_maze(60)), replan_window=0.0)
