@@ -128,6 +128,9 @@ class GlocDiffNavigator:
         return CODE_NAMES.get(code, str(code))
 
     def destroy(self):
+        """On a node passed in, call this only once nothing spins that node any more (an
+        action client destroyed under a spinning executor breaks its wait set), or leave the
+        client to the node's destroy_node."""
         self.client.destroy()
         if self._own:
             self.node.destroy_node()

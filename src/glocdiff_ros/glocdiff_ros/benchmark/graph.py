@@ -97,28 +97,27 @@ class GraphSceneRunner:
 
             node.create_subscription(Odometry, "/sim/ground_truth", on_truth, 50)
             node.create_subscription(WaypointPlan, "/glocdiff/waypoints", on_plan, 10)
+            # the client goes with the node, once the session has stopped spinning it (an
+            # action client destroyed under a spinning executor breaks its wait set)
             nav = GlocDiffNavigator(node=node)
-            try:
-                for s in specs:
-                    graph.start(s)
-                wait_for_graph(graph, node, node_names(specs), timeout=self.startup_timeout)
-                if not nav.wait_for_server(60):
-                    raise GraphError("navigator_node offers no navigate_to_goal action")
-                if not nav.go_to_pose(*ep.goal, goal_tolerance=cfg.goal_tolerance, timeout=cfg.max_time,
-                                      max_collisions=cfg.max_collisions):
-                    raise GraphError("the goal was rejected")
-                # the navigator ends the goal at the time limit (sim time); the wall deadline only
-                # guards against a graph that stopped its clock
-                deadline = time.monotonic() + 3 * cfg.max_time / self.rtf + 60
-                while not nav.is_task_complete(0.5):
-                    if time.monotonic() > deadline:
-                        raise GraphError("no result from navigate_to_goal in time")
-                    dead = [n for n, p in graph.procs.items() if p.poll() is not None]
-                    if dead:
-                        raise GraphError(f"{', '.join(dead)} died during the episode")
-                result = nav.get_result()
-            finally:
-                nav.destroy()
+            for s in specs:
+                graph.start(s)
+            wait_for_graph(graph, node, node_names(specs), timeout=self.startup_timeout)
+            if not nav.wait_for_server(60):
+                raise GraphError("navigator_node offers no navigate_to_goal action")
+            if not nav.go_to_pose(*ep.goal, goal_tolerance=cfg.goal_tolerance, timeout=cfg.max_time,
+                                  max_collisions=cfg.max_collisions):
+                raise GraphError("the goal was rejected")
+            # the navigator ends the goal at the time limit (sim time); the wall deadline only
+            # guards against a graph that stopped its clock
+            deadline = time.monotonic() + 3 * cfg.max_time / self.rtf + 60
+            while not nav.is_task_complete(0.5):
+                if time.monotonic() > deadline:
+                    raise GraphError("no result from navigate_to_goal in time")
+                dead = [n for n, p in graph.procs.items() if p.poll() is not None]
+                if dead:
+                    raise GraphError(f"{', '.join(dead)} died during the episode")
+            result = nav.get_result()
             with lock:
                 path = np.array([p[:2] for p in trace]) if trace else np.array([ep.start[:2]])
                 lat = list(latencies)

@@ -57,13 +57,15 @@ class GlocDiffMethod(Method):
 
     def __init__(self, world, policy, cfg, guidance: GuidanceConfig | None = None,
                  planner: PlannerConfig | None = None, use_path=True, contacts: bool = False,
-                 contact_map: bool = False, oracle_depth: bool = False, contact_depth: float = 0.5):
+                 contact_map: bool = False, oracle_depth: bool = False, contact_depth: float = 0.5,
+                 seen=None):
         self.policy = policy
         self.oracle_depth = oracle_depth   # a diagnostic: choose by the simulator's true depth (RGB-D style)
         self.contacts = contacts           # tell the policy where the robot touched (Policy.mark_contact)
         self.cfg = cfg
         self.contact_map = contact_map     # the floor-plan planner also avoids where the robot touched
-        self.planner = MarkedPlanner(world.floorplan, planner or PlannerConfig(), contact_depth=contact_depth)
+        # seen: a SeenObstacleConfig: the depth of each step marked on the plan (planner_node seen_marks)
+        self.planner = MarkedPlanner(world.floorplan, planner or PlannerConfig(), contact_depth=contact_depth, seen=seen)
         self.guidance = guidance or GuidanceConfig()
         self.use_path = use_path
         self.schedule = ContextSchedule(cfg.frame_spacing)
@@ -96,6 +98,9 @@ class GlocDiffMethod(Method):
             guidance = np.zeros_like(guidance)
         out = self.policy.step(pose, self.goal, guidance)
         self.latencies.append(out.latency)
+        if self.planner.seen is not None and self.policy.last_depth is not None:
+            c = self.policy.config
+            self.planner.mark_seen(self.policy.last_depth, pose, c.camera_fov_deg, c.camera_height_m, c.camera_forward_m)
         self._pending = (t, out.chosen, t + self.cfg.policy_latency)
 
     def plan(self, pose, t):

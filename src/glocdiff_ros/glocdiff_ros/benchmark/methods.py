@@ -24,6 +24,7 @@ class MethodSpec:
     contact_depth: float | None = None   # this deep beyond the touched arc (None: planner_node's contact_depth)
     oracle_depth: bool = False      # diagnostic: the choice by clearance uses the simulator's true depth
     backup_distance: float | None = None   # m a wedged robot backs out before its turn (None: navigator_node's)
+    seen_marks: bool | None = None  # the predicted depth marked on the plan too (None: planner_node's seen_marks)
 
 
 METHODS = {
@@ -44,6 +45,8 @@ METHODS = {
     "glocdiff_first": MethodSpec("glocdiff", "GlocDiff, first sample (GT)", selection="first"),
     # wedged, back out 0.3 m before the turn (navigator_node recovery_backup_distance: 0.3)
     "glocdiff_backup": MethodSpec("glocdiff", "GlocDiff, backing out when wedged (GT)", backup_distance=0.3),
+    # what the predicted depth shows ahead marked on the plan the guidance comes from (planner_node seen_marks)
+    "glocdiff_seen": MethodSpec("glocdiff", "GlocDiff, seen obstacles on the plan (GT)", seen_marks=True),
     "glocdiff_nodepth": MethodSpec("glocdiff", "w/o depth: RGB encoder (GT)", model="glocdiff_rgb.safetensors",
                                    depth="rgb_encoder.safetensors", ablation=True, selection="first"),
     "glocdiff_nopath": MethodSpec("glocdiff", "w/o path: goal only (GT)", model="glocdiff_nopath.safetensors",
@@ -143,6 +146,11 @@ def make_method(name, world, cfg, models, ablations, params_dir=None):
                                 depth_net=policy.depth, camera=camera, guidance=guidance)
     node = config_from(PlannerNodeConfig, planner_params)
     depth_m = node.contact_depth if spec.contact_depth is None else spec.contact_depth
+    seen = None
+    if (node.seen_marks if spec.seen_marks is None else spec.seen_marks):
+        from glocdiff_ros.core.costmap import SeenObstacleConfig
+
+        seen = config_from(SeenObstacleConfig, planner_params, "seen.")
     return GlocDiffMethod(world, policy, cfg, guidance, planner, use_path=spec.use_path, contacts=spec.contacts,
                           contact_map=spec.contact_map and node.contact_marks, oracle_depth=spec.oracle_depth,
-                          contact_depth=depth_m)
+                          contact_depth=depth_m, seen=seen)

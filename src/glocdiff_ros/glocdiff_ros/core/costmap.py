@@ -121,3 +121,84 @@ def nearest_obstacle_distance(queries: np.ndarray, obstacles: np.ndarray, cell: 
     d = dist[qi[:, 1], qi[:, 0]].astype(float)
     out[d <= reach] = d[d <= reach]
     return out
+
+
+@dataclasses.dataclass
+class SeenObstacleConfig:
+    min_hits: int = 2          # frames that show a cell occupied before it is marked
+    max_range: float = 2.0     # m; farther depth is not marked, nor cleared beyond
+    columns: int = 24          # image columns cast as rays (free space short of their nearest obstacle)
+    min_height: float = 0.2    # m; lower points are floor (predicted depth is noisy there)
+    max_height: float = 1.6    # m; higher ones are above the robot
+
+
+class SeenObstacles:
+    """What the camera shows ahead, on a grid over the floor plan, the way a costmap's
+    obstacle layer marks and clears: the nearest obstacle in each of `columns` image columns
+    is a hit on its cell, and the cells its ray crosses short of it are seen free. A cell hit
+    in min_hits frames is marked; seen free once, it is cleared (depth, predicted or measured,
+    is wrong in places, so a mark is never as sure as a bump). Floor-plan walls are not marks."""
+
+    def __init__(self, floorplan: FloorPlan, config: SeenObstacleConfig | None = None):
+        self.base = floorplan
+        self.config = config or SeenObstacleConfig()
+        if not (self.config.min_hits >= 1 and self.config.columns >= 1 and self.config.max_range > 0):
+            raise ValueError(f"seen obstacles: min_hits and columns must be >= 1 and max_range > 0, got {self.config}")
+        self.walls = floorplan.obstacle_mask(65, True)
+        self.hits = np.zeros(floorplan.grid.shape, dtype=np.int16)
+        self.version = 0      # bumps when the set of marked cells changes
+
+    @property
+    def marked(self) -> np.ndarray:
+        return self.hits >= self.config.min_hits
+
+    def reset(self):
+        if self.hits.any():
+            self.version += 1
+        self.hits[:] = 0
+
+    def update(self, depth: np.ndarray, pose, fov_deg: float, height_m: float, forward_m: float) -> bool:
+        """One depth image (metres along the optical axis, level pinhole camera at height_m,
+        forward_m ahead of the base) seen at pose (map frame) -> whether the marks changed."""
+        d = np.asarray(depth, dtype=np.float32)
+        if d.ndim != 2 or not all(math.isfinite(v) for v in pose[:3]):
+            raise ValueError(f"seen obstacles: a 2-D depth image and a finite pose, got {d.shape} and {pose}")
+        cfg, res = self.config, self.base.resolution
+        h, w = d.shape
+        f = (w / 2) / math.tan(math.radians(fov_deg) / 2)
+        v = np.arange(h, dtype=np.float32)[:, None]
+        height = height_m - (v - (h - 1) / 2) * d / f
+        solid = np.isfinite(d) & (d > 0) & (height > cfg.min_height) & (height < cfg.max_height)
+        cols = np.unique(np.linspace(0, w - 1, min(cfg.columns, w)).round().astype(int))
+        depth_cols = np.where(solid[:, cols], d[:, cols], np.inf).min(axis=0)      # nearest obstacle per column
+        lateral = -(cols - (w - 1) / 2) / f                                         # y / x of each column's ray
+        ray_len = np.sqrt(1.0 + lateral ** 2)                                       # range per metre of depth
+        hit = depth_cols * ray_len <= cfg.max_range
+        free_to = np.where(hit, depth_cols * ray_len, cfg.max_range)                # range seen free, along each ray
+        before = self.marked
+        # free: samples every half cell from the lens to a cell short of the hit
+        steps = np.arange(0.0, cfg.max_range, 0.5 * res)
+        r = steps[None, :] * np.ones((len(cols), 1))
+        keep = r < (free_to - res)[:, None]
+        ux, uy = 1.0 / ray_len, lateral / ray_len
+        fx = (r * ux[:, None])[keep] + forward_m
+        fy = (r * uy[:, None])[keep]
+        self._apply(np.stack([fx, fy], axis=1), pose, clear=True)
+        if hit.any():
+            hx = depth_cols[hit] + forward_m
+            hy = lateral[hit] * depth_cols[hit]
+            self._apply(np.stack([hx, hy], axis=1), pose, clear=False)
+        changed = bool((self.marked != before).any())
+        if changed:
+            self.version += 1
+        return changed
+
+    def _apply(self, points_agent, pose, clear: bool):
+        cells = self.base.world_to_cell(agent_to_world(points_agent, pose))
+        cells = cells[self.base.in_bounds(cells)]
+        cells = cells[~self.walls[cells[:, 1], cells[:, 0]]]
+        if clear:
+            self.hits[cells[:, 1], cells[:, 0]] = 0
+        else:
+            cells = np.unique(cells, axis=0)           # one hit a frame per cell
+            self.hits[cells[:, 1], cells[:, 0]] = np.minimum(self.hits[cells[:, 1], cells[:, 0]] + 1, 1000)

@@ -16,7 +16,7 @@ import cv2
 import numpy as np
 import tcod.path
 
-from glocdiff_ros.core.costmap import ObstacleGrid, ObstacleGridConfig, contact_points
+from glocdiff_ros.core.costmap import ObstacleGrid, ObstacleGridConfig, SeenObstacleConfig, SeenObstacles, contact_points
 from glocdiff_ros.core.errors import PlanningError
 from glocdiff_ros.core.floorplan import FloorPlan
 from glocdiff_ros.core.geometry import polyline_length
@@ -193,12 +193,15 @@ class MarkedPlanner:
     When the marks cut the start or the goal off, the deep bumps are re-marked as only what
     was felt (the arcs; a bump beside a doorway marked deep can close the doorway it is
     beside), and when those still cut it off, all marks are cleared and the plan is the floor
-    plan's (Nav2's clear-costmap recovery)."""
+    plan's (Nav2's clear-costmap recovery). With `seen`, what the camera's depth shows ahead
+    is marked too (`mark_seen`: core.costmap.SeenObstacles, cleared when seen free again, and
+    the first to go when the marks cut the way off)."""
 
     def __init__(self, floorplan: FloorPlan, config: PlannerConfig | None = None, grid=None,
-                 contact_depth: float = 0.0):
+                 contact_depth: float = 0.0, seen: SeenObstacleConfig | None = None):
         """grid: an ObstacleGridConfig (default: one point marks a cell, 1 m range: bumps);
-        contact_depth: how far beyond the touched arc a bump marks obstacle (m)."""
+        contact_depth: how far beyond the touched arc a bump marks obstacle (m);
+        seen: a SeenObstacleConfig to mark depth images by (None: mark_seen is refused)."""
         self.config = config or PlannerConfig()
         if not 0.0 <= contact_depth < 5.0:
             raise PlanningError(PlanningError.INVALID_INPUT, f"contact_depth must be in [0, 5) m, got {contact_depth}")
@@ -206,19 +209,30 @@ class MarkedPlanner:
         self.base = FloorPlanPlanner(floorplan, self.config)
         reach = max(1.0, self.config.robot_radius + 0.05 + contact_depth)   # a bump's marks all within range
         self.grid = ObstacleGrid(floorplan, grid or ObstacleGridConfig(min_hits=1, max_range=reach))
+        self.seen = SeenObstacles(floorplan, seen) if seen is not None else None
         self.reset()
 
     def reset(self):
         self.grid.reset()
-        self.planner, self._version = self.base, self.grid.version
+        if self.seen is not None:
+            self.seen.reset()
+        self.planner, self._version = self.base, self._versions()
         self._contacts: list[tuple[np.ndarray, float]] = []   # (pose, bearing) of each bump since the reset
         self._sensed = False                                  # mark_points used: the marks are not all bumps
         self.depth = self.contact_depth                       # how deep bumps are marked now
 
     @property
     def marked_cells(self) -> int:
-        """Cells marked (seen at least once)."""
-        return int((self.grid.hits > 0).sum())
+        """Cells marked now (bumps, sensed points, seen depth)."""
+        return int(self._marks().sum())
+
+    def mark_seen(self, depth, pose, fov_deg: float, height_m: float, forward_m: float) -> bool:
+        """A depth image seen at pose (map frame): marks what it shows, clears what it shows
+        free (core.costmap.SeenObstacles.update); -> whether the marks changed."""
+        if self.seen is None:
+            raise PlanningError(PlanningError.INVALID_INPUT, "this planner marks no depth (made without seen=)")
+        _finite_point(pose[:2], "depth pose")
+        return self.seen.update(depth, pose, fov_deg, height_m, forward_m)
 
     def mark_points(self, points_agent, pose) -> int:
         """Obstacle points (N, 2) in the agent frame at pose (map frame); -> new obstacle cells."""
@@ -244,6 +258,13 @@ class MarkedPlanner:
         except PlanningError:
             if self.planner is self.base:
                 raise
+        if self.seen is not None and self.seen.marked.any():
+            self.seen.reset()         # the least certain marks go first
+            try:
+                return self._marked().plan(start_xy, goal_xy)
+            except PlanningError:
+                if self.planner is self.base:
+                    raise
         if self.depth > 0.0 and self._contacts and not self._sensed:
             self.depth = 0.0          # until the next reset: bumps here are marked as felt
             self.grid.reset()
@@ -257,15 +278,27 @@ class MarkedPlanner:
         self.reset()
         return result
 
+    def _versions(self):
+        return self.grid.version, (self.seen.version if self.seen is not None else 0)
+
+    def _marks(self) -> np.ndarray:
+        marked = self.grid.hits >= self.grid.config.min_hits
+        return marked | self.seen.marked if self.seen is not None else marked
+
     def _marked(self) -> FloorPlanPlanner:
-        if self.grid.version != self._version:
-            self._version = self.grid.version
+        if self._versions() != self._version:
+            self._version = self._versions()
+            marked = self._marks()
+            if not marked.any():
+                self.planner = self.base
+                return self.planner
             if self.base.cost.size <= self.config.window_replan_cells:
-                self.planner = FloorPlanPlanner(self.grid.floorplan(), self.config)
+                grid = self.base.floorplan.grid.copy()
+                grid[marked] = 100
+                self.planner = FloorPlanPlanner(dataclasses.replace(self.base.floorplan, grid=grid), self.config)
                 return self.planner
             from glocdiff_ros.core.replanning import WindowReplanner
 
-            marked = self.grid.hits >= self.grid.config.min_hits
             if self.planner is self.base or (self.planner.marks & ~marked).any():   # new, or marks removed
                 self.planner = WindowReplanner(self.base, self.config.replan_window)
             self.planner.add_obstacles(np.argwhere(marked & ~self.planner.marks)[:, ::-1])

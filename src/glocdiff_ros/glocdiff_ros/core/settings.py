@@ -11,6 +11,7 @@ import os
 from pathlib import Path
 
 from glocdiff_ros.core.controller import ControllerConfig
+from glocdiff_ros.core.costmap import SeenObstacleConfig
 from glocdiff_ros.core.errors import GlocDiffError
 from glocdiff_ros.core.guidance import GuidanceConfig
 from glocdiff_ros.core.localization import LocalizationConfig
@@ -66,6 +67,8 @@ class PlannerNodeConfig:
     contact_marks: bool = True         # collisions marked on the plan (cleared per goal)
     contact_depth: float = 0.5         # m beyond the touched arc that a collision marks
     collision_topic: str = "/sim/collision"
+    seen_marks: bool = False           # what depth_topic shows ahead is marked too (seen free: cleared)
+    depth_topic: str = "/glocdiff/depth"   # policy_node's predicted depth, or a depth camera's (32FC1, metres)
 
 
 @dataclasses.dataclass
@@ -173,7 +176,8 @@ NODE_CONFIGS = {
     "odometry_node": ("odometry.yaml", [(OdometryNodeConfig, ""), (ScanOdometryConfig, "")]),
     "localization_node": ("localization.yaml", [(LocalizationConfig, ""), (LocalizationNodeConfig, ""),
                                                 (_floorplan_localizer_config, "floorplan.")]),
-    "planner_node": ("planner.yaml", [(PlannerNodeConfig, ""), (PlannerConfig, ""), (GuidanceConfig, "guidance.")]),
+    "planner_node": ("planner.yaml", [(PlannerNodeConfig, ""), (PlannerConfig, ""), (GuidanceConfig, "guidance."),
+                                      (SeenObstacleConfig, "seen.")]),
     "policy_node": ("policy.yaml", [(_policy_config, ""), (PolicyNodeConfig, "")]),
     "controller_node": ("controller.yaml", [(ControllerNodeConfig, ""), (ControllerConfig, "")]),
     "navigator_node": ("navigator.yaml", [(NavigatorConfig, "")]),
