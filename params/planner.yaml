@@ -18,6 +18,9 @@ planner_node:
     seen.columns: 24         # image columns cast as rays
     seen.min_height: 0.2     # m; lower points are floor
     seen.max_height: 1.6     # m
+    seen.camera_fov_deg: 90.0   # the camera the depth comes from (policy.yaml's camera_*)
+    seen.camera_height: 0.45
+    seen.camera_forward: 0.108
     # PlannerConfig
     robot_radius: 0.18
     wall_cost: 0.5

@@ -10,6 +10,7 @@ from glocdiff_ros.core.geometry import agent_to_world
 from glocdiff_ros.core.planner import FloorPlanPlanner, MarkedPlanner, PlannerConfig
 from glocdiff_ros.core.replanning import WindowReplanner
 from glocdiff_ros.sim.layout import LayoutConfig, generate_layout
+from worlds import depth_view
 
 
 def _maze(cells=300, seed=3):
@@ -99,21 +100,6 @@ def test_a_bad_window_is_refused():
         WindowReplanner(FloorPlanPlanner(_maze(60)), replan_window=0.0)
 
 
-def _depth_image(box_depth=None, cols=(26, 38), size=64, fov=90.0, height=0.45):
-    """A level camera's depth: the floor, and (box_depth) a box that far ahead in `cols`."""
-    import math
-
-    f = (size / 2) / math.tan(math.radians(fov) / 2)
-    v = np.arange(size)[:, None] - (size - 1) / 2
-    floor = np.where(v > 0, height * f / np.maximum(v, 1e-6), np.inf) * np.ones((1, size))
-    depth = floor.astype(np.float32)
-    if box_depth is not None:
-        h = height - v[:, 0] * box_depth / f                  # the height each row sees at the box
-        rows = (h > 0.0) & (h < 0.8)
-        depth[np.ix_(rows, np.arange(*cols))] = box_depth
-    return depth
-
-
 def test_what_the_camera_shows_is_marked_and_cleared_when_seen_free():
     from glocdiff_ros.core.costmap import SeenObstacleConfig, SeenObstacles
 
@@ -124,16 +110,16 @@ def test_what_the_camera_shows_is_marked_and_cleared_when_seen_free():
     pose = np.array([x, y, 0.0])
     seen = SeenObstacles(plan, SeenObstacleConfig(min_hits=2))
     camera = dict(fov_deg=90.0, height_m=0.45, forward_m=0.1)
-    assert not seen.update(_depth_image(1.0), pose, **camera)   # once: not yet a mark
-    assert seen.update(_depth_image(1.0), pose, **camera)       # twice: marked
+    assert not seen.update(depth_view(1.0), pose, **camera)   # once: not yet a mark
+    assert seen.update(depth_view(1.0), pose, **camera)       # twice: marked
     cells = np.argwhere(seen.marked)[:, ::-1]
     ahead = plan.cell_to_world(cells) - pose[:2]
     assert len(cells) >= 3
     assert np.allclose(ahead[:, 0], 1.1, atol=0.06) and np.abs(ahead[:, 1]).max() < 0.25
-    assert seen.update(_depth_image(None), pose, **camera)      # seen free: cleared
+    assert seen.update(depth_view(None), pose, **camera)      # seen free: cleared
     assert not seen.marked.any()
     with pytest.raises(ValueError, match="finite pose"):
-        seen.update(_depth_image(1.0), (np.nan, 0.0, 0.0), **camera)
+        seen.update(depth_view(1.0), (np.nan, 0.0, 0.0), **camera)
 
 
 def test_the_guidance_goes_around_what_the_camera_shows():
@@ -144,15 +130,14 @@ def test_the_guidance_goes_around_what_the_camera_shows():
     free = np.argwhere(base.clearance > 1.3)
     x, y = plan.cell_to_world(free[len(free) // 2][::-1])
     pose, goal = np.array([x, y, 0.0]), np.array([x + 2.0, y])
-    planner = MarkedPlanner(plan, seen=SeenObstacleConfig(min_hits=1))
+    planner = MarkedPlanner(plan, seen=SeenObstacleConfig(min_hits=1, camera_forward=0.1))
     straight = planner.plan(pose[:2], goal)
-    camera = dict(fov_deg=90.0, height_m=0.45, forward_m=0.1)
-    assert planner.mark_seen(_depth_image(1.0, cols=(20, 44)), pose, **camera)
+    assert planner.mark_seen(depth_view(1.0, cols=(20, 44)), pose)
     around = planner.plan(pose[:2], goal)
     assert around.length > straight.length + 0.05
     assert planner.marked_cells > 0
-    planner.mark_seen(_depth_image(None), pose, **camera)       # it is gone
+    planner.mark_seen(depth_view(None), pose)                 # it is gone
     assert planner.marked_cells == 0
     assert planner.plan(pose[:2], goal).length == pytest.approx(straight.length)
     with pytest.raises(PlanningError, match="marks no depth"):
-        MarkedPlanner(plan).mark_seen(_depth_image(1.0), pose, **camera)
+        MarkedPlanner(plan).mark_seen(depth_view(1.0), pose)

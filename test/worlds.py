@@ -15,3 +15,18 @@ def three_rooms() -> FloorPlan:
     occ[5:15, 40] = False
     occ[26:39, 43:58] = True  # a solid block (a pillar drawn on the plan): 1.5 m x 1.3 m
     return FloorPlan(np.where(occ, 100, 0).astype(np.int8), 0.1, (-1.0, -2.0, 0.0))
+
+
+def depth_view(box_depth=None, cols=(26, 38), size=64, fov=90.0, height=0.45):
+    """A level camera's depth: the floor, and (box_depth) a box that far ahead in `cols`."""
+    import math
+
+    f = (size / 2) / math.tan(math.radians(fov) / 2)
+    v = np.arange(size)[:, None] - (size - 1) / 2
+    floor = np.where(v > 0, height * f / np.maximum(v, 1e-6), np.inf) * np.ones((1, size))
+    depth = floor.astype(np.float32)
+    if box_depth is not None:
+        h = height - v[:, 0] * box_depth / f                  # the height each row sees at the box
+        rows = (h > 0.0) & (h < 0.8)
+        depth[np.ix_(rows, np.arange(*cols))] = box_depth
+    return depth

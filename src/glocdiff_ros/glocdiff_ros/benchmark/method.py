@@ -99,8 +99,7 @@ class GlocDiffMethod(Method):
         out = self.policy.step(pose, self.goal, guidance)
         self.latencies.append(out.latency)
         if self.planner.seen is not None and self.policy.last_depth is not None:
-            c = self.policy.config
-            self.planner.mark_seen(self.policy.last_depth, pose, c.camera_fov_deg, c.camera_height_m, c.camera_forward_m)
+            self.planner.mark_seen(self.policy.last_depth, pose)      # planner_node: policy_node's /glocdiff/depth
         self._pending = (t, out.chosen, t + self.cfg.policy_latency)
 
     def plan(self, pose, t):

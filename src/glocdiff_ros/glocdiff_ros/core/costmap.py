@@ -130,6 +130,10 @@ class SeenObstacleConfig:
     columns: int = 24          # image columns cast as rays (free space short of their nearest obstacle)
     min_height: float = 0.2    # m; lower points are floor (predicted depth is noisy there)
     max_height: float = 1.6    # m; higher ones are above the robot
+    # the camera the depth comes from: level, this high, this far ahead of the base (policy_node's camera_*)
+    camera_fov_deg: float = 90.0
+    camera_height: float = 0.45
+    camera_forward: float = 0.108
 
 
 class SeenObstacles:

@@ -226,13 +226,15 @@ class MarkedPlanner:
         """Cells marked now (bumps, sensed points, seen depth)."""
         return int(self._marks().sum())
 
-    def mark_seen(self, depth, pose, fov_deg: float, height_m: float, forward_m: float) -> bool:
-        """A depth image seen at pose (map frame): marks what it shows, clears what it shows
-        free (core.costmap.SeenObstacles.update); -> whether the marks changed."""
+    def mark_seen(self, depth, pose) -> bool:
+        """A depth image seen at pose (map frame) by the seen config's camera: marks what it
+        shows, clears what it shows free (core.costmap.SeenObstacles.update); -> whether the
+        marks changed."""
         if self.seen is None:
             raise PlanningError(PlanningError.INVALID_INPUT, "this planner marks no depth (made without seen=)")
         _finite_point(pose[:2], "depth pose")
-        return self.seen.update(depth, pose, fov_deg, height_m, forward_m)
+        c = self.seen.config
+        return self.seen.update(depth, pose, c.camera_fov_deg, c.camera_height, c.camera_forward)
 
     def mark_points(self, points_agent, pose) -> int:
         """Obstacle points (N, 2) in the agent frame at pose (map frame); -> new obstacle cells."""

@@ -85,6 +85,9 @@ class PolicyNodeConfig:
     # each step takes this many times as long (it sleeps the rest): a slower computer on purpose,
     # for load tests (glocdiff soak --policy-slowdown); 1: as fast as it is
     slowdown: float = 1.0
+    # each step's depth (predicted; a depth camera's in RGB-D mode) on /glocdiff/depth (32FC1),
+    # for planner_node's seen_marks
+    publish_depth: bool = False
 
 
 @dataclasses.dataclass

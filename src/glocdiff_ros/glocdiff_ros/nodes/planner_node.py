@@ -18,16 +18,19 @@ import threading
 import numpy as np
 from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
 from nav_msgs.msg import OccupancyGrid, Path
+from sensor_msgs.msg import Image
 
 from glocdiff_msgs.msg import CollisionEvent, PathGuidance
 from glocdiff_msgs.srv import SetGoal
+from glocdiff_ros.core.costmap import SeenObstacleConfig
 from glocdiff_ros.core.errors import FloorPlanError, PlanningError
 from glocdiff_ros.core.floorplan import load_floorplan
 from glocdiff_ros.core.geometry import world_to_agent
 from glocdiff_ros.core.guidance import GuidanceConfig, path_guidance
 from glocdiff_ros.core.planner import MarkedPlanner, PlannerConfig
 from glocdiff_ros.core.settings import PlannerNodeConfig
-from glocdiff_ros.ros.conversions import finite_pose, floorplan_to_msg, points_to_msg, pose_msg_xyyaw, stamp_to_sec, xyyaw_to_pose
+from glocdiff_ros.ros.conversions import (finite_pose, floorplan_to_msg, msg_to_image, points_to_msg, pose_msg_xyyaw,
+                                          stamp_to_sec, xyyaw_to_pose)
 from glocdiff_ros.ros.qos import LATCHED, STREAM
 from glocdiff_ros.ros.node import Diagnostics, GuardedNode, declare_config, run_node
 
@@ -55,6 +58,8 @@ class PlannerNode(GuardedNode):
         self.guidance_on_pose = bool(nc.guidance_on_pose)
         self.planner_config = declare_config(self, PlannerConfig)
         self.guidance_config = declare_config(self, GuidanceConfig, "guidance.")
+        seen = declare_config(self, SeenObstacleConfig, "seen.")
+        self.seen_marks = bool(nc.seen_marks)
         if not yaml_filename:
             raise FloorPlanError("planner_node: parameter 'yaml_filename' (the map YAML) is not set")
         self.floorplan = load_floorplan(yaml_filename)
@@ -62,7 +67,7 @@ class PlannerNode(GuardedNode):
         contact_depth = float(nc.contact_depth)   # MarkedPlanner checks it
         collision_topic = str(nc.collision_topic)
         self.planner = MarkedPlanner(self.floorplan, self.planner_config,   # marked only with contact_marks
-                                     contact_depth=contact_depth)
+                                     contact_depth=contact_depth, seen=seen if self.seen_marks else None)
         self.get_logger().info(
             f"loaded {yaml_filename}: {self.floorplan.width}x{self.floorplan.height} cells at "
             f"{self.floorplan.resolution} m")
@@ -84,6 +89,8 @@ class PlannerNode(GuardedNode):
                                  frames=(self.frame_id, ""))
         if self.contact_marks:
             self.create_subscription(CollisionEvent, collision_topic, self._on_collision, 10)
+        if self.seen_marks:   # policy_node's predicted depth (publish_depth), or a depth camera's
+            self.create_subscription(Image, str(nc.depth_topic), self._on_depth, 2)
         self.create_service(SetGoal, "/planner/set_goal", self._on_set_goal)
         self.create_timer(1.0 / rate, self._tick)
         self.diag.set(Diagnostics.OK, "no goal")
@@ -107,6 +114,27 @@ class PlannerNode(GuardedNode):
             self.planner.mark_contact(pose, float(msg.bearing))
             marked = self.planner.marked_cells
         self.get_logger().info(f"collision at ({pose[0]:.2f}, {pose[1]:.2f}): {marked} cells marked on the plan")
+
+    def _on_depth(self, msg: Image):
+        """What the depth shows ahead marked on the plan (seen free: cleared), at the newest
+        pose if it is no older than pose_timeout."""
+        try:
+            depth = msg_to_image(msg, "32FC1")
+        except ValueError as e:
+            self.get_logger().warn(f"ignoring depth image: {e}", throttle_duration_sec=2.0)
+            return
+        with self._lock:
+            pose, stamp = self.pose, self.pose_stamp
+            if pose is None or self.goal is None:
+                return
+            if abs(stamp_to_sec(msg.header.stamp) - stamp_to_sec(stamp)) > self.pose_timeout:
+                self.get_logger().warn("ignoring depth image: no pose within pose_timeout of it",
+                                       throttle_duration_sec=2.0)
+                return
+            try:
+                self.planner.mark_seen(depth, pose)
+            except ValueError as e:
+                self.get_logger().warn(f"ignoring depth image: {e}", throttle_duration_sec=2.0)
 
     def _set_goal(self, goal_msg: PoseStamped):
         """Validate and store a goal -> (error_code, message, goal_used, path_length)."""

@@ -35,8 +35,8 @@ from glocdiff_ros.core.policy import Policy, PolicyConfig, stamp_seed
 from glocdiff_ros.core.replay import InputStore, PlanRecord, remake_plan, resolve, stamp_sec
 from glocdiff_ros.core.settings import PolicyNodeConfig
 from glocdiff_ros.core.timeline import PoseHistory, StatusTimeline, newest_inputs
-from glocdiff_ros.ros.conversions import (msg_to_floorplan, msg_to_image, msg_to_points, points_to_msg,
-                                          pose_msg_xyyaw, sec_to_stamp, stamp_to_sec)
+from glocdiff_ros.ros.conversions import (image_to_msg, msg_to_floorplan, msg_to_image, msg_to_points,
+                                          points_to_msg, pose_msg_xyyaw, sec_to_stamp, stamp_to_sec)
 from glocdiff_ros.ros.markers import plan_markers
 from glocdiff_ros.ros.node import Diagnostics, GuardedNode, declare_config, run_node
 from glocdiff_ros.ros.qos import LATCHED, PLANS_OFFERED
@@ -73,6 +73,8 @@ class PolicyNode(GuardedNode):
         self.goal = self.floorplan = None
         self.pub = self.create_publisher(WaypointPlan, "/glocdiff/waypoints", PLANS_OFFERED)
         self.markers = self.create_publisher(MarkerArray, "/glocdiff/markers", 2)   # RViz / Foxglove
+        self.depth_pub = (self.create_publisher(Image, "/glocdiff/depth", 2)      # planner_node seen_marks
+                          if self.node_config.publish_depth else None)
         self.diag = Diagnostics(self)
         self.create_subscription(OccupancyGrid, "/floorplan", self._on_floorplan, LATCHED, frames=(nc.map_frame,))
         # deep queues: a busy executor (2 cores, inference beside it) must not lose a frame or
@@ -212,6 +214,9 @@ class PolicyNode(GuardedNode):
         plan.pose_stamp, plan.guidance_stamp = sec_to_stamp(used[0]), sec_to_stamp(used[1])
         plan.goal.x, plan.goal.y = float(goal[0]), float(goal[1])
         self.pub.publish(plan)
+        if self.depth_pub is not None and self.policy.last_depth is not None:
+            self.depth_pub.publish(image_to_msg(np.asarray(self.policy.last_depth, np.float32), "32FC1",
+                                                image.header.stamp, "camera_link"))
         self._show(out, guidance, pose, image.header.stamp)
         self.diag.set(Diagnostics.OK, "predicting", latency_ms=f"{1e3 * plan.inference_latency:.1f}")
         return fp_key
