@@ -80,6 +80,9 @@ class GraphSceneRunner:
                             "selection": spec.selection}}
         if spec.backup_distance is not None:
             overrides["navigator_node"] = {"recovery_backup_distance": float(spec.backup_distance)}
+        if spec.seen_marks is not None:
+            overrides["planner_node"]["seen_marks"] = bool(spec.seen_marks)
+            overrides["policy_node"]["publish_depth"] = bool(spec.seen_marks)
         for node_name, values in self.overrides.items():
             overrides.setdefault(node_name, {}).update(values)
         specs = load_graph(self.graph_file, overrides=overrides)
