@@ -445,3 +445,26 @@ def test_the_floor_plan_localizer_holds_drifting_odometry_to_the_truth():
     assert "floor-plan localizer" in pose_source("lidar+floorplan").name
     with pytest.raises(ValueError, match="corrects odometry"):
         pose_source("gt+floorplan")
+
+
+def test_failures_are_sorted_by_what_their_traces_show():
+    import math
+
+    import numpy as np
+
+    from glocdiff_ros.benchmark.diagnosis import classify
+
+    goal = np.array([10.0, 0.0])
+    to_goal = lambda xy: float(np.linalg.norm(np.asarray(xy) - goal))   # noqa: E731 - an open floor
+    far = lambda xy: math.inf                                            # noqa: E731
+    near = lambda xy: 0.2                                                # noqa: E731
+    t = np.linspace(0.0, 1.0, 241)[:, None]                              # 120 s, a pose every 0.5 s
+    closing = np.hstack([9.0 * t, 0 * t])                                # 9 m, still going
+    assert classify(closing, 120.0, to_goal, far, near) == "too slow"
+    stuck = np.vstack([closing[:100], np.repeat(closing[99:100], 141, axis=0)])
+    assert classify(stuck, 120.0, to_goal, near, far) == "wedged at furniture"
+    assert classify(stuck, 120.0, to_goal, far, near) == "wedged at a wall or door frame"
+    rocking = np.vstack([closing[:100], closing[99] + np.c_[0.7 * (-1.0) ** np.arange(141), np.zeros(141)]])
+    assert classify(rocking, 120.0, to_goal, far, far) == "oscillating"
+    away = np.hstack([-20.0 * t, 0 * t])                                 # steadily the other way
+    assert classify(away, 120.0, to_goal, far, far) == "led the wrong way"

@@ -7,6 +7,7 @@
     glocdiff eval --methods loc_astar,glocdiff         # a subset
 
     glocdiff eval --out docs/results/procedural-test --compare glocdiff,map_astar   # pair two logged rows
+    glocdiff eval --out docs/results/procedural-test --diagnose glocdiff            # why its episodes fail
     glocdiff eval --graph --scenes 2 --episodes 10 --methods glocdiff --out results/graph   # through the node graph
     glocdiff eval --ray 10.0.0.5:6379                  # the scenes as Ray tasks on a cluster
 
@@ -72,6 +73,9 @@ def main(argv=None) -> int:
     ap.add_argument("--agreement", metavar="DIR", help="pair each row of --out with the same row in DIR (e.g. "
                     "--graph's logs against the fast evaluator's): SR@inf of each and the share of episodes whose "
                     "outcome agrees (agreement_<method>.md); runs nothing unless --methods names rows to run first")
+    ap.add_argument("--diagnose", metavar="A[,B]", help="sort the failed episodes of these logged rows of --out "
+                    "by what their pose traces show (wedged at furniture or a door frame, oscillating, led the "
+                    "wrong way, too slow) and give SR by path length (diagnosis_<method>.md); runs nothing")
     ap.add_argument("--set", action="append", metavar="NODE.PARAM=VALUE",
                     help="with --graph: override a node parameter of the graph (as glocdiff bringup --set)")
     ap.add_argument("--graph-rtf", type=float, default=1.0, help="with --graph: the simulator's real-time "
@@ -88,9 +92,11 @@ def main(argv=None) -> int:
     compare = [m.strip() for m in args.compare.split(",") if m.strip()] if args.compare else []
     if args.compare and len(compare) != 2:
         ap.error(f"--compare takes two methods, A,B; got {args.compare!r}")
-    chosen = args.methods if args.methods is not None else "" if compare or args.agreement else ",".join(METHODS)
+    diagnosed = [m.strip() for m in args.diagnose.split(",") if m.strip()] if args.diagnose else []
+    chosen = (args.methods if args.methods is not None else "" if compare or args.agreement or diagnosed
+              else ",".join(METHODS))
     methods = [m.strip() for m in chosen.split(",") if m.strip()]
-    for m in methods + compare:
+    for m in methods + compare + diagnosed:
         if m not in METHODS:
             ap.error(f"unknown method {m!r}; choose from {', '.join(METHODS)}")
     if not args.map and args.first_scene + args.scenes > VALIDATION_FIRST_SEED - TEST_FIRST_SEED:
@@ -105,6 +111,16 @@ def main(argv=None) -> int:
         ap.error("--graph turns as navigator_node does: --recovery escape only")
     if args.graph and not (args.graph_rtf > 0):
         ap.error(f"--graph-rtf must be > 0, got {args.graph_rtf}")
+    if diagnosed:                       # runs nothing: reads the logs and their traces
+        from glocdiff_ros.benchmark.diagnosis import diagnose, report
+
+        for m in diagnosed:
+            if not (Path(args.out) / f"{m}.jsonl").exists():
+                ap.error(f"--diagnose {m}: {args.out}/{m}.jsonl holds no episodes")
+            text = report(diagnose(args.out, m))
+            (Path(args.out) / f"diagnosis_{m}.md").write_text(text)
+            print(text)
+        return 0
     if (compare or args.agreement) and not methods:   # runs nothing: pairs what the folders already hold
         if compare:
             print(comparison(args.out, *compare))
