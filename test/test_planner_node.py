@@ -135,15 +135,13 @@ def test_missing_or_bad_map_exits_with_a_clear_error(ros_graph, tmp_path):
     assert code == 2 and "map YAML not found" in out and "Traceback" not in out
 
 
-def test_collisions_are_marked_and_the_plan_goes_around_them(ros_graph, tmp_path):
-    import time
-
+def _doors(ros_graph, tmp_path, **parameters):
+    """planner_node on a wall at x = 2 m with a near and a far door -> (pose(x, y), its /plan)."""
     import numpy as np
 
-    from glocdiff_msgs.msg import CollisionEvent
     from glocdiff_ros.core.floorplan import FloorPlan
 
-    occ = np.zeros((30, 40), dtype=bool)              # a wall at x = 2 m with a near and a far door
+    occ = np.zeros((30, 40), dtype=bool)
     occ[0, :] = occ[-1, :] = occ[:, 0] = occ[:, -1] = True
     occ[:, 20] = True
     occ[4:9, 20] = False
@@ -152,9 +150,8 @@ def test_collisions_are_marked_and_the_plan_goes_around_them(ros_graph, tmp_path
                                tmp_path / "doors.yaml")
     ros_graph.start("planner_node", executable="planner_node",
                     parameters={"yaml_filename": str(yaml_path), "robot_radius": 0.15, "wall_cost": 0.0,
-                                "publish_rate": 20.0, "contact_marks": True})
+                                "publish_rate": 20.0, **parameters})
     pose_pub = ros_graph.node.create_publisher(PoseWithCovarianceStamped, "/localization/pose", 10)
-    bump_pub = ros_graph.node.create_publisher(CollisionEvent, "/sim/collision", 10)
     plans = []
     ros_graph.node.create_subscription(Path, "/plan", plans.append, 10)
 
@@ -164,6 +161,16 @@ def test_collisions_are_marked_and_the_plan_goes_around_them(ros_graph, tmp_path
         msg.header.stamp = ros_graph.node.get_clock().now().to_msg()
         msg.pose.pose = xyyaw_to_pose(x, y, 0.0)
         pose_pub.publish(msg)
+    return pose, plans
+
+
+def test_collisions_are_marked_and_the_plan_goes_around_them(ros_graph, tmp_path):
+    import time
+
+    from glocdiff_msgs.msg import CollisionEvent
+
+    pose, plans = _doors(ros_graph, tmp_path, contact_marks=True)
+    bump_pub = ros_graph.node.create_publisher(CollisionEvent, "/sim/collision", 10)
 
     def widest_y(after):
         deadline = time.monotonic() + 10
@@ -193,45 +200,24 @@ def test_collisions_are_marked_and_the_plan_goes_around_them(ros_graph, tmp_path
 def test_what_the_depth_shows_is_marked_and_cleared_when_seen_free(ros_graph, tmp_path):
     import time
 
-    import numpy as np
     from sensor_msgs.msg import Image
 
-    from glocdiff_ros.core.floorplan import FloorPlan
     from glocdiff_ros.ros.conversions import image_to_msg
     from worlds import depth_view
 
-    occ = np.zeros((30, 40), dtype=bool)              # a wall at x = 2 m with a near and a far door
-    occ[0, :] = occ[-1, :] = occ[:, 0] = occ[:, -1] = True
-    occ[:, 20] = True
-    occ[4:9, 20] = False
-    occ[20:26, 20] = False
-    yaml_path = save_floorplan(FloorPlan(np.where(occ, 100, 0).astype(np.int8), 0.1, (0.0, 0.0, 0.0)),
-                               tmp_path / "doors.yaml")
-    ros_graph.start("planner_node", executable="planner_node",
-                    parameters={"yaml_filename": str(yaml_path), "robot_radius": 0.15, "wall_cost": 0.0,
-                                "publish_rate": 20.0, "seen_marks": True})
-    pose_pub = ros_graph.node.create_publisher(PoseWithCovarianceStamped, "/localization/pose", 10)
+    pose, plans = _doors(ros_graph, tmp_path, seen_marks=True)
     depth_pub = ros_graph.node.create_publisher(Image, "/glocdiff/depth", 10)
-    plans = []
-    ros_graph.node.create_subscription(Path, "/plan", plans.append, 10)
-
-    def pose():
-        msg = PoseWithCovarianceStamped()
-        msg.header.frame_id = "map"
-        msg.header.stamp = ros_graph.node.get_clock().now().to_msg()
-        msg.pose.pose = xyyaw_to_pose(1.0, 0.6, 0.0)  # facing the near door, 1 m off
-        pose_pub.publish(msg)
 
     def widest_y(after, depth=None):
         for _ in range(15):                           # 1.5 s of poses (and depth images) at 10 Hz
-            pose()
+            pose(1.0, 0.6)                            # facing the near door, 1 m off
             time.sleep(0.1)
             if depth is not None:
                 depth_pub.publish(image_to_msg(depth, "32FC1", ros_graph.node.get_clock().now().to_msg(),
                                                "camera_link"))
         deadline = time.monotonic() + 10
         while len(plans) <= after + 3 and time.monotonic() < deadline:
-            pose()
+            pose(1.0, 0.6)
             time.sleep(0.1)
         assert len(plans) > after + 3, "no /plan"
         return max(p.pose.position.y for p in plans[-1].poses)

@@ -85,6 +85,10 @@ class FloorPlanPlanner:
         field = self.distance_field(goal_cell)
         start_cell, start_snap = self._start_cell(start_xy, field)
         cells = tcod.path.hillclimb2d(field, (start_cell[1], start_cell[0]), edge_map=_EDGES)[:, ::-1]
+        return self._result(cells, start_xy, goal_xy, start_snap, goal_snap)
+
+    def _result(self, cells, start_xy, goal_xy, start_snap, goal_snap) -> PlanResult:
+        """A cell path (col, row) as a PlanResult."""
         pts = self.floorplan.cell_to_world(cells)
         # The path begins at the robot and ends at the goal, not at their cell centres.
         pts[0] = start_xy if start_snap == 0.0 else pts[0]

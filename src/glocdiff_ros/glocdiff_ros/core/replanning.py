@@ -18,7 +18,6 @@ import numpy as np
 import tcod.path
 
 from glocdiff_ros.core.errors import PlanningError
-from glocdiff_ros.core.geometry import polyline_length
 from glocdiff_ros.core.planner import _COST_SCALE, _EDGES, _UNREACHED, FloorPlanPlanner, PlanResult, _finite_point
 
 
@@ -111,15 +110,7 @@ class WindowReplanner(FloorPlanPlanner):
         if cells is None:
             start_cell, start_snap = self._start_cell(start_xy, entry.field)
             cells = tcod.path.hillclimb2d(entry.field, (start_cell[1], start_cell[0]), edge_map=_EDGES)[:, ::-1]
-        pts = self.floorplan.cell_to_world(cells)
-        pts[0] = start_xy if start_snap == 0.0 else pts[0]
-        goal_used = goal_xy if goal_snap == 0.0 else pts[-1].copy()
-        if len(pts) == 1:
-            pts = np.vstack([pts, goal_used])
-        else:
-            pts[-1] = goal_used
-        return PlanResult(path=pts, length=polyline_length(pts), cost=self.path_cost(cells),
-                          start_snap=start_snap, goal_snap=goal_snap, goal=np.asarray(goal_used, dtype=float))
+        return self._result(cells, start_xy, goal_xy, start_snap, goal_snap)
 
     def distance_field(self, goal_cell) -> np.ndarray:
         """The exact field for the current costs (made whole if marks changed it)."""
