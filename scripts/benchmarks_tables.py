@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+RECORD = "procedural-test"
 
 
 def main() -> int:
@@ -21,6 +22,8 @@ def main() -> int:
             print(f"benchmarks_tables: {folder} has no table.md yet; its marker stays empty")
             return m.group(0)
         table = (folder / "table.md").read_text().strip()
+        if folder.name != RECORD:       # the loops' legend once, under the record's table
+            table = "\n".join(line for line in table.splitlines() if not line.startswith("Loop v"))
         return f"<!-- table: {m.group(1)} -->\n{table}\n<!-- end table -->"
 
     # a marker's old table runs to its own end marker, never across another marker

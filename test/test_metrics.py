@@ -56,3 +56,16 @@ def test_paired_comparison_of_a_method_with_itself_is_zero_and_needs_shared_epis
         assert d["SR"] == d["SR_low"] == d["SR_high"] == 0.0 and d["a_only"] == d["b_only"] == 0
     with pytest.raises(ValueError, match="share no"):
         paired_comparison({(0, 0): ep(True, 10.0, 0)}, {(1, 0): ep(True, 10.0, 0)})
+
+
+def test_paired_collisions_difference_and_its_interval():
+    from glocdiff_ros.benchmark.metrics import paired_collisions
+
+    a = {(s, e): ep(True, 10.0, 2) for s in range(4) for e in range(2)}
+    b = {(s, e): ep(True, 10.0, 5 if s < 2 else 3) for s in range(4) for e in range(2)}
+    diff, low, high = paired_collisions(a, b)
+    assert diff == pytest.approx(-2.0)                      # (-3 - 3 - 1 - 1) / 4 scenes
+    assert -3.0 <= low <= diff <= high <= -1.0              # scene means are -3 or -1
+    assert paired_collisions(a, a) == (0.0, 0.0, 0.0)
+    with pytest.raises(ValueError, match="share no"):
+        paired_collisions(a, {(9, 0): ep(True, 10.0, 0)})

@@ -100,7 +100,7 @@ class GraphSceneRunner:
 
             node.create_subscription(Odometry, "/sim/ground_truth", on_truth, 50)
             node.create_subscription(WaypointPlan, "/glocdiff/waypoints", on_plan, 10)
-            # the client goes with the node, once the session has stopped spinning it (an
+            # the client goes with the node, once graph_session has stopped spinning it (an
             # action client destroyed under a spinning executor breaks its wait set)
             nav = GlocDiffNavigator(node=node)
             for s in specs:

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from glocdiff_ros.benchmark.logs import PROTOCOL, PROTOCOLS, episode_result, load_rows, protocol_of
-from glocdiff_ros.benchmark.metrics import paired_comparison, summarise
+from glocdiff_ros.benchmark.metrics import paired_collisions, paired_comparison, summarise
 from glocdiff_ros.benchmark.methods import METHODS
 
 def comparison(out_dir, a, b):
@@ -32,6 +32,8 @@ def comparison(out_dir, a, b):
     for d in diffs:
         lines.append(f"| {d['tau_c']} | {d['SR']:+.1f} | [{d['SR_low']:+.1f}, {d['SR_high']:+.1f}] | "
                      f"{d['SPL']:+.1f} | [{d['SPL_low']:+.1f}, {d['SPL_high']:+.1f}] | {d['a_only']} | {d['b_only']} |")
+    c, c_low, c_high = paired_collisions(rows[a], rows[b])
+    lines += ["", f"Collisions an episode, a - b: {c:+.2f} (95%: {c_low:+.2f} to {c_high:+.2f})"]
     text = "\n".join(lines) + "\n"
     (Path(out_dir) / f"compare_{a}_vs_{b}.md").write_text(text)
     return text
