@@ -24,10 +24,14 @@ class ObstacleGrid:
         self.config = config or ObstacleGridConfig()
         self.hits = np.zeros(floorplan.grid.shape, dtype=np.int32)
         self.version = 0      # bumps when the set of obstacle cells changes
+        self.resets = 0       # bumps at each reset (cells only ever join the set in between)
+        self.added = []       # (N, 2) cells (col, row) that became obstacles since the reset, per add
 
     def reset(self):
         self.hits[:] = 0
         self.version += 1
+        self.resets += 1
+        self.added = []
 
     def add_points(self, points_agent: np.ndarray, pose) -> int:
         """Mark obstacle points (N, 2) given in the agent frame at `pose`; returns new obstacle cells."""
@@ -39,12 +43,17 @@ class ObstacleGrid:
             return 0
         cells = self.base.world_to_cell(agent_to_world(pts, pose))
         cells = cells[self.base.in_bounds(cells)]
-        before = self.hits >= self.config.min_hits
+        if len(cells) == 0:
+            return 0
+        touched = np.unique(cells, axis=0)         # only these can change: no pass over the whole grid
+        before = self.hits[touched[:, 1], touched[:, 0]] >= self.config.min_hits
         np.add.at(self.hits, (cells[:, 1], cells[:, 0]), 1)
-        new = int(((self.hits >= self.config.min_hits) & ~before).sum())
-        if new:
+        now = self.hits[touched[:, 1], touched[:, 0]] >= self.config.min_hits
+        new = now & ~before
+        if new.any():
             self.version += 1
-        return new
+            self.added.append(touched[new])
+        return int(new.sum())
 
     def floorplan(self) -> FloorPlan:
         """The floor plan with every observed obstacle cell set to 100."""

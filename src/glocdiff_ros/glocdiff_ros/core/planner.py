@@ -221,6 +221,7 @@ class MarkedPlanner:
         if self.seen is not None:
             self.seen.reset()
         self.planner, self._version = self.base, self._versions()
+        self._resets, self._added = None, 0     # the window re-planner's view of the marks
         self._contacts: list[tuple[np.ndarray, float]] = []   # (pose, bearing) of each bump since the reset
         self._sensed = False                                  # mark_points used: the marks are not all bumps
         self.depth = self.contact_depth                       # how deep bumps are marked now
@@ -292,22 +293,29 @@ class MarkedPlanner:
         return marked | self.seen.marked if self.seen is not None else marked
 
     def _marked(self) -> FloorPlanPlanner:
-        if self._versions() != self._version:
-            self._version = self._versions()
-            marked = self._marks()
-            if not marked.any():
-                self.planner = self.base
-                return self.planner
-            if self.base.cost.size <= self.config.window_replan_cells:
-                grid = self.base.floorplan.grid.copy()
-                grid[marked] = 100
-                self.planner = FloorPlanPlanner(dataclasses.replace(self.base.floorplan, grid=grid), self.config)
-                return self.planner
+        if self._versions() == self._version:
+            return self.planner
+        self._version = self._versions()
+        large = self.base.cost.size > self.config.window_replan_cells
+        resets = (self.grid.resets, self.seen.version if self.seen is not None else 0)
+        if large and self.planner is not self.base and resets == self._resets:
+            # between resets, bumps and sensed points only ever join the marks: add the new ones
+            self.planner.add_obstacles(np.concatenate(self.grid.added[self._added:] or [np.zeros((0, 2), int)]))
+            self._added = len(self.grid.added)
+            return self.planner
+        marked = self._marks()
+        self._resets, self._added = resets, len(self.grid.added)
+        if not marked.any():
+            self.planner = self.base
+        elif not large:
+            grid = self.base.floorplan.grid.copy()
+            grid[marked] = 100
+            self.planner = FloorPlanPlanner(dataclasses.replace(self.base.floorplan, grid=grid), self.config)
+        else:
             from glocdiff_ros.core.replanning import WindowReplanner
 
-            if self.planner is self.base or (self.planner.marks & ~marked).any():   # new, or marks removed
-                self.planner = WindowReplanner(self.base, self.config.replan_window)
-            self.planner.add_obstacles(np.argwhere(marked & ~self.planner.marks)[:, ::-1])
+            self.planner = WindowReplanner(self.base, self.config.replan_window)
+            self.planner.add_obstacles(np.argwhere(marked)[:, ::-1])
         return self.planner
 
 
