@@ -98,19 +98,24 @@ def _drive(pubs, plans, status=()):
     return poses, guidance, images
 
 
-def _live(ros_graph, name, status=(), shown=None, **extra):
+def _live(ros_graph, name, status=(), shown=None, depths=None, **extra):
     """The node live on _stream(): its plans by stamp, the inputs; shown (a dict) gets the
-    markers it published, by stamp."""
+    markers it published, by stamp, and depths (a dict) its /glocdiff/depth images."""
+    from sensor_msgs.msg import Image
+
     ros_graph.start(name, executable="policy_node", timeout=60,
                     parameters={**PARAMS, "require_navigating": bool(status), **extra})
     pubs = _publishers(ros_graph, status=bool(status))
     plans = ros_graph.collect(WaypointPlan, "/glocdiff/waypoints", qos=50)
     markers = ros_graph.collect(MarkerArray, "/glocdiff/markers", qos=50)
+    depth = ros_graph.collect(Image, "/glocdiff/depth", qos=50) if depths is not None else []
     _wait_subscribed(pubs)
     inputs = _drive(pubs, plans, status)
     ros_graph.stop(name)
     if shown is not None:
         shown.update({round(stamp_to_sec(m.markers[0].header.stamp), 3): m for m in markers if m.markers})
+    if depths is not None:
+        depths.update({round(stamp_to_sec(m.header.stamp), 3): m for m in depth})
     return {round(stamp_to_sec(p.header.stamp), 3): p for p in plans}, inputs
 
 
@@ -144,6 +149,17 @@ def test_live_plans_use_the_newest_inputs_and_say_which(ros_graph):
         chosen = np.array([(p.x, p.y) for p in strips[("chosen", 0)].points])
         assert np.allclose(chosen[0], pose[:2])                         # the strip starts at the robot
         assert np.allclose(chosen[1:], agent_to_world(msg_to_points(plan.waypoints), pose), atol=1e-6)
+
+
+def test_each_step_s_depth_goes_to_the_planner_when_asked(ros_graph):
+    from glocdiff_ros.ros.conversions import msg_to_image
+
+    depths = {}
+    live, _ = _live(ros_graph, "policy_depth", depths=depths, publish_depth=True)
+    assert sorted(depths) == sorted(live)         # one depth image per plan, at its image's stamp
+    for msg in depths.values():
+        depth = msg_to_image(msg, "32FC1")
+        assert depth.shape == (96, 96) and np.isfinite(depth).all() and (depth > 0).all()
 
 
 def test_a_replay_remakes_every_recorded_plan_to_the_bit_whatever_order_its_inputs_come_in(ros_graph):
