@@ -36,3 +36,9 @@ sim_agv_node:
     odom_angular_noise: 0.02
     odom_angular_bias: 0.0
     seed: 0
+    # what the camera sees (sim.looks): plain (flat colours, the shipped model's training look),
+    # randomized (textures, lights, shadows, camera faults: training data), held_out (benchmark only)
+    look: plain
+    look_seed: 0
+    look_off: ""             # parts switched off, e.g. "shadows,jpeg" (textures, lights, shadows, exposure,
+                             # white_balance, noise, motion_blur, jpeg, extrinsics, lens)

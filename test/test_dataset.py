@@ -26,6 +26,7 @@ def test_chunk_holds_consistent_samples(tmp_path):
     assert np.median(start_gap) < 1e-3 and start_gap.max() <= 0.5   # at the robot, or snapped to free space
     assert (tmp_path / "chunk_0004242.npz").read_bytes()[:2] == b"PK"   # a zip of .npy arrays
     assert not any(name.endswith(".pkl") for name in np.load(tmp_path / "chunk_0004242.npz").files)
+    assert str(d["look"]) == "randomized"                             # training data: randomised looks
 
 
 def test_sample_bank_batches_perturb_guidance_but_not_labels(tmp_path):
@@ -75,3 +76,15 @@ def test_localization_perturbation_replans_from_the_wrong_position(tmp_path):
     assert moved.max() <= 1.0 + 1e-5 and moved.max() > 0.3
     with pytest.raises(ValueError, match="replans=True"):
         SampleBank(str(tmp_path)).batch(np.random.default_rng(2), 8, 0.0, localization_share=0.5)
+
+
+def test_chunks_record_their_look_and_a_folder_of_another_look_is_refused(tmp_path):
+    import pytest
+
+    from glocdiff_ros.tools.dataset import chunk_look, main
+
+    build_chunk(4245, str(tmp_path), episodes=1, size=(8.0, 9.0), look="plain")
+    assert chunk_look(tmp_path / "chunk_0004245.npz") == "plain"
+    with pytest.raises(SystemExit, match="plain look"):
+        main(["--out", str(tmp_path), "--worlds", "1", "--first-seed", "4246", "--look", "randomized"])
+    assert not (tmp_path / "chunk_0004246.npz").exists()

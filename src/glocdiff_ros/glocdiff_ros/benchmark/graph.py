@@ -57,7 +57,8 @@ class GraphSceneRunner:
                         continue
                     t0 = time.perf_counter()
                     r = self.episode(world, folder, i, spec, models, ablations, cfg)
-                    rows.append(episode_row(seed, i, method, r, time.perf_counter() - t0, cfg, loop="graph"))
+                    look = spec.look or self.overrides.get("sim_agv_node", {}).get("look", "plain")
+                    rows.append(episode_row(seed, i, method, r, time.perf_counter() - t0, cfg, loop="graph", look=look))
                     rows[-1]["outcome"] = r.outcome
             yield rows
 
@@ -78,6 +79,8 @@ class GraphSceneRunner:
             "localization_node": {"mode": GRAPH_POSES[spec.pose], "initial_pose": [float(v) for v in ep.start]},
             "policy_node": {"model_path": str(Path(model).resolve()), "depth_path": str(Path(depth).resolve()),
                             "selection": spec.selection}}
+        if spec.look is not None:
+            overrides["sim_agv_node"]["look"] = spec.look
         if spec.backup_distance is not None:
             overrides["navigator_node"] = {"recovery_backup_distance": float(spec.backup_distance)}
         if spec.seen_marks is not None:

@@ -25,6 +25,7 @@ class MethodSpec:
     oracle_depth: bool = False      # diagnostic: the choice by clearance uses the simulator's true depth
     backup_distance: float | None = None   # m a wedged robot backs out before its turn (None: navigator_node's)
     seen_marks: bool | None = None  # the predicted depth marked on the plan too (None: planner_node's seen_marks)
+    look: str | None = None         # what the camera sees (sim.looks; None: sim_agv_node's look)
 
 
 METHODS = {
@@ -47,6 +48,10 @@ METHODS = {
     "glocdiff_backup": MethodSpec("glocdiff", "GlocDiff, backing out when wedged (GT)", backup_distance=0.3),
     # what the predicted depth shows ahead marked on the plan the guidance comes from (planner_node seen_marks)
     "glocdiff_seen": MethodSpec("glocdiff", "GlocDiff, seen obstacles on the plan (GT)", seen_marks=True),
+    # the same episodes in another look (sim.looks): the training data's randomised looks, and
+    # the held-out look no training world has (parquet, brick, warm light and shadows, its own camera)
+    "glocdiff_look_randomized": MethodSpec("glocdiff", "GlocDiff, randomised looks (GT)", look="randomized"),
+    "glocdiff_look_held_out": MethodSpec("glocdiff", "GlocDiff, held-out look (GT)", look="held_out"),
     "glocdiff_nodepth": MethodSpec("glocdiff", "w/o depth: RGB encoder (GT)", model="glocdiff_rgb.safetensors",
                                    depth="rgb_encoder.safetensors", ablation=True, selection="first"),
     "glocdiff_nopath": MethodSpec("glocdiff", "w/o path: goal only (GT)", model="glocdiff_nopath.safetensors",

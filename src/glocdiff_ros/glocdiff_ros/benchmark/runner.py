@@ -25,7 +25,7 @@ def scene_world(seed, episodes, map_yaml=None):
     return generate_world(seed, WorldConfig(style=style, episodes=episodes))
 
 
-def episode_row(seed, i, method, r, wall_s, cfg, loop="fast") -> dict:
+def episode_row(seed, i, method, r, wall_s, cfg, loop="fast", look="plain") -> dict:
     """One logged episode (the same fields from the fast evaluator and from the graph)."""
     return {"scene": seed, "episode": i, "method": method, "success": bool(r.success),
             "path_length": round(r.path_length, 4), "collisions": int(r.collisions), "time": round(r.time, 2),
@@ -33,6 +33,7 @@ def episode_row(seed, i, method, r, wall_s, cfg, loop="fast") -> dict:
             "latency_ms": round(r.latency_ms, 2), "pose_error": round(r.pose_error, 3), "wall_s": round(wall_s, 2),
             "protocol": PROTOCOL, "loop": loop, "recovery": cfg.recovery_direction,
             **({"policy_latency": cfg.policy_latency} if cfg.policy_latency else {}),
+            **({"look": look} if look != "plain" else {}),
             "trace": np.round(np.asarray(r.trace)[::5], 3).tolist()}
 
 
@@ -56,7 +57,10 @@ def run_scene(seed, method, episodes, models, map_yaml=None, ablations="runs/abl
     if METHODS[method].backup_distance is not None:
         cfg = dataclasses.replace(cfg, recovery=dataclasses.replace(cfg.recovery,
                                                                     backup_distance=METHODS[method].backup_distance))
-    sim = AgvSim(world, node_config("sim_agv_node", SimConfig, params_dir))
+    sim_config = node_config("sim_agv_node", SimConfig, params_dir)
+    if METHODS[method].look is not None:
+        sim_config = dataclasses.replace(sim_config, look=METHODS[method].look)
+    sim = AgvSim(world, sim_config)
     controller = node_config("controller_node", ControllerConfig, params_dir)
     m = make_method(method, world, cfg, models, ablations, params_dir)
     rows = []
@@ -66,9 +70,10 @@ def run_scene(seed, method, episodes, models, map_yaml=None, ablations="runs/abl
         t0 = time.perf_counter()
         if hasattr(m, "reseed"):
             m.reseed(seed * 1000 + i)
+        sim.randomize_look(i)
         r = run_episode(world, ep, m, sim, cfg, controller, rng=np.random.default_rng([seed, i]),
                         pose_source=pose_source(METHODS[method].pose))
-        rows.append(episode_row(seed, i, method, r, time.perf_counter() - t0, cfg))
+        rows.append(episode_row(seed, i, method, r, time.perf_counter() - t0, cfg, look=sim_config.look))
     sim.close()
     return rows
 

@@ -76,6 +76,7 @@ class SimAgvNode(GuardedNode):
         return world.floorplan.source or ""
 
     def _start(self, world, episode, start):
+        self.sim.randomize_look(max(episode, 0))     # the look the evaluator draws for this episode
         if not math.isnan(start[0]):
             self.sim.reset(tuple(start))
             self.goal = None

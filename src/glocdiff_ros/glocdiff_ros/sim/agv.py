@@ -19,6 +19,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import mujoco  # noqa: E402
 
 from glocdiff_ros.core.geometry import wrap_angle  # noqa: E402
+from glocdiff_ros.sim.looks import Look  # noqa: E402
 from glocdiff_ros.sim.mjcf import world_xml  # noqa: E402
 from glocdiff_ros.sim.world import ROBOT_RADIUS, World  # noqa: E402
 
@@ -51,6 +52,9 @@ class SimConfig:
     odom_angular_noise: float = 0.02
     odom_angular_bias: float = 0.0   # rad/s gyro-like drift
     seed: int = 0
+    look: str = "plain"              # sim.looks: plain | randomized | held_out
+    look_seed: int = 0               # mixed with the world's seed (and the episode's, at randomize_look)
+    look_off: str = ""               # comma-separated parts switched off (sim.looks.PARTS), e.g. "shadows,jpeg"
 
     @property
     def camera(self) -> CameraConfig:
@@ -68,7 +72,9 @@ class AgvSim:
     def __init__(self, world: World, config: SimConfig | None = None):
         self.world = world
         self.config = cfg = config or SimConfig()
-        self.model = mujoco.MjModel.from_xml_string(world_xml(world, cfg.robot_radius, cfg.camera, cfg.lidar_height))
+        self.look = Look(cfg.look, cfg.look_off)
+        self.model = mujoco.MjModel.from_xml_string(world_xml(world, cfg.robot_radius, cfg.camera, cfg.lidar_height,
+                                                              look=cfg.look))
         self.model.opt.timestep = cfg.dt
         self.data = mujoco.MjData(self.model)
         self._qx, self._qy, self._qyaw = (self.model.joint(n).qposadr[0] for n in ("x", "y", "yaw"))
@@ -76,6 +82,11 @@ class AgvSim:
         self._chassis = self.model.geom("chassis").id
         self._lidar_site = self.model.site("lidar").id
         self._cam_id = self.model.camera("rgb").id
+        self._cam_base = (self.model.cam_pos[self._cam_id].copy(), self.model.cam_quat[self._cam_id].copy())
+        self._focal_px = cfg.camera_width / 2 / math.tan(math.radians(cfg.camera_fov_deg) / 2)
+        names = [self.model.geom(g).name for g in range(self.model.ngeom)]
+        self._wall_geoms = [g for g, n in enumerate(names) if n.startswith("wall")]
+        self._furniture_geoms = [g for g, n in enumerate(names) if n.startswith("furn")]
         angles = np.linspace(0.0, 2 * math.pi, cfg.lidar_beams, endpoint=False)
         self.lidar_angles = angles
         self._ray_local = np.stack([np.cos(angles), np.sin(angles), np.zeros_like(angles)], axis=1)
@@ -84,8 +95,17 @@ class AgvSim:
         self._geomgroup = np.array([0, 1, 0, 0, 0, 0], dtype=np.uint8)  # walls and furniture only
         self._renderer = None
         self.rng = np.random.default_rng(cfg.seed)
+        self._upload = set()
+        self.randomize_look(0)
         start = world.episodes[0].start if world.episodes else self._free_pose()
         self.reset(start)
+
+    def randomize_look(self, episode_seed: int = 0):
+        """Draw the look for an episode (textures, lights, camera faults, the mount's error) from
+        (look_seed, world seed, episode_seed); the plain look has nothing to draw."""
+        changed = self.look.randomize(self.model, [self.config.look_seed, self.world.seed, int(episode_seed)],
+                                      self._wall_geoms, self._furniture_geoms, self._cam_id, self._cam_base)
+        self._upload.update(changed)      # sent by the thread that renders (GL contexts are per thread)
 
     def _free_pose(self):
         """The most open point of the floor plan (a start when the world has no episodes)."""
@@ -195,8 +215,14 @@ class AgvSim:
         if self._renderer is None:
             self._renderer = _RgbdRenderer(self.model, self._cam_id, self.config.camera_width,
                                            self.config.camera_height)
+            self._upload.update(range(self.model.ntex) if self.look.active else [])
+        if self._upload:
+            self._renderer.upload(sorted(self._upload))
+            self._upload.clear()
         mujoco.mj_camlight(self.model, self.data)
-        return self._renderer.render(self.data)
+        self.look.place_lights(self.model, self.data, self.pose[:2])
+        rgb, depth = self._renderer.render(self.data)
+        return self.look.camera(rgb, self.v, self.w, self._focal_px), depth
 
     def scan(self) -> np.ndarray:
         """LiDAR ranges (lidar_beams,), metres, counter-clockwise from +X of the robot; inf = no return."""
@@ -251,6 +277,12 @@ class _RgbdRenderer:
         self.near = model.vis.map.znear * extent
         self.far = model.vis.map.zfar * extent
         atexit.register(self.close)
+
+    def upload(self, texture_ids):
+        """Send textures whose pixels changed in the model to the GL context."""
+        self.gl.make_current()
+        for t in texture_ids:
+            mujoco.mjr_uploadTexture(self.model, self.con, int(t))
 
     def render(self, data):
         self.gl.make_current()

@@ -4,8 +4,18 @@ from __future__ import annotations
 
 import math
 
+from glocdiff_ros.sim.looks import FLOOR_TEXTURE, FURNITURE_MATERIALS, LIGHTS, TEXTURE, WALL_MATERIALS
+
 WALL_HEIGHT = 2.5
 ROBOT_BODY_HEIGHT = 0.35
+
+
+def _surface(textured: bool, kind: str, i: int, rgba) -> str:
+    """A geom's colour: its own flat rgba, or (textured) one of the look's materials."""
+    if not textured:
+        return f'rgba="{_rgba(rgba)}"'
+    n = WALL_MATERIALS if kind == "wall" else FURNITURE_MATERIALS
+    return f'material="{kind}{i % n}" rgba="1 1 1 1"'
 
 
 def _rgb(c) -> str:
@@ -16,8 +26,11 @@ def _rgba(c) -> str:
     return " ".join(f"{v:.3f}" for v in (list(c) + [1.0])[:4])
 
 
-def world_xml(world, robot_radius: float, camera, lidar_height: float) -> str:
-    """camera: object with width, height, fov_deg, height_m (camera mount height)."""
+def world_xml(world, robot_radius: float, camera, lidar_height: float, look: str = "plain") -> str:
+    """camera: object with width, height, fov_deg, height_m (camera mount height). A look other
+    than "plain" gives walls, furniture and floor textured materials and a ceiling's lights,
+    whose pixels and settings sim.looks.Look draws after the model is built."""
+    textured = look != "plain"
     x0, y0, x1, y1 = world.bounds
     cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
     half = max(x1 - x0, y1 - y0) / 2 + 1.0
@@ -26,36 +39,54 @@ def world_xml(world, robot_radius: float, camera, lidar_height: float) -> str:
     for i, ((wx0, wy0, wx1, wy1), rgba) in enumerate(zip(world.walls, world.wall_rgba)):
         hx, hy = max((wx1 - wx0) / 2, 1e-3), max((wy1 - wy0) / 2, 1e-3)
         geoms.append(f'<geom name="wall{i}" type="box" pos="{(wx0 + wx1) / 2:.4f} {(wy0 + wy1) / 2:.4f} '
-                     f'{WALL_HEIGHT / 2:.3f}" size="{hx:.4f} {hy:.4f} {WALL_HEIGHT / 2:.3f}" rgba="{_rgba(rgba)}" '
-                     f'class="static"/>')
+                     f'{WALL_HEIGHT / 2:.3f}" size="{hx:.4f} {hy:.4f} {WALL_HEIGHT / 2:.3f}" '
+                     f'{_surface(textured, "wall", i, rgba)} class="static"/>')
     for i, f in enumerate(world.furniture):
         if f.shape == "cylinder":
             geoms.append(f'<geom name="furn{i}" type="cylinder" pos="{f.x:.4f} {f.y:.4f} {f.height / 2:.3f}" '
-                         f'size="{f.size[0]:.4f} {f.height / 2:.3f}" rgba="{_rgba(f.rgba)}" class="static"/>')
+                         f'size="{f.size[0]:.4f} {f.height / 2:.3f}" {_surface(textured, "furn", i, f.rgba)} class="static"/>')
         else:
             geoms.append(f'<geom name="furn{i}" type="box" pos="{f.x:.4f} {f.y:.4f} {f.height / 2:.3f}" '
                          f'euler="0 0 {f.yaw:.5f}" size="{f.size[0]:.4f} {f.size[1]:.4f} {f.height / 2:.3f}" '
-                         f'rgba="{_rgba(f.rgba)}" class="static"/>')
+                         f'{_surface(textured, "furn", i, f.rgba)} class="static"/>')
     fovy = 2 * math.degrees(math.atan(math.tan(math.radians(camera.fov_deg) / 2) * camera.height / camera.width))
     offw, offh = max(camera.width, 64), max(camera.height, 64)
+    if textured:
+        assets = [f'<texture name="floor" type="2d" builtin="flat" rgb1="1 1 1" width="{FLOOR_TEXTURE}" '
+                  f'height="{FLOOR_TEXTURE}"/>',
+                  '<material name="floor" texture="floor" texuniform="true" texrepeat="1 1" reflectance="0"/>']
+        for kind, n in (("wall", WALL_MATERIALS), ("furn", FURNITURE_MATERIALS)):
+            for k in range(n):
+                assets += [f'<texture name="{kind}{k}" type="2d" builtin="flat" rgb1="1 1 1" width="{TEXTURE}" '
+                           f'height="{TEXTURE}"/>',
+                           f'<material name="{kind}{k}" texture="{kind}{k}" texuniform="true" texrepeat="1 1"/>']
+        lights = [f'<light name="ceiling{k}" pos="{cx:.2f} {cy:.2f} 2.3" dir="0 0 -1" diffuse="0.3 0.3 0.3" '
+                  f'castshadow="{"true" if k == 0 else "false"}"/>' for k in range(LIGHTS)]
+        shadowsize = 512
+    else:
+        assets = [f'<texture name="floor" type="2d" builtin="checker" rgb1="{_rgb(f1)}" rgb2="{_rgb(f2)}" '
+                  f'width="64" height="64"/>',
+                  f'<material name="floor" texture="floor" texrepeat="{2 * half:.1f} {2 * half:.1f}" reflectance="0"/>']
+        lights = [f'<light pos="{cx:.2f} {cy:.2f} 6" dir="0 0 -1" diffuse="0.4 0.4 0.4" directional="true" '
+                  f'castshadow="false"/>']
+        shadowsize = 0
     return f"""<mujoco model="{world.name or 'glocdiff_world'}">
   <compiler angle="radian"/>
   <option timestep="0.02" gravity="0 0 0"/>
   <visual>
     <global offwidth="{offw}" offheight="{offh}"/>
-    <quality offsamples="0" shadowsize="0"/>
+    <quality offsamples="0" shadowsize="{shadowsize}"/>
     <map znear="0.01" zfar="50"/>
     <headlight ambient="0.45 0.45 0.45" diffuse="0.5 0.5 0.5" specular="0 0 0"/>
   </visual>
   <asset>
-    <texture name="floor" type="2d" builtin="checker" rgb1="{_rgb(f1)}" rgb2="{_rgb(f2)}" width="64" height="64"/>
-    <material name="floor" texture="floor" texrepeat="{2 * half:.1f} {2 * half:.1f}" reflectance="0"/>
+    {chr(10).join('    ' + a for a in assets).strip()}
   </asset>
   <default>
     <default class="static"><geom contype="2" conaffinity="1" group="1"/></default>
   </default>
   <worldbody>
-    <light pos="{cx:.2f} {cy:.2f} 6" dir="0 0 -1" diffuse="0.4 0.4 0.4" directional="true" castshadow="false"/>
+    {chr(10).join('    ' + li for li in lights).strip()}
     <geom name="floor" type="plane" pos="{cx:.3f} {cy:.3f} 0" size="{half:.2f} {half:.2f} 0.1" material="floor"
           contype="0" conaffinity="0" group="0"/>
     <geom name="ceiling" type="box" pos="{cx:.3f} {cy:.3f} {WALL_HEIGHT + 0.01:.3f}" size="{half:.2f} {half:.2f} 0.01"

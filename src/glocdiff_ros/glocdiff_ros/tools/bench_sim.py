@@ -1,5 +1,9 @@
 """`glocdiff bench sim`: simulator throughput on one core. RGB+depth FPS (one render pass)
-at 96x96 and 128x128, LiDAR scan time, physics steps per second. Last line: JSON."""
+at 96x96 and 128x128 in the plain look, at 96x96 in the randomised look (every part on: textures,
+lights, camera faults, shadows in a quarter of the episodes; and without shadows) and in the
+held-out look (shadows always), and the time to draw an episode's look (textures made and
+uploaded: once an episode, about 290 frames of training data), LiDAR scan time, physics steps per
+second. Last line: JSON."""
 from __future__ import annotations
 
 import argparse
@@ -12,7 +16,7 @@ import numpy as np
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="glocdiff bench sim", description=__doc__)
-    ap.add_argument("--frames", type=int, default=500)
+    ap.add_argument("--frames", type=int, default=1000)
     ap.add_argument("--seed", type=int, default=3)
     args = ap.parse_args(argv)
     try:
@@ -44,7 +48,29 @@ def main(argv=None) -> int:
                 sim.step(0.3, 0.4 * np.sin(k / 100))
             out["physics_steps_per_s"] = round(n / (time.perf_counter() - t0))
         sim.close()
-    print(f"RGB+depth {out['rgbd_fps_96']} FPS at 96x96, {out['rgbd_fps_128']} FPS at 128x128; "
+    per_episode = max(1, args.frames // 40)
+    for key, look, off in (("randomized", "randomized", ""), ("randomized_no_shadows", "randomized", "shadows"),
+                           ("held_out", "held_out", "")):
+        sim = AgvSim(world, SimConfig(look=look, look_off=off))
+        sim.render()
+        frame_s = draw_s = 0.0
+        for k in range(args.frames):
+            if k % per_episode == 0:       # 40 episodes' looks, shadows or not; the draw is timed apart
+                t0 = time.perf_counter()
+                sim.randomize_look(k // per_episode)
+                sim.render()               # the first frame uploads the new textures
+                draw_s += time.perf_counter() - t0
+            t0 = time.perf_counter()
+            sim.step(0.3, 0.4 * np.sin(k / 20))
+            sim.render()
+            frame_s += time.perf_counter() - t0
+        out[f"rgbd_fps_96_{key}"] = round(args.frames / frame_s, 1)
+        out[f"look_draw_ms_{key}"] = round(draw_s / (args.frames // per_episode) * 1e3, 1)
+        sim.close()
+    print(f"RGB+depth {out['rgbd_fps_96']} FPS at 96x96 ({out['rgbd_fps_96_randomized']} randomised, "
+          f"{out['rgbd_fps_96_randomized_no_shadows']} without shadows, {out['rgbd_fps_96_held_out']} held-out "
+          f"look; drawing an episode's look {out['look_draw_ms_randomized']} ms), {out['rgbd_fps_128']} FPS at "
+          f"128x128; "
           f"360-beam scan {out['scan_ms']} ms; {out['physics_steps_per_s']} physics steps/s "
           f"(one core, {out['walls']} walls + {out['furniture']} furniture)")
     print(json.dumps(out))

@@ -2,7 +2,9 @@
 
 One compressed .npz chunk per world (numpy arrays only, no pickles), made by a pool of workers
 (one per core) or by Ray tasks (`--ray`), seeded by the world seed, skipped when present
-(resumable)."""
+(resumable). Frames are rendered in the randomised look by default (sim.looks: textures,
+lights, camera faults; each episode its own), so that a model trained on them has seen more
+than one look; `--look plain` gives the flat-coloured frames the shipped model was trained on."""
 from __future__ import annotations
 
 import argparse
@@ -25,13 +27,14 @@ def chunk_world(seed: int, episodes: int, style_mix: bool = True, size=None):
     return generate_world(seed, wc if size is None else WorldConfig(style=style, episodes=episodes, size=size))
 
 
-def build_chunk(seed: int, out_dir: str, episodes: int, style_mix: bool = True, size=None) -> tuple[int, int, int]:
+def build_chunk(seed: int, out_dir: str, episodes: int, style_mix: bool = True, size=None,
+                look: str = "randomized") -> tuple[int, int, int]:
     """make_chunk, written to out_dir/chunk_<seed>.npz (skipped when there) -> (seed, frames
     or -1 when skipped, goals reached)."""
     path = chunk_path(out_dir, seed)
     if path.exists():
         return seed, -1, 0
-    out, n, reached = make_chunk(seed, episodes, style_mix, size)
+    out, n, reached = make_chunk(seed, episodes, style_mix, size, look)
     write_chunk(path, out)
     return seed, n, reached
 
@@ -48,7 +51,8 @@ def write_chunk(path: Path, arrays: dict):
     tmp.rename(path)
 
 
-def make_chunk(seed: int, episodes: int, style_mix: bool = True, size=None) -> tuple[dict, int, int]:
+def make_chunk(seed: int, episodes: int, style_mix: bool = True, size=None,
+               look: str = "randomized") -> tuple[dict, int, int]:
     """The expert's episodes in world `seed` -> (arrays of the chunk, frames, goals reached).
     Deterministic in the seed, wherever it runs."""
     import os
@@ -57,18 +61,19 @@ def make_chunk(seed: int, episodes: int, style_mix: bool = True, size=None) -> t
     from glocdiff_ros.core.features import FloorPlanImage
     from glocdiff_ros.core.guidance import GuidanceConfig
     from glocdiff_ros.core.planner import FloorPlanPlanner
-    from glocdiff_ros.sim.agv import AgvSim
+    from glocdiff_ros.sim.agv import AgvSim, SimConfig
     from glocdiff_ros.sim.expert import ExpertConfig, expert_planner_for, record_episode
 
     rng = np.random.default_rng(seed)
     world = chunk_world(seed, episodes, style_mix, size)
     cfg = ExpertConfig()
-    sim = AgvSim(world)
+    sim = AgvSim(world, SimConfig(look=look))
     fp_planner = FloorPlanPlanner(world.floorplan)
     true_planner = expert_planner_for(world, cfg)
     arrays = {k: [] for k in ("rgb", "depth", "pose", "guidance_w", "waypoints_w", "goal", "ctx", "episode")}
     n, reached = 0, 0
     for e, ep in enumerate(world.episodes):
+        sim.randomize_look(e)
         frames, ok = record_episode(sim, world, ep, rng, cfg, fp_planner, true_planner, GuidanceConfig())
         reached += int(ok)
         m = len(frames["pose"])
@@ -92,7 +97,14 @@ def make_chunk(seed: int, episodes: int, style_mix: bool = True, size=None) -> t
     out["fp_origin"] = np.asarray(world.floorplan.origin[:2], np.float64)
     out["fp_resolution"] = np.float64(world.floorplan.resolution)
     out["fp_scale"] = np.float64(fpi.scale)
+    out["look"] = np.array(look)
     return out, n, reached
+
+
+def chunk_look(path) -> str:
+    """The look a chunk's frames were rendered in (chunks from before looks: plain)."""
+    with np.load(path) as z:
+        return str(z["look"]) if "look" in z.files else "plain"
 
 
 def main(argv=None) -> int:
@@ -102,6 +114,8 @@ def main(argv=None) -> int:
     ap.add_argument("--first-seed", type=int, default=TRAIN_FIRST_SEED)
     ap.add_argument("--episodes", type=int, default=6, help="episodes per world")
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--look", choices=["randomized", "plain"], default="randomized",
+                    help="what the camera sees (sim.looks); the held-out look is never training data")
     ap.add_argument("--ray", nargs="?", const="local", default=None, metavar="ADDRESS",
                     help="worlds as Ray tasks on the cluster at ADDRESS (with no ADDRESS: a local one, "
                          "loopback only); the chunks are written here, as without it")
@@ -109,6 +123,10 @@ def main(argv=None) -> int:
     from tqdm import tqdm
 
     Path(args.out).mkdir(parents=True, exist_ok=True)
+    have = sorted(Path(args.out).glob("chunk_*.npz"))
+    if have and chunk_look(have[0]) != args.look:
+        raise SystemExit(f"dataset: {args.out} holds chunks in the {chunk_look(have[0])} look ({have[0].name}); "
+                         f"this run asks for {args.look}: use another --out, or --look {chunk_look(have[0])}")
     seeds = [s for s in range(args.first_seed, args.first_seed + args.worlds)
              if not chunk_path(args.out, s).exists()]
     t0 = time.time()
@@ -133,12 +151,13 @@ def _build(seeds, args):
         from glocdiff_ros.ray_tasks import ordered_map, start
 
         start(args.ray, args.workers)
-        for seed, (arrays, n, r) in zip(seeds, ordered_map(make_chunk, [(s, args.episodes) for s in seeds])):
+        jobs = [(s, args.episodes, True, None, args.look) for s in seeds]
+        for seed, (arrays, n, r) in zip(seeds, ordered_map(make_chunk, jobs)):
             write_chunk(chunk_path(args.out, seed), arrays)
             yield n, r
         return
     with mp.get_context("spawn").Pool(args.workers) as pool:
-        jobs = [pool.apply_async(build_chunk, (s, args.out, args.episodes)) for s in seeds]
+        jobs = [pool.apply_async(build_chunk, (s, args.out, args.episodes, True, None, args.look)) for s in seeds]
         for job in jobs:
             _, n, r = job.get()
             yield max(n, 0), r

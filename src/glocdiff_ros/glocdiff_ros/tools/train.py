@@ -405,6 +405,9 @@ def main(argv=None) -> int:
     ap.add_argument("--data", default="data/train")
     ap.add_argument("--models", default="models")
     ap.add_argument("--worlds", type=int, default=120)
+    ap.add_argument("--look", choices=["randomized", "plain"], default="randomized",
+                    help="the data stage's camera look (glocdiff dataset --look); the shipped weights were "
+                         "trained on plain")
     ap.add_argument("--depth-iters", type=int, default=1200)
     ap.add_argument("--depth-batch", type=int, default=48)
     ap.add_argument("--iters", type=int, default=6000)
@@ -447,7 +450,8 @@ def main(argv=None) -> int:
     if "data" in stages:
         from glocdiff_ros.tools.dataset import main as dataset_main
 
-        dataset_main(["--out", args.data, "--worlds", str(args.worlds), "--workers", str(os.cpu_count() or 2)]
+        dataset_main(["--out", args.data, "--worlds", str(args.worlds), "--workers", str(os.cpu_count() or 2),
+                      "--look", args.look]
                      + (["--ray", args.ray] if args.ray else []))
     if "depth" in stages and (args.force or not depth_w.exists()):
         t = time.time()

@@ -1,4 +1,4 @@
-"""`glocdiff world generate|from-map|show`: make worlds and look at them."""
+"""`glocdiff world generate|from-map|show|looks`: make worlds and look at them."""
 from __future__ import annotations
 
 import argparse
@@ -28,7 +28,15 @@ def main(argv=None) -> int:
     s.add_argument("--episode", type=int, default=0)
     s.add_argument("-o", "--output", default=None, help="PNG path (default: <world>/world.png)")
     s.add_argument("--scale", type=int, default=4, help="pixels per floor-plan cell")
+    lk = sub.add_parser("looks", help="contact sheet PNG: randomised training looks and the held-out look")
+    lk.add_argument("-o", "--output", default="docs/looks/contact-sheet.png")
+    lk.add_argument("--worlds", type=int, nargs="+", default=[1000, 1001, 1002, 1003],
+                    help="training world seeds, one row of 4 randomised frames each")
+    lk.add_argument("--held-out-world", type=int, default=900000, help="a procedural-test world seed")
     args = ap.parse_args(argv)
+
+    if args.verb == "looks":
+        return _looks(args)
 
     if args.verb == "generate":
         world = generate_world(args.seed, WorldConfig(style=args.style, size=tuple(args.size), episodes=args.episodes))
@@ -48,4 +56,27 @@ def main(argv=None) -> int:
     print(f"wrote {folder}: {world.floorplan.size_m[0]:.1f} x {world.floorplan.size_m[1]:.1f} m, "
           f"{len(world.walls)} walls, {len(world.furniture)} furniture, {len(world.episodes)} episodes "
           f"({blocked} with the floor-plan path blocked)")
+    return 0
+
+
+def _looks(args) -> int:
+    import cv2
+
+    from glocdiff_ros.sim.sheet import contact_sheet, frames
+    from glocdiff_ros.sim.world import WorldConfig, generate_world
+
+    rows, labels = [], []
+    for seed in args.worlds:
+        world = generate_world(seed, WorldConfig(style="office" if seed % 3 == 0 else "apartment", episodes=8))
+        rows.append(frames(world, "randomized", 4, seed=0))
+        labels.append(f"randomized look, training world {seed}, 4 episodes")
+    world = generate_world(args.held_out_world, WorldConfig(episodes=8))
+    rows.append(frames(world, "held_out", 4))
+    labels.append(f"held-out look (never trained on), test world {args.held_out_world}")
+    rows.append(frames(world, "plain", 4))
+    labels.append("plain look (the shipped model's training data), the same views")
+    out = Path(args.output)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    cv2.imwrite(str(out), contact_sheet(rows, labels)[..., ::-1])
+    print(f"wrote {out}: {sum(len(r) for r in rows)} frames")
     return 0
