@@ -36,3 +36,16 @@ def test_prepare_image_takes_the_box_then_resizes():
     assert centre.min() == 0
     with pytest.raises(GlocDiffError, match="smaller than its camera_info's crop"):
         prepare_image(img[:100], 96, 96, (120, 40, 520, 440))
+
+
+def test_floor_points_project_where_a_level_pinhole_sees_them():
+    from glocdiff_ros.core.image import project_ground
+
+    mount = (0.108, 0.0, 0.45)
+    pts = [(1.108, 0.0), (1.108, 0.5), (2.108, 0.0), (0.0, 0.0), (1.108, 5.0)]
+    uv, inside = project_ground(pts, 96, 96, 90.0, mount)
+    f = 48.0                                            # 96 px over 90 degrees
+    assert np.allclose(uv[0], (48.0, 48.0 + f * 0.45))  # 1 m ahead on the floor: below the centre
+    assert np.isclose(uv[1, 0], 48.0 - f * 0.5)         # to the left: left in the image
+    assert uv[2, 1] < uv[0, 1]                          # farther: nearer the horizon
+    assert inside.tolist() == [True, True, True, False, False]   # behind the lens; out of the view

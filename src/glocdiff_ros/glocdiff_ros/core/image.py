@@ -54,3 +54,18 @@ def prepare_image(img: np.ndarray, width: int = 96, height: int = 96, box=None) 
     if img.shape[:2] != (height, width):
         img = cv2.resize(img, (width, height), interpolation=cv2.INTER_AREA)
     return np.ascontiguousarray(img, dtype=np.uint8)
+
+
+def project_ground(points: np.ndarray, width: int, height: int, fov_deg: float, camera_xyz) -> tuple:
+    """Floor points (N, 2) in the base frame (x forward, y left, metres) -> their pixels (N, 2)
+    (u right, v down) in a level pinhole camera at camera_xyz on the base with fov_deg
+    horizontally, and which of them lie in front of it and inside the image."""
+    pts = np.asarray(points, dtype=float).reshape(-1, 2)
+    f = width / 2 / math.tan(math.radians(fov_deg) / 2)
+    ahead = pts[:, 0] - camera_xyz[0]
+    lateral = pts[:, 1] - camera_xyz[1]
+    safe = np.where(ahead > 1e-3, ahead, np.nan)
+    uv = np.stack([width / 2 - f * lateral / safe, height / 2 + f * camera_xyz[2] / safe], axis=1)
+    inside = (ahead > 0.05) & np.isfinite(uv).all(axis=1)
+    inside &= (uv[:, 0] >= 0) & (uv[:, 0] < width) & (uv[:, 1] >= 0) & (uv[:, 1] < height)
+    return uv, inside

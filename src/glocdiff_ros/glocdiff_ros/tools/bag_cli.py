@@ -4,6 +4,7 @@
     glocdiff bag play out/run1 [--rate 2] [--loop] [--remap /camera/image_raw:=/cam] [--clock]
     glocdiff bag info out/run1
     glocdiff bag eval out/demo/bag      # the policy replayed offline: ADE/FDE against the driven path
+    glocdiff bag depth-view out/demo/bag   # frames, predicted depth and chosen waypoints as a PNG
 """
 from __future__ import annotations
 
@@ -214,6 +215,10 @@ def main(argv=None) -> int:
         from glocdiff_ros.tools.bag_eval import main as eval_main
 
         return eval_main(argv[1:])
+    if argv and argv[0] == "depth-view":
+        from glocdiff_ros.tools.depth_view import main as view_main
+
+        return view_main(argv[1:])
 
     warnings.simplefilter("ignore")  # BagReader warnings are printed as lines, not tracebacks
     ap = argparse.ArgumentParser(prog="glocdiff bag", description=__doc__,
