@@ -1,6 +1,5 @@
 """glocdiff bag depth-view on a recorded stream: frames, predicted depth, chosen waypoints."""
 import cv2
-import numpy as np
 from geometry_msgs.msg import Point
 from rclpy.serialization import serialize_message
 

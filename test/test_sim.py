@@ -7,7 +7,7 @@ import pytest
 
 from glocdiff_ros.core.floorplan import load_floorplan, save_floorplan
 from glocdiff_ros.core.planner import FloorPlanPlanner, PlannerConfig
-from glocdiff_ros.sim.agv import AgvSim, SimConfig
+from glocdiff_ros.sim.agv import AgvSim
 from glocdiff_ros.sim.world import Furniture, World, WorldConfig, generate_world, walls_from_grid, world_from_map
 
 T = 0.1  # wall thickness

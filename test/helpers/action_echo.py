@@ -1,7 +1,6 @@
 """Test peer: answers NavigateToGoal goals and echoes PathGuidance, in its own process."""
 import time
 
-import rclpy
 from rclpy.action import ActionServer
 from rclpy.node import Node
 

@@ -187,7 +187,7 @@ def _image_size(image_path: Path):
     if head[:8] == b"\x89PNG\r\n\x1a\n" and len(head) >= 24:
         return int.from_bytes(head[16:20], "big"), int.from_bytes(head[20:24], "big")
     if head[:2] in (b"P5", b"P2"):
-        tokens, i = [], 2
+        tokens = []
         text = head.split(b"\n")
         for line in text[1:]:
             line = line.split(b"#")[0]

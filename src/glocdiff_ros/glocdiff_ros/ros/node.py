@@ -164,8 +164,7 @@ class GuardedNode(LifecycleNode):
 
     def destroy_node(self):
         if self._configured:
-            if self._active:
-                self._active = False
+            self._active = False
             self._cleanup()
         return super().destroy_node()
 

@@ -291,7 +291,7 @@ def train_policy(data_dir, out, iters, batch, seed, lr=3e-4, epochs=20, alpha=0.
     from tqdm import tqdm
 
     from glocdiff_ros.core.model.glocdiff import GlocDiffNet, ModelConfig
-    from glocdiff_ros.core.weights import load_module, read_metadata, save_module
+    from glocdiff_ros.core.weights import load_module, save_module
 
     if perturbation not in PERTURBATIONS:
         raise ValueError(f"perturbation must be one of {PERTURBATIONS}, got {perturbation!r}")
