@@ -50,10 +50,14 @@ class LifecycleManager:
         return None if response is None else _LABELS.get(response.current_state.id, response.current_state.label)
 
     def change(self, name: str, transition: int, timeout: float | None = None) -> bool:
+        response = self._wait(self._request(name, transition), timeout or self.transition_timeout)
+        return bool(response is not None and response.success)
+
+    def _request(self, name: str, transition: int):
+        """A ChangeState call under way (a future)."""
         request = ChangeState.Request()
         request.transition.id = transition
-        response = self._wait(self._change[name].call_async(request), timeout or self.transition_timeout)
-        return bool(response is not None and response.success)
+        return self._change[name].call_async(request)
 
     # -- in order --------------------------------------------------------------------------
     def bring_up(self, names=None, timeout: float | None = None, alive=None) -> str | None:
@@ -100,9 +104,7 @@ class LifecycleManager:
         for name in down:
             self.active.discard(name)
             self._pending.pop(name, None)
-            request = ChangeState.Request()
-            request.transition.id = Transition.TRANSITION_DEACTIVATE
-            requests[name] = self._change[name].call_async(request)
+            requests[name] = self._request(name, Transition.TRANSITION_DEACTIVATE)
         done, deadline = [], time.monotonic() + timeout
         for name in down:
             response = self._wait(requests[name], max(0.0, deadline - time.monotonic()))
