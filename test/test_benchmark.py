@@ -111,6 +111,22 @@ def test_costmap_astar_goes_around_what_the_lidar_sees_and_loc_astar_does_not():
     assert loc.collisions > costmap.collisions
 
 
+def test_map_astar_on_true_depth_goes_around_what_the_camera_sees():
+    import functools
+
+    from glocdiff_ros.benchmark.baselines import ObservedMapAStar
+    from glocdiff_ros.core.costmap import depth_obstacle_points
+
+    world, ep = _blocked_corridor()
+    cfg = EvalConfig(max_time=40.0, max_collisions=8)
+    camera = functools.partial(depth_obstacle_points, fov_deg=90.0, height_m=0.45, forward_m=0.108)
+    seen = run_episode(world, ep, ObservedMapAStar(world, "true_depth", cfg, camera=camera), AgvSim(world), cfg)
+    blind = run_episode(world, ep, LocAStar(world), AgvSim(world), cfg)
+    assert seen.success and seen.collisions <= 1 and blind.collisions > seen.collisions
+    with pytest.raises(ValueError, match="camera model"):
+        ObservedMapAStar(world, "true_depth", cfg)
+
+
 def test_obstacle_grid_marks_after_enough_hits_and_merges_with_the_plan():
     plan = three_rooms()
     grid = ObstacleGrid(plan, ObstacleGridConfig(min_hits=2, max_range=3.0))

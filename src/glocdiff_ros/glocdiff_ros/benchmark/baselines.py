@@ -2,6 +2,7 @@
 
   Map-A*       the floor plan plus obstacles from the depth module's predicted depth
                (bird's-eye occupancy), A* replanned as they appear (the paper's Map-A*);
+               with the simulator's true depth instead: what a depth camera would give it;
   costmap A*   the floor plan plus obstacles from the 2-D LiDAR, A* replanned: what a user
                would build with Nav2 instead (static layer + obstacle layer, no decay).
 
@@ -22,15 +23,17 @@ from glocdiff_ros.benchmark.method import Method
 class ObservedMapAStar(Method):
     def __init__(self, world, sensor: str, cfg, depth_net=None, camera=None, grid: ObstacleGridConfig | None = None,
                  guidance: GuidanceConfig | None = None):
-        if sensor not in ("depth", "lidar"):
-            raise ValueError(f"sensor must be 'depth' or 'lidar', got {sensor!r}")
+        if sensor not in ("depth", "true_depth", "lidar"):
+            raise ValueError(f"sensor must be 'depth', 'true_depth' or 'lidar', got {sensor!r}")
         if sensor == "depth" and (depth_net is None or camera is None):
             raise ValueError("Map-A* needs the depth module and the camera model")
-        self.name = "Map-A*" if sensor == "depth" else "costmap A*"
+        if sensor == "true_depth" and camera is None:
+            raise ValueError("Map-A* on true depth needs the camera model")
+        self.name = {"depth": "Map-A*", "true_depth": "Map-A* (true depth)", "lidar": "costmap A*"}[sensor]
         self.world, self.sensor, self.cfg = world, sensor, cfg
         self.depth_net, self.camera = depth_net, camera
         self.planner = MarkedPlanner(world.floorplan,
-                                     grid=grid or ObstacleGridConfig(max_range=2.5 if sensor == "depth" else 4.0))
+                                     grid=grid or ObstacleGridConfig(max_range=4.0 if sensor == "lidar" else 2.5))
         self.guidance = guidance or GuidanceConfig()
 
     def reset(self, sim, goal):
@@ -41,6 +44,8 @@ class ObservedMapAStar(Method):
     def _observe(self, sim, pose):
         if self.sensor == "lidar":
             pts = scan_points(sim.scan(), self.planner.grid.config.max_range)
+        elif self.sensor == "true_depth":
+            pts = self.camera(sim.render()[1])
         else:
             rgb, _ = sim.render()
             x = torch.from_numpy(np.ascontiguousarray(rgb)).permute(2, 0, 1)[None].float().div(255)

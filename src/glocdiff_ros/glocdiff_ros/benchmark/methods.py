@@ -22,7 +22,7 @@ class MethodSpec:
     contacts: bool = False          # collisions remembered as obstacles (Policy.mark_contact)
     contact_map: bool = True        # collisions marked on the floor plan the guidance is planned on (MarkedPlanner),
     contact_depth: float | None = None   # this deep beyond the touched arc (None: planner_node's contact_depth)
-    oracle_depth: bool = False      # diagnostic: the choice by clearance uses the simulator's true depth
+    oracle_depth: bool = False      # the simulator's true depth: GlocDiff's choice by clearance (a diagnostic), Map-A*'s obstacles
     backup_distance: float | None = None   # m a wedged robot backs out before its turn (None: navigator_node's)
     seen_marks: bool | None = None  # the predicted depth marked on the plan too (None: planner_node's seen_marks)
     look: str | None = None         # what the camera sees (sim.looks; None: sim_agv_node's look)
@@ -31,6 +31,8 @@ class MethodSpec:
 METHODS = {
     "loc_astar": MethodSpec("loc_astar", "Loc-A* (GT)"),
     "map_astar": MethodSpec("map_astar", "Map-A* (GT)"),
+    # the same planner fed the simulator's true depth image: what a depth camera gives it
+    "map_astar_true_depth": MethodSpec("map_astar", "Map-A*, true depth (GT)", oracle_depth=True),
     "costmap_astar": MethodSpec("costmap_astar", "Floor plan + LiDAR costmap A* (GT)"),
     "glocdiff": MethodSpec("glocdiff", "GlocDiff (GT)"),
     "glocdiff_nocontacts": MethodSpec("glocdiff", "GlocDiff w/o contact marks: the paper's pipeline (GT)",
@@ -147,8 +149,8 @@ def make_method(name, world, cfg, models, ablations, params_dir=None):
         camera = functools.partial(depth_obstacle_points, fov_deg=c.camera_fov_deg, height_m=c.camera_height_m,
                                    forward_m=c.camera_forward_m, min_height=c.obstacle_min_height,
                                    max_range=c.obstacle_max_range)
-        return ObservedMapAStar(world, "depth" if spec.kind == "map_astar" else "lidar", cfg,
-                                depth_net=policy.depth, camera=camera, guidance=guidance)
+        sensor = "lidar" if spec.kind == "costmap_astar" else ("true_depth" if spec.oracle_depth else "depth")
+        return ObservedMapAStar(world, sensor, cfg, depth_net=policy.depth, camera=camera, guidance=guidance)
     node = config_from(PlannerNodeConfig, planner_params)
     depth_m = node.contact_depth if spec.contact_depth is None else spec.contact_depth
     seen = None
