@@ -42,3 +42,14 @@ sim_agv_node:
     look_seed: 0
     look_off: ""             # parts switched off, e.g. "shadows,jpeg" (textures, lights, shadows, exposure,
                              # white_balance, noise, motion_blur, jpeg, extrinsics, lens)
+    # /camera/depth/image_raw as a real depth camera gives it (sim.depth_camera): range limits
+    # (-inf too near, +inf too far), disparity quantisation, noise growing with range, holes (NaN)
+    depth_faults: false
+    depth.range_min: 0.2
+    depth.range_max: 6.0
+    depth.baseline_focal: 2.5
+    depth.disparity_step: 0.08
+    depth.noise_at_1m: 0.004
+    depth.hole_share: 0.03
+    depth.edge_jump: 0.25
+    depth.edge_hole_prob: 0.5

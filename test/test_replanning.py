@@ -116,6 +116,10 @@ def test_what_the_camera_shows_is_marked_and_cleared_when_seen_free():
     ahead = plan.cell_to_world(cells) - pose[:2]
     assert len(cells) >= 3
     assert np.allclose(ahead[:, 0], 1.1, atol=0.06) and np.abs(ahead[:, 1]).max() < 0.25
+    holes = depth_view(None)
+    holes[:, ::2] = np.nan                                     # a depth camera without returns there
+    holes[40:, 1::2] = -np.inf                                 # ... or too near to range
+    assert not seen.update(holes, pose, **camera)             # holes say nothing: the mark stays
     assert seen.update(depth_view(None), pose, **camera)      # seen free: cleared
     assert not seen.marked.any()
     with pytest.raises(ValueError, match="finite pose"):

@@ -187,7 +187,10 @@ class SeenObstacles:
         lateral = -(cols - (w - 1) / 2) / f                                         # y / x of each column's ray
         ray_len = np.sqrt(1.0 + lateral ** 2)                                       # range per metre of depth
         hit = depth_cols * ray_len <= cfg.max_range
-        free_to = np.where(hit, depth_cols * ray_len, cfg.max_range)                # range seen free, along each ray
+        # a depth camera's holes (NaN; -inf: too near) say nothing: such a column clears only up
+        # to an obstacle it does see, and nothing when it sees none
+        holed = (np.isnan(d[:, cols]) | np.isneginf(d[:, cols])).any(axis=0)
+        free_to = np.where(hit, depth_cols * ray_len, np.where(holed, 0.0, cfg.max_range))   # seen free, per ray
         before = self.marked
         # free: samples every half cell from the lens to a cell short of the hit
         steps = np.arange(0.0, cfg.max_range, 0.5 * res)

@@ -153,6 +153,7 @@ class SimNodeConfig:
     odom_rate: float = 50.0
     clock_rate: float = 50.0
     publish_depth: bool = True
+    depth_faults: bool = False         # /camera/depth/image_raw as a real depth camera gives it (depth.* below)
 
 
 def _policy_config():
@@ -173,6 +174,12 @@ def _sim_config():
     return SimConfig
 
 
+def _depth_camera_config():
+    from glocdiff_ros.sim.depth_camera import DepthCameraConfig   # cv2
+
+    return DepthCameraConfig
+
+
 # node -> (params file, [(dataclass or a function returning it, parameter prefix)])
 NODE_CONFIGS = {
     "camera_node": ("camera.yaml", [(CameraNodeConfig, "")]),
@@ -184,7 +191,7 @@ NODE_CONFIGS = {
     "policy_node": ("policy.yaml", [(_policy_config, ""), (PolicyNodeConfig, "")]),
     "controller_node": ("controller.yaml", [(ControllerNodeConfig, ""), (ControllerConfig, "")]),
     "navigator_node": ("navigator.yaml", [(NavigatorConfig, "")]),
-    "sim_agv_node": ("sim_agv.yaml", [(SimNodeConfig, ""), (_sim_config, "")]),
+    "sim_agv_node": ("sim_agv.yaml", [(SimNodeConfig, ""), (_sim_config, ""), (_depth_camera_config, "depth.")]),
 }
 
 

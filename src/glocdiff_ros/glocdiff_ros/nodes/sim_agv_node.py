@@ -11,6 +11,7 @@ import math
 import threading
 import time
 
+import numpy as np
 from geometry_msgs.msg import Twist, TwistStamped
 from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock
@@ -23,6 +24,7 @@ from glocdiff_ros.core.settings import SimNodeConfig
 from glocdiff_ros.ros.conversions import image_to_msg, pose_to_xyyaw, sec_to_stamp, xyyaw_to_pose
 from glocdiff_ros.ros.node import Diagnostics, GuardedNode, declare_config, run_node
 from glocdiff_ros.sim.agv import AgvSim, SimConfig
+from glocdiff_ros.sim.depth_camera import DepthCameraConfig, depth_camera
 from glocdiff_ros.sim.world import World, load_world
 
 
@@ -41,6 +43,9 @@ class SimAgvNode(GuardedNode):
         rates = {k: float(getattr(c, f"{k}_rate")) for k in ("camera", "scan", "odom", "clock")}
         self.publish_depth = bool(c.publish_depth)
         self.sim_config = declare_config(self, SimConfig)
+        depth_config = declare_config(self, DepthCameraConfig, "depth.")
+        self.depth_camera = depth_config if c.depth_faults else None
+        self.depth_rng = np.random.default_rng(self.sim_config.seed)
 
         world = load_world(**self.world_params)
         self.sim = AgvSim(world, self.sim_config)
@@ -178,6 +183,8 @@ class SimAgvNode(GuardedNode):
             rgb, depth = self.sim.render()
             self.rgb_pub.publish(image_to_msg(rgb, "rgb8", stamp, "camera_link"))
             if self.publish_depth:
+                if self.depth_camera is not None:
+                    depth = depth_camera(depth, self.depth_rng, self.depth_camera)
                 self.depth_pub.publish(image_to_msg(depth, "32FC1", stamp, "camera_link"))
             self.diag.set(Diagnostics.OK, "running", sim_time=f"{t:.2f}", collisions=self.sim.collisions)
 
