@@ -3,6 +3,7 @@ Table I and its ablations), and how each is built from the same params/ the node
 from __future__ import annotations
 
 import dataclasses
+import os
 from pathlib import Path
 
 
@@ -135,7 +136,9 @@ def make_method(name, world, cfg, models, ablations, params_dir=None):
     pc = dataclasses.replace(base, model_path=model, depth_path=depth, threads=1, selection=spec.selection, backend="torch",
                              jit=spec.kind == "glocdiff", obstacle_memory=spec.obstacle_memory,
                              diffusion_steps=spec.diffusion_steps)
-    key = tuple(sorted(dataclasses.asdict(pc).items()))    # rows on the same weights and settings share one
+    # rows on the same weights and settings share one; weights rewritten in place (a training
+    # round) are loaded again
+    key = tuple(sorted(dataclasses.asdict(pc).items())) + tuple(os.stat(f).st_mtime_ns for f in (model, depth))
     if key not in _POLICIES:
         _POLICIES[key] = Policy.load(pc)
     policy = _POLICIES[key]

@@ -58,7 +58,6 @@ def make_chunk(seed: int, episodes: int, style_mix: bool = True, size=None,
     import os
 
     os.environ.setdefault("MUJOCO_GL", "egl")
-    from glocdiff_ros.core.features import FloorPlanImage
     from glocdiff_ros.core.guidance import GuidanceConfig
     from glocdiff_ros.core.planner import FloorPlanPlanner
     from glocdiff_ros.sim.agv import AgvSim, SimConfig
@@ -70,12 +69,26 @@ def make_chunk(seed: int, episodes: int, style_mix: bool = True, size=None,
     sim = AgvSim(world, SimConfig(look=look))
     fp_planner = FloorPlanPlanner(world.floorplan)
     true_planner = expert_planner_for(world, cfg)
-    arrays = {k: [] for k in ("rgb", "depth", "pose", "guidance_w", "waypoints_w", "goal", "ctx", "episode")}
-    n, reached = 0, 0
+    episodes_out, reached = [], 0
     for e, ep in enumerate(world.episodes):
         sim.randomize_look(e)
         frames, ok = record_episode(sim, world, ep, rng, cfg, fp_planner, true_planner, GuidanceConfig())
         reached += int(ok)
+        episodes_out.append(frames)
+    sim.close()
+    out = assemble_chunk(world, episodes_out, look)
+    return out, len(out["pose"]), reached
+
+
+def assemble_chunk(world, episodes: list, look: str) -> dict:
+    """Per-episode frame arrays (rgb, depth, pose, guidance_w, waypoints_w; episode i of the
+    world) -> one chunk's arrays: samples with their 5 context frames (never from another
+    episode), goals, the floor-plan image and its placement, the look."""
+    from glocdiff_ros.core.features import FloorPlanImage
+
+    arrays = {k: [] for k in ("rgb", "depth", "pose", "guidance_w", "waypoints_w", "goal", "ctx", "episode")}
+    n = 0
+    for e, (ep, frames) in enumerate(zip(world.episodes, episodes)):
         m = len(frames["pose"])
         if m == 0:
             continue
@@ -86,7 +99,6 @@ def make_chunk(seed: int, episodes: int, style_mix: bool = True, size=None,
         arrays["ctx"].append(n + np.clip(j[:, None] + np.arange(-4, 1)[None], 0, None))
         arrays["episode"].append(np.full(m, e, np.int16))
         n += m
-    sim.close()
     fpi = FloorPlanImage(world.floorplan)
     out = {k: np.concatenate(v) for k, v in arrays.items() if v}
     out["rgb"] = out["rgb"].astype(np.uint8)
@@ -98,7 +110,45 @@ def make_chunk(seed: int, episodes: int, style_mix: bool = True, size=None,
     out["fp_resolution"] = np.float64(world.floorplan.resolution)
     out["fp_scale"] = np.float64(fpi.scale)
     out["look"] = np.array(look)
-    return out, n, reached
+    return out
+
+
+def onpolicy_chunk_path(out_dir, seed: int, round_: int) -> Path:
+    return Path(out_dir) / f"chunk_r{round_}_{seed:07d}.npz"
+
+
+def build_onpolicy_chunk(seed: int, out_dir: str, round_: int, episodes: int, models: str,
+                         look: str = "randomized", style_mix: bool = True, size=None) -> tuple[int, int, int]:
+    """The policy in `models` driving world `seed`'s episodes, every visited state labelled by
+    the expert (sim/onpolicy.py) -> out_dir/chunk_r<round>_<seed>.npz, skipped when there ->
+    (seed, frames or -1 when skipped, goals the policy reached)."""
+    import dataclasses
+    import os
+
+    path = onpolicy_chunk_path(out_dir, seed, round_)
+    if path.exists():
+        return seed, -1, 0
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    import torch
+
+    torch.set_num_threads(1)
+    from glocdiff_ros.benchmark.episode import EvalConfig
+    from glocdiff_ros.benchmark.methods import make_method
+    from glocdiff_ros.core.controller import ControllerConfig
+    from glocdiff_ros.core.settings import node_config
+    from glocdiff_ros.sim.agv import AgvSim, SimConfig
+    from glocdiff_ros.sim.onpolicy import onpolicy_episodes
+
+    world = chunk_world(seed, episodes, style_mix, size)
+    cfg = EvalConfig.from_params()
+    sim = AgvSim(world, dataclasses.replace(node_config("sim_agv_node", SimConfig), look=look))
+    method = make_method("glocdiff", world, cfg, models, "runs/ablations")
+    driven = onpolicy_episodes(world, sim, method, cfg, node_config("controller_node", ControllerConfig), seed)
+    sim.close()
+    out = assemble_chunk(world, [arrays for arrays, _ in driven], look)
+    out["round"] = np.int16(round_)
+    write_chunk(path, out)
+    return seed, len(out["pose"]), sum(ok for _, ok in driven)
 
 
 def chunk_look(path) -> str:

@@ -8,6 +8,10 @@ Stages (each skipped when its output exists; --force redoes it):
             the localization's U(0, 1 m) error                    -> data/train/replan_*.npz
   policy    GlocDiffNet on the samples (AdamW, cosine LR, the paper's perturbations, EMA)
                                                                   -> models/glocdiff.safetensors
+  dagger    (--dagger-rounds N) N rounds of on-policy data: the current policy drives the
+            training worlds, the expert labels every state it visited (sim/onpolicy.py)
+            -> data/train/chunk_r<k>_*.npz; features; the policy retrained on all samples.
+            A round is done when data/train/dagger_round_<k>.json exists (resumable per round)
 Seeded; uses CUDA when present; under torchrun each rank trains on its own batches (DDP).
 Checkpoints every --ckpt-every iterations (safetensors + JSON), resumed automatically.
 """
@@ -399,6 +403,42 @@ def _load_opt(opt, path, meta):
     opt.load_state_dict({"state": state, "param_groups": meta["param_groups"]})
 
 
+def dagger_round(args, k: int, weights: Path, depth_w: Path):
+    """Round k: rollouts of the current weights in the first --dagger-worlds training worlds
+    (chunks skipped when there), their features, the policy retrained on every chunk (its own
+    checkpoints, so an interrupted round resumes), then the round's marker."""
+    import multiprocessing as mp
+
+    from tqdm import tqdm
+
+    from glocdiff_ros.tools.dataset import TRAIN_FIRST_SEED, build_onpolicy_chunk
+
+    marker = Path(args.data) / f"dagger_round_{k}.json"
+    if marker.exists():
+        return
+    t = time.time()
+    seeds = list(range(TRAIN_FIRST_SEED, TRAIN_FIRST_SEED + args.dagger_worlds))
+    frames = reached = 0
+    with mp.get_context("spawn").Pool(os.cpu_count() or 2) as pool:
+        jobs = [pool.apply_async(build_onpolicy_chunk, (s, args.data, k, args.dagger_episodes, str(weights.parent),
+                                                        args.look)) for s in seeds]
+        for job in tqdm(jobs, desc=f"dagger round {k}", unit="world"):
+            _, n, r = job.get()
+            frames += max(n, 0)
+            reached += r
+    t_roll = time.time() - t
+    compute_features(args.data, depth_w)
+    t = time.time()
+    loss = train_policy(args.data, weights, args.iters, args.batch, args.seed + k, args.lr,
+                        ckpt_dir=f"{args.ckpt_dir}_dagger{k}", ckpt_every=args.ckpt_every,
+                        perturbation=args.perturbation)
+    marker.write_text(json.dumps({"round": k, "worlds": len(seeds), "episodes": args.dagger_episodes,
+                                  "new_frames": frames, "policy_reached": reached, "rollouts_s": round(t_roll),
+                                  "policy_s": round(time.time() - t), "loss": float(loss)}, indent=1))
+    print(f"train: dagger round {k}: {frames} new frames, the policy reached {reached} of "
+          f"{len(seeds) * args.dagger_episodes} goals, rollouts {t_roll:.0f} s, policy loss {loss:.4f} -> {weights}")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="glocdiff train", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -423,7 +463,10 @@ def main(argv=None) -> int:
                          "(same data, iterations and seed as the shipped model)")
     ap.add_argument("--ablation-dir", default="runs/ablations", help="where ablation weights go (not shipped)")
     ap.add_argument("--out-name", default="glocdiff.safetensors")
-    ap.add_argument("--stages", default="data,depth,features,policy")
+    ap.add_argument("--stages", default="data,depth,features,policy,dagger")
+    ap.add_argument("--dagger-rounds", type=int, default=0, help="rounds of on-policy data and retraining")
+    ap.add_argument("--dagger-worlds", type=int, default=40, help="training worlds the policy drives per round")
+    ap.add_argument("--dagger-episodes", type=int, default=3, help="episodes per world and round")
     ap.add_argument("--force", action="store_true")
     ap.add_argument("--ray", nargs="?", const="local", default=None, metavar="ADDRESS",
                     help="the data stage's worlds as Ray tasks (glocdiff dataset --ray)")
@@ -479,6 +522,9 @@ def main(argv=None) -> int:
                             ckpt_every=args.ckpt_every, perturbation=args.perturbation, use_path=use_path,
                             features=features)
         print(f"train: policy loss {loss:.4f} in {time.time() - t:.0f} s -> {out}")
+    if "dagger" in stages and args.dagger_rounds > 0 and not args.ablation:
+        for k in range(1, args.dagger_rounds + 1):
+            dagger_round(args, k, out, depth_w)
     print(f"train: done in {time.time() - t_all:.0f} s")
     return 0
 
