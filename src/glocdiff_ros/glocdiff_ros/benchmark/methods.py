@@ -87,6 +87,13 @@ METHODS = {
                                             pose="noise:0.5", model="glocdiff_locnoise.safetensors", ablation=True),
     "glocdiff_locnoise_noise10": MethodSpec("glocdiff", "GlocDiff trained on localization error (GT + U(0, 1.0) m)",
                                             pose="noise:1.0", model="glocdiff_locnoise.safetensors", ablation=True),
+    # a candidate: the shipped recipe on randomised looks (glocdiff train --look randomized), its
+    # weights copied into the ablations folder as glocdiff_dr / depth_dr
+    "glocdiff_dr": MethodSpec("glocdiff", "GlocDiff trained on randomised looks (GT)", model="glocdiff_dr.safetensors",
+                              depth="depth_dr.safetensors", ablation=True),
+    "glocdiff_dr_held_out": MethodSpec("glocdiff", "GlocDiff trained on randomised looks, held-out look (GT)",
+                                       model="glocdiff_dr.safetensors", depth="depth_dr.safetensors", ablation=True,
+                                       look="held_out"),
 }
 # the paper's pipeline (no contact marks) for the ablations too: the marks narrow their gaps
 for _name in ("glocdiff_nodepth", "glocdiff_noperturb", "glocdiff_noise05", "glocdiff_noperturb_noise05"):
@@ -95,6 +102,8 @@ for _name in ("glocdiff_nodepth", "glocdiff_noperturb", "glocdiff_noise05", "glo
 TRAIN_HINT = {"glocdiff_rgb.safetensors": "rgb-encoder", "rgb_encoder.safetensors": "rgb-encoder",
               "glocdiff_nopath.safetensors": "no-path", "glocdiff_noperturb.safetensors": "no-perturbation",
               "glocdiff_locnoise.safetensors": "localization-noise"}
+DR_HINT = ("glocdiff train --look randomized --data data/train_randomized --models runs/randomized, then copy its "
+           "glocdiff.safetensors and depth_rgb.safetensors to glocdiff_dr.safetensors and depth_dr.safetensors in")
 
 
 
@@ -105,7 +114,8 @@ def weights_for(spec: MethodSpec, models, ablations):
     for f in (model, depth):
         if not f.exists():
             hint = (f"glocdiff train --ablation {TRAIN_HINT[f.name]} --ablation-dir {ablations}"
-                    if f.name in TRAIN_HINT else "glocdiff train")
+                    if f.name in TRAIN_HINT else f"{DR_HINT} {ablations}" if f.name.endswith("_dr.safetensors")
+                    else "glocdiff train")
             raise SystemExit(f"eval: {f} is missing (make it with: {hint})")
     return str(model), str(depth)
 
