@@ -136,3 +136,23 @@ def test_bad_world_dir_exits_with_a_clear_error(ros_graph, tmp_path):
     code, out = ros_graph.run_to_exit("sim_agv_node", executable="sim_agv_node",
                                       parameters={"world_dir": str(tmp_path)})
     assert code == 2 and "not a world folder" in out and "Traceback" not in out
+
+
+def test_the_looks_and_the_depth_cameras_faults_reach_the_topics(ros_graph, tmp_path):
+    import numpy as np
+
+    world = generate_world(2, WorldConfig(size=(8.0, 10.0)))
+    folder = world.save(tmp_path / "world")
+    ros_graph.start("sim_agv_node", executable="sim_agv_node",
+                    parameters={"world_dir": str(folder), "real_time_factor": 2.0, "look": "held_out",
+                                "depth_faults": True, "depth.hole_share": 0.1})
+    rgb = ros_graph.collect(Image, "/camera/image_raw")
+    depth = ros_graph.collect(Image, "/camera/depth/image_raw")
+    deadline = time.monotonic() + 20
+    while time.monotonic() < deadline and (len(rgb) < 2 or len(depth) < 2):
+        time.sleep(0.05)
+    frame = msg_to_image(rgb[-1], "rgb8")
+    d = msg_to_image(depth[-1], "32FC1")
+    assert frame.shape == (96, 96, 3) and d.shape == (96, 96)
+    assert frame[..., 0].mean() > frame[..., 2].mean()      # the held-out look's warm light
+    assert np.isnan(d).mean() > 0.02                        # holes where the sensor has no return
