@@ -11,3 +11,5 @@ camera_node:
     frame_id: camera_link
     camera_info_topic: ""       # e.g. /camera/camera_info: crop to the model's field of view from the intrinsics ("" = centre crop)
     model_fov_deg: 90.0         # the model's horizontal field of view (MODEL_CARD.md)
+    depth_topic: ""             # e.g. /camera/depth/image_raw (aligned with the colour camera) -> /glocdiff/image_depth
+    depth_scale: 0.001          # metres per unit of a 16UC1 depth image (millimetres); 32FC1 is metres

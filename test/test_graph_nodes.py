@@ -229,6 +229,31 @@ def test_camera_node_crops_to_the_models_view_from_camera_info_and_refuses_a_nar
     assert "refusing this camera's frames: the camera sees 90.0 x 73.7 degrees" in log
 
 
+def test_camera_node_passes_an_aligned_depth_image_through_cropped_as_the_frames(ros_graph):
+    from glocdiff_ros.ros.conversions import image_to_msg, sec_to_stamp
+
+    ros_graph.start("camera_node", executable="camera_node",
+                    parameters={"input_topic": "/raw", "depth_topic": "/raw_depth", "fps": 100.0})
+    depths = ros_graph.node.create_publisher(Image, "/raw_depth", 10)
+    out = ros_graph.collect(Image, "/glocdiff/image_depth")
+    mm = np.full((480, 640), 2000, np.uint16)       # 16UC1 millimetres: 2 m ...
+    mm[:, :80] = 500                                # ... a near strip the square crop cuts off
+    mm[200:280, 300:340] = 0                        # no return
+    while depths.get_subscription_count() == 0:
+        time.sleep(0.05)
+    deadline = time.monotonic() + 15
+    k = 0
+    while time.monotonic() < deadline and not out:
+        depths.publish(image_to_msg(mm, "16UC1", sec_to_stamp(50.0 + k), "camera_depth"))
+        k += 1
+        time.sleep(0.05)
+    assert out
+    d = msg_to_image(out[-1], "32FC1")
+    assert out[-1].header.stamp.sec >= 50 and d.shape == (96, 96)
+    assert np.nanmin(d) == pytest.approx(2.0) and np.nanmax(d) == pytest.approx(2.0)   # metres, centre-cropped
+    assert np.isnan(d[48, 48])                      # no return stays no return (never averaged)
+
+
 def test_floorplan_localization_corrects_a_wrong_initial_pose_against_the_walls(ros_graph, world_dir):
     from geometry_msgs.msg import PoseWithCovarianceStamped
 

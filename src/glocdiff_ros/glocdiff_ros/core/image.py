@@ -31,6 +31,20 @@ def fov_crop_box(width: int, height: int, fx: float, fy: float, cx: float, cy: f
     return (max(0, int(round(x0))), max(0, int(round(y0))), min(width, int(round(x1))), min(height, int(round(y1))))
 
 
+def _aspect_crop(img: np.ndarray, target: float) -> np.ndarray:
+    """The centre of an image at the aspect (width / height) `target`."""
+    h, w = img.shape[:2]
+    if w / h > target:           # too wide: crop the sides
+        cw = int(round(h * target))
+        x0 = (w - cw) // 2
+        return img[:, x0:x0 + cw]
+    if w / h < target:           # too tall: crop top and bottom
+        ch = int(round(w / target))
+        y0 = (h - ch) // 2
+        return img[y0:y0 + ch]
+    return img
+
+
 def prepare_image(img: np.ndarray, width: int = 96, height: int = 96, box=None) -> np.ndarray:
     """(H, W, 3) uint8 RGB of any size -> (height, width, 3) uint8: the crop box (fov_crop_box)
     or a centre crop to the model's aspect, then area resize."""
@@ -41,16 +55,7 @@ def prepare_image(img: np.ndarray, width: int = 96, height: int = 96, box=None) 
         if x1 > img.shape[1] or y1 > img.shape[0]:
             raise GlocDiffError(f"image is {img.shape[1]}x{img.shape[0]}, smaller than its camera_info's crop {box}")
         img = img[y0:y1, x0:x1]
-    h, w = img.shape[:2]
-    target = width / height
-    if w / h > target:           # too wide: crop the sides
-        cw = int(round(h * target))
-        x0 = (w - cw) // 2
-        img = img[:, x0:x0 + cw]
-    elif w / h < target:         # too tall: crop top and bottom
-        ch = int(round(w / target))
-        y0 = (h - ch) // 2
-        img = img[y0:y0 + ch]
+    img = _aspect_crop(img, width / height)
     if img.shape[:2] != (height, width):
         img = cv2.resize(img, (width, height), interpolation=cv2.INTER_AREA)
     return np.ascontiguousarray(img, dtype=np.uint8)
@@ -69,3 +74,25 @@ def project_ground(points: np.ndarray, width: int, height: int, fov_deg: float, 
     inside = (ahead > 0.05) & np.isfinite(uv).all(axis=1)
     inside &= (uv[:, 0] >= 0) & (uv[:, 0] < width) & (uv[:, 1] >= 0) & (uv[:, 1] < height)
     return uv, inside
+
+
+def prepare_depth(depth: np.ndarray, width: int = 96, height: int = 96, box=None, scale: float = 1.0) -> np.ndarray:
+    """A depth image aligned with the colour camera ((H, W) float metres, or uint16 in units of
+    `scale` metres, 0 meaning no return: a 16UC1 image in millimetres has scale 0.001) ->
+    (height, width) float32 metres, cropped exactly as prepare_image crops the colour frame.
+    Resized by nearest neighbour, never averaged: a mean of a wall and what is behind it is
+    neither; no return stays NaN."""
+    if depth is None or depth.ndim != 2 or depth.shape[0] < 2 or depth.shape[1] < 2:
+        raise GlocDiffError(f"depth image must be (H, W) with H, W >= 2, got {None if depth is None else depth.shape}")
+    d = depth.astype(np.float32)
+    if np.issubdtype(depth.dtype, np.integer):
+        d = np.where(depth == 0, np.nan, d * scale).astype(np.float32)
+    if box is not None:
+        x0, y0, x1, y1 = box
+        if x1 > d.shape[1] or y1 > d.shape[0]:
+            raise GlocDiffError(f"depth image is {d.shape[1]}x{d.shape[0]}, smaller than its camera_info's crop {box}")
+        d = d[y0:y1, x0:x1]
+    d = _aspect_crop(d, width / height)
+    if d.shape != (height, width):
+        d = cv2.resize(d, (width, height), interpolation=cv2.INTER_NEAREST)
+    return np.ascontiguousarray(d, dtype=np.float32)

@@ -34,6 +34,10 @@ class CameraNodeConfig:
     # to the model's aspect, for a camera of about the model's field of view
     camera_info_topic: str = ""
     model_fov_deg: float = 90.0        # horizontal, MODEL_CARD.md
+    # a depth image aligned with the colour camera (32FC1 metres, or 16UC1 in depth_scale metres,
+    # 0: no return), cropped and resized as the frames are, on /glocdiff/image_depth; "" = none
+    depth_topic: str = ""
+    depth_scale: float = 0.001
 
 
 @dataclasses.dataclass

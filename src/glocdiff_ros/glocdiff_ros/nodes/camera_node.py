@@ -4,14 +4,16 @@ Sources: a V4L2 device or a video file through OpenCV (`device`, `video_path`), 
 existing image topic (`input_topic`, e.g. /camera/image_raw from the simulator or a
 driver). At most `fps` frames a second, always the newest: frames it cannot keep up with
 are dropped, never queued. A topic's frames go out as they arrive (no timer phase added to
-the latency); a device or file is read on a timer at `fps`."""
+the latency); a device or file is read on a timer at `fps`. With `depth_topic`, an aligned
+depth camera's images go out on /glocdiff/image_depth, cropped and resized as the frames are
+(nearest neighbour; 32FC1 metres, no return NaN), at their own stamps."""
 from __future__ import annotations
 
 import cv2
 from sensor_msgs.msg import CameraInfo, Image
 
 from glocdiff_ros.core.errors import GlocDiffError
-from glocdiff_ros.core.image import fov_crop_box, prepare_image
+from glocdiff_ros.core.image import fov_crop_box, prepare_depth, prepare_image
 from glocdiff_ros.core.settings import CameraNodeConfig
 from glocdiff_ros.ros.qos import LATEST
 from glocdiff_ros.ros.conversions import image_to_msg, msg_to_image
@@ -49,6 +51,11 @@ class CameraNode(GuardedNode):
             self.create_subscription(Image, self.input_topic, self._on_image, LATEST)
             self.get_logger().info(f"resizing {self.input_topic} to {self.width}x{self.height} at {self.fps} Hz")
         self._last_stamp = None
+        self.depth_scale, self._last_depth_stamp = float(c.depth_scale), None
+        if c.depth_topic:
+            self.depth_pub = self.create_publisher(Image, "/glocdiff/image_depth", 5)
+            self.create_subscription(Image, str(c.depth_topic), self._on_depth, LATEST)
+            self.get_logger().info(f"passing {c.depth_topic} through as /glocdiff/image_depth")
         if c.camera_info_topic:
             self.create_subscription(CameraInfo, str(c.camera_info_topic), self._on_info, LATEST)
             self.get_logger().info(f"cropping to a {self.model_fov:.0f} degree field of view from {c.camera_info_topic}")
@@ -79,6 +86,21 @@ class CameraNode(GuardedNode):
             return
         self._last_stamp = t
         self._emit(rgb, msg.header.stamp)
+
+    def _on_depth(self, msg: Image):
+        t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        if self._last_depth_stamp is not None and 0 <= t - self._last_depth_stamp < 0.9 / self.fps:
+            return
+        if self.info_problem:
+            return
+        try:
+            depth = prepare_depth(msg_to_image(msg, ("32FC1", "16UC1")), self.width, self.height, self.box,
+                                  self.depth_scale)
+        except (ValueError, GlocDiffError) as e:
+            self.get_logger().error(f"depth: {e}", throttle_duration_sec=5.0)
+            return
+        self._last_depth_stamp = t
+        self.depth_pub.publish(image_to_msg(depth, "32FC1", msg.header.stamp, self.frame_id))
 
     def _read_capture(self):
         ok, bgr = self.capture.read()
