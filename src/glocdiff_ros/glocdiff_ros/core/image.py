@@ -31,8 +31,13 @@ def fov_crop_box(width: int, height: int, fx: float, fy: float, cx: float, cy: f
     return (max(0, int(round(x0))), max(0, int(round(y0))), min(width, int(round(x1))), min(height, int(round(y1))))
 
 
-def _aspect_crop(img: np.ndarray, target: float) -> np.ndarray:
-    """The centre of an image at the aspect (width / height) `target`."""
+def _crop(img: np.ndarray, box, target: float, what: str) -> np.ndarray:
+    """The camera_info crop box (if any), then the centre at the aspect (width / height) `target`."""
+    if box is not None:
+        x0, y0, x1, y1 = box
+        if x1 > img.shape[1] or y1 > img.shape[0]:
+            raise GlocDiffError(f"{what} is {img.shape[1]}x{img.shape[0]}, smaller than its camera_info's crop {box}")
+        img = img[y0:y1, x0:x1]
     h, w = img.shape[:2]
     if w / h > target:           # too wide: crop the sides
         cw = int(round(h * target))
@@ -50,12 +55,7 @@ def prepare_image(img: np.ndarray, width: int = 96, height: int = 96, box=None) 
     or a centre crop to the model's aspect, then area resize."""
     if img is None or img.ndim != 3 or img.shape[2] != 3 or img.shape[0] < 2 or img.shape[1] < 2:
         raise GlocDiffError(f"image must be (H, W, 3) with H, W >= 2, got {None if img is None else img.shape}")
-    if box is not None:
-        x0, y0, x1, y1 = box
-        if x1 > img.shape[1] or y1 > img.shape[0]:
-            raise GlocDiffError(f"image is {img.shape[1]}x{img.shape[0]}, smaller than its camera_info's crop {box}")
-        img = img[y0:y1, x0:x1]
-    img = _aspect_crop(img, width / height)
+    img = _crop(img, box, width / height, "image")
     if img.shape[:2] != (height, width):
         img = cv2.resize(img, (width, height), interpolation=cv2.INTER_AREA)
     return np.ascontiguousarray(img, dtype=np.uint8)
@@ -87,12 +87,7 @@ def prepare_depth(depth: np.ndarray, width: int = 96, height: int = 96, box=None
     d = depth.astype(np.float32)
     if np.issubdtype(depth.dtype, np.integer):
         d = np.where(depth == 0, np.nan, d * scale).astype(np.float32)
-    if box is not None:
-        x0, y0, x1, y1 = box
-        if x1 > d.shape[1] or y1 > d.shape[0]:
-            raise GlocDiffError(f"depth image is {d.shape[1]}x{d.shape[0]}, smaller than its camera_info's crop {box}")
-        d = d[y0:y1, x0:x1]
-    d = _aspect_crop(d, width / height)
+    d = _crop(d, box, width / height, "depth image")
     if d.shape != (height, width):
         d = cv2.resize(d, (width, height), interpolation=cv2.INTER_NEAREST)
     return np.ascontiguousarray(d, dtype=np.float32)
