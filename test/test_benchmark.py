@@ -31,9 +31,10 @@ def ablations(tmp_path_factory):
 
     folder = tmp_path_factory.mktemp("ablations")
     torch.manual_seed(0)
-    for name in ("glocdiff_rgb", "glocdiff_nopath", "glocdiff_noperturb", "glocdiff_locnoise"):
+    for name in ("glocdiff_rgb", "glocdiff_nopath", "glocdiff_noperturb", "glocdiff_locnoise", "glocdiff_dr"):
         save_module(GlocDiffNet(ModelConfig()), folder / f"{name}.safetensors", ModelConfig())
-    save_module(DepthNet(), folder / "rgb_encoder.safetensors", None, {"in_channels": 3, "feature_dim": 256})
+    for name in ("rgb_encoder", "depth_dr"):
+        save_module(DepthNet(), folder / f"{name}.safetensors", None, {"in_channels": 3, "feature_dim": 256})
     return folder
 
 
