@@ -12,6 +12,7 @@ controller_node:
     policy_lease: 0.3           # s: policy_node must show it is alive this often, else zero at once; 0: plans from a bag
                                 # (a bag's status too: navigator_lease 0; leases under 0.2 s match no publisher)
     localization_lease: 0.3     # s: the same for localization_node's /localization/pose (0: not watched)
+    localization_timeout: 1.0   # s without a /localization/pose once one was heard: zero (0: not watched)
     navigator_lease: 0.3        # s: the same for navigator_node's /glocdiff/status (0: not watched)
     lookahead: 0.35
     kp_linear: 1.6

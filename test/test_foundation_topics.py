@@ -59,3 +59,36 @@ def _wait(future, timeout=10.0):
     future.add_done_callback(lambda _: done.set())
     assert done.wait(timeout), "future did not complete"
     return future.result()
+
+
+def test_the_probe_keeps_hearing_while_one_shot_subscriptions_come_and_go(ros_graph):
+    """wait_for_message destroys its subscription from the test's thread while the probe's
+    executor spins in another: the probe must hear on (a dead spinner fails later tests
+    with silence that looks like a robot's fault)."""
+    from std_msgs.msg import Int32
+
+    pub = ros_graph.node.create_publisher(Int32, "/test/counter", 10)
+    heard = ros_graph.collect(Int32, "/test/counter")
+    stop = threading.Event()
+
+    def publish():
+        i = 0
+        while not stop.is_set():
+            pub.publish(Int32(data=i))
+            i += 1
+            stop.wait(0.002)
+
+    t = threading.Thread(target=publish, daemon=True)
+    t.start()
+    try:
+        for _ in range(600):
+            ros_graph.wait_for_message(Int32, "/test/counter", timeout=5.0)
+        n = len(heard)
+        deadline = __import__("time").monotonic() + 5.0
+        while len(heard) == n and __import__("time").monotonic() < deadline:
+            stop.wait(0.01)
+        assert len(heard) > n, "the probe's executor stopped delivering"
+        assert ros_graph._spinner._thread.is_alive()
+    finally:
+        stop.set()
+        t.join(1.0)

@@ -310,10 +310,19 @@ def test_a_killed_or_frozen_input_stops_the_robot_before_its_last_plan_goes_stal
     t_fault = time.monotonic()
     os.killpg(proc.pid, signal.SIGKILL if fault == "kill" else signal.SIGSTOP)
     try:
-        time.sleep(2.0)
+        # the lease is 0.3 s; up to 5 s is allowed for a loaded machine (the plan is good for 30 s,
+        # so any stop here is the liveliness' doing)
+        deadline = time.monotonic() + 5.0
+        while True:
+            time.sleep(0.1)
+            after = [(t, m) for t, m in cmds if t > t_fault]
+            stopped = [t for t, m in after if m.linear.x == 0.0 and m.angular.z == 0.0]
+            if stopped or time.monotonic() > deadline:
+                break
+        time.sleep(0.5)                                   # and watch it stay stopped
         after = [(t, m) for t, m in cmds if t > t_fault]
-        stopped = [t for t, m in after if m.linear.x == 0.0 and m.angular.z == 0.0]
-        assert stopped, "the robot did not stop"
+        assert stopped, (f"the robot did not stop ({len(after)} cmd_vel since the fault); controller_node said:\n"
+                         + ros_graph.output("controller_node")[-2000:])
         assert all(m.linear.x == 0.0 for t, m in after if t > stopped[0])      # and stayed stopped
         log = ros_graph.output("controller_node")
         assert f"{lost} lost" in log
@@ -327,6 +336,44 @@ def test_a_killed_or_frozen_input_stops_the_robot_before_its_last_plan_goes_stal
         while time.monotonic() < deadline and not any(m.linear.x > 0.05 for _, m in cmds[n:]):
             time.sleep(0.05)
         assert any(m.linear.x > 0.05 for _, m in cmds[n:]) and f"{lost} back" in ros_graph.output("controller_node")
+
+
+def test_localization_poses_that_stop_coming_stop_the_robot_without_a_lease(ros_graph, world_dir, helper):
+    """The backstop to the lease: a pose stream heard and then silent for localization_timeout."""
+    from geometry_msgs.msg import PoseWithCovarianceStamped
+
+    world, folder = world_dir
+    ros_graph.start("sim_agv_node", executable="sim_agv_node",
+                    parameters={"world_dir": str(folder), "use_sim_time": False})
+    ros_graph.start("controller_node", executable="controller_node", use_sim_time=True,
+                    parameters={"odom_topic": "/sim/ground_truth", "require_navigating": False,
+                                "waypoint_timeout": 30.0, "localization_lease": 0.0,
+                                "localization_timeout": 1.0})
+    cmds = []
+    ros_graph.node.create_subscription(Twist, "/cmd_vel", lambda m: cmds.append((time.monotonic(), m)), 100)
+    pub = ros_graph.node.create_publisher(PoseWithCovarianceStamped, "/localization/pose", 10)
+    ros_graph.start("plans", command=helper("plan_publisher.py"), node_name="plan_publisher", use_sim_time=True)
+
+    def poses_for(seconds):
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            pub.publish(PoseWithCovarianceStamped())
+            time.sleep(0.05)
+
+    poses_for(3.0)
+    assert any(m.linear.x > 0.05 for _, m in cmds), "the controller never tracked the plan"
+    t_silent = time.monotonic()
+    deadline = t_silent + 5.0
+    while time.monotonic() < deadline and "localization lost" not in ros_graph.output("controller_node"):
+        time.sleep(0.1)
+    t_said = time.monotonic()
+    time.sleep(0.6)
+    after = [m for t, m in cmds if t > t_said + 0.1]              # once it said so, only zeros
+    assert after and all(m.linear.x == 0.0 and m.angular.z == 0.0 for m in after)
+    assert "no /localization/pose for 1.0 s" in ros_graph.output("controller_node")
+    n = len(cmds)
+    poses_for(3.0)                                                   # poses again: it drives again
+    assert any(m.linear.x > 0.05 for _, m in cmds[n:]) and "localization back" in ros_graph.output("controller_node")
 
 
 def test_a_goal_ends_with_pipeline_not_ready_when_the_policy_dies(ros_graph, world_dir, helper):

@@ -111,6 +111,9 @@ class ControllerNodeConfig:
     # (a killed or frozen policy). 0: ask nothing (plans from a bag player)
     policy_lease: float = 0.3
     localization_lease: float = 0.3    # s; the same for /localization/pose (localization_node)
+    # s; no /localization/pose for this long after one was heard: zero, as when its lease
+    # ends (a backstop: the lease's DDS event can come late or not at all). 0: not watched
+    localization_timeout: float = 1.0
     navigator_lease: float = 0.3       # s; the same for /glocdiff/status (navigator_node)
 
 

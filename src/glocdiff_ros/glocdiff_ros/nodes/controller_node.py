@@ -2,7 +2,8 @@
 frame with the odometry since its stamp, and publishes /cmd_vel (Twist, or TwistStamped by
 parameter, as Nav2 Jazzy). Publishes zero and warns when the waypoints are older than
 `waypoint_timeout` or odometry is lost, and at once when the plans' publisher stops showing it
-is alive (`policy_lease`: a killed or frozen policy_node); stops when the navigator is not
+is alive (`policy_lease`: a killed or frozen policy_node; the same for localization, with a
+timeout on its messages as a backstop); stops when the navigator is not
 navigating; turns in place while the navigator recovers from a collision."""
 from __future__ import annotations
 
@@ -53,11 +54,17 @@ class ControllerNode(GuardedNode):
         # inputs whose publisher showed it was alive and then stopped: the robot stops at once.
         # One never seen alive is not missed (a controller driven by a test or a bag)
         self.lost = {}                   # name -> topic, while lost
+        self.localization_timeout = float(nc.localization_timeout)
+        if not self.localization_timeout >= 0:
+            raise GlocDiffError(f"controller_node: localization_timeout must be >= 0 s (0: not watched), "
+                                f"got {self.localization_timeout}")
+        self.heard_pose = None           # node-clock seconds of the newest /localization/pose
+        self.pose_silent = False
         for name in ("policy_lease", "localization_lease", "navigator_lease"):
             check_lease("controller_node", name, getattr(nc, name))
         self._watch("policy", WaypointPlan, "/glocdiff/waypoints", self._on_plan, plans_watched(nc.policy_lease),
                     nc.policy_lease)
-        self._watch("localization", PoseWithCovarianceStamped, "/localization/pose", lambda _: None,
+        self._watch("localization", PoseWithCovarianceStamped, "/localization/pose", self._on_pose,
                     watched(nc.localization_lease), nc.localization_lease)
         self._watch("navigator", NavStatus, "/glocdiff/status", self._on_status, watched(nc.navigator_lease),
                     nc.navigator_lease)
@@ -108,6 +115,10 @@ class ControllerNode(GuardedNode):
             self.plan = (stamp_to_sec(msg.header.stamp), msg_to_points(msg.waypoints))
         self._tick()  # act on new waypoints now, not at the next timer tick
 
+    def _on_pose(self, _msg):
+        with self._lock:
+            self.heard_pose = stamp_to_sec(self.get_clock().now().to_msg())
+
     def _on_odom(self, msg: Odometry):
         with self._lock:
             self.history.add(stamp_to_sec(msg.header.stamp), pose_msg_xyyaw(msg))
@@ -140,11 +151,20 @@ class ControllerNode(GuardedNode):
         with self._lock:
             plan, state, turn, backing = self.plan, self.state, self.recovery_direction, self.recovery_backing
             lost = next(iter(self.lost), None)
+            silent = (self.localization_timeout > 0 and self.heard_pose is not None
+                      and now - self.heard_pose > self.localization_timeout)
             t_odom = self.history.latest[0]
             wp, why = plan_in_base_frame(plan[1], plan[0], now, self.history, self.waypoint_timeout) if plan else (None, "")
             age = now - plan[0] if plan else 0.0
-        if lost:                   # a killed or frozen input: zero, whatever the state
-            self._stop(dt, f"{lost} lost")
+        if silent != self.pose_silent:
+            self.pose_silent = silent
+            if silent:
+                self.get_logger().error(f"localization lost: no /localization/pose for "
+                                        f"{self.localization_timeout} s; stopping")
+            else:
+                self.get_logger().info("localization back")
+        if lost or silent:         # a killed or frozen input: zero, whatever the state
+            self._stop(dt, f"{lost or 'localization'} lost")
             return
         if state == NavStatus.RECOVERING:
             self._publish(*self.pd.limit(*Recovery.command(turn, self.recovery, backing), dt))

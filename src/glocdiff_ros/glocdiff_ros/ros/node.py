@@ -292,8 +292,15 @@ class BackgroundSpinner:
         self._thread.start()
 
     def _run(self):
+        from rclpy.exceptions import InvalidHandle
+
         while not self._stop.is_set():
-            self.executor.spin_once(timeout_sec=0.05)
+            try:
+                self.executor.spin_once(timeout_sec=0.05)
+            except InvalidHandle:
+                # an entity destroyed by another thread while the executor built its wait set
+                # (a one-shot subscription that got its message): the next spin leaves it out
+                continue
 
     def stop(self):
         self._stop.set()
