@@ -120,3 +120,20 @@ def test_networks_built_in_memory_never_run_an_export_of_other_files(export):
     assert Policy(GlocDiffNet(ModelConfig()), DepthNet(), cfg).backend == "torch"
     with pytest.raises(GlocDiffError, match="load the policy from those files"):
         Policy(GlocDiffNet(ModelConfig()), DepthNet(), dataclasses.replace(cfg, backend="onnxruntime"))
+
+
+@pytest.mark.parametrize("make", [lambda nn: nn.Conv1d(6, 5, 5, padding=2), lambda nn: nn.Conv1d(6, 5, 3, stride=2, padding=1),
+                                  lambda nn: nn.Conv1d(6, 5, 1), lambda nn: nn.ConvTranspose1d(6, 5, 4, stride=2, padding=1)])
+def test_a_1d_convolution_exported_as_2d_computes_the_same(make):
+    import torch
+    from torch import nn
+
+    from glocdiff_ros.core.model.onnx_export import Conv1dAs2d, for_export
+
+    torch.manual_seed(0)
+    conv = make(nn).eval()
+    x = torch.randn(8, 6, 32)
+    assert torch.allclose(Conv1dAs2d(conv)(x), conv(x), atol=1e-5)
+    swapped = for_export(nn.Sequential(conv, nn.Mish()))
+    assert type(swapped[0]) is Conv1dAs2d and type(swapped[1]).__name__ == "ExpMish"
+    assert torch.allclose(swapped(x), nn.Mish()(conv(x)), atol=1e-5)

@@ -24,6 +24,7 @@ import warnings
 from pathlib import Path
 
 import torch
+import torch.nn.functional as F
 from torch import nn
 
 MANIFEST = "manifest.json"
@@ -92,13 +93,38 @@ class ExpMish(nn.Module):
         return x * n / (n + 2.0)
 
 
+class Conv1dAs2d(nn.Module):
+    """nn.Conv1d (or nn.ConvTranspose1d) as the 2-D convolution of a one-row image: ONNX
+    Runtime's CPU provider runs 2-D convolutions in its blocked (NCHWc) kernels, 1-D ones not;
+    one denoising step of the U-Net took 7.4 ms with 1-D and 5.7 ms with 2-D convolutions
+    (one thread, this project's 2-core machine)."""
+
+    def __init__(self, conv):
+        super().__init__()
+        if conv.dilation != (1,) or conv.groups != 1 or conv.padding_mode != "zeros" or isinstance(conv.padding, str):
+            raise ValueError(f"Conv1dAs2d: unsupported {conv}")
+        self.transposed = isinstance(conv, nn.ConvTranspose1d)
+        if self.transposed and conv.output_padding != (0,):
+            raise ValueError(f"Conv1dAs2d: unsupported {conv}")
+        self.stride, self.padding = (1, conv.stride[0]), (0, conv.padding[0])
+        self.register_buffer("weight", conv.weight.detach()[:, :, None, :].clone())
+        self.register_buffer("bias", conv.bias.detach().clone() if conv.bias is not None else None)
+
+    def forward(self, x):
+        op = F.conv_transpose2d if self.transposed else F.conv2d
+        return op(x[:, :, None, :], self.weight, self.bias, stride=self.stride, padding=self.padding)[:, :, 0, :]
+
+
 def for_export(module: nn.Module) -> nn.Module:
-    """A copy of module with every nn.Mish as ExpMish (the same function, cheaper in ONNX Runtime)."""
+    """A copy of module with every nn.Mish as ExpMish and every 1-D convolution as a 2-D one
+    (the same functions, cheaper in ONNX Runtime)."""
     module = copy.deepcopy(module).eval()
     for _, child in list(module.named_modules()):
         for attr, sub in list(child.named_children()):
             if type(sub) is nn.Mish:
                 setattr(child, attr, ExpMish())
+            elif type(sub) in (nn.Conv1d, nn.ConvTranspose1d):
+                setattr(child, attr, Conv1dAs2d(sub))
     return module
 
 
