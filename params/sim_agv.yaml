@@ -5,7 +5,7 @@ sim_agv_node:
     map_yaml: ""             # or any Nav2 map YAML ...
     furniture_seed: -1       # ... with seeded furniture (-1: none)
     world_seed: -1           # or a procedural world from this seed
-    world_style: apartment   # apartment | office
+    world_style: apartment   # apartment | office | warehouse | depot (the last two 30-50 m across)
     world_out_dir: ""        # where a map_yaml / world_seed world is written (default /tmp/glocdiff_world_<name>)
     episode: 0               # start pose from this episode of the world
     start: [.nan, .nan, 0.0] # or an explicit start (x, y, yaw), map frame

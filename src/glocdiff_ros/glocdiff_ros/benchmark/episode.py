@@ -31,6 +31,8 @@ RECOVERY_DIRECTIONS = ("escape", "away", "clockwise", "random", "guided")
 class EvalConfig:
     # the protocol
     max_time: float = 120.0           # s of sim time per episode
+    # > 0: an episode gets max(max_time, time_per_metre x its shortest path) (benchmark/splits.py)
+    time_per_metre: float = 0.0
     max_collisions: int = 0           # end an episode at this many (0: never; SR@inf counts them all)
     # "escape": away from the side that touched, the same way again while wedged (as
     # navigator_node turns) | "away" | "clockwise" (the paper's words) | "random" |
@@ -49,6 +51,10 @@ class EvalConfig:
     # prediction is under way enter the context without one of their own.
     policy_latency: float = 0.0
     recovery: RecoveryConfig = dataclasses.field(default_factory=RecoveryConfig)
+
+    def time_limit(self, geodesic: float) -> float:
+        """s of sim time for an episode whose shortest path is geodesic metres."""
+        return max(self.max_time, self.time_per_metre * float(geodesic)) if self.time_per_metre > 0 else self.max_time
 
     @classmethod
     def from_params(cls, params_dir=None, **overrides) -> "EvalConfig":
@@ -144,6 +150,7 @@ def run_episode(world, episode, method, sim: AgvSim, cfg: EvalConfig | None = No
     pose_source = pose_source or GroundTruthPose()
     sim.reset(episode.start)
     goal = np.asarray(episode.goal, dtype=float)
+    time_limit = cfg.time_limit(episode.geodesic)
     pose_source.reset(sim, episode.start, np.random.default_rng(rng.integers(0, 2 ** 31)))
     method.reset(sim, goal)
     pd = PDController(controller or ControllerConfig())
@@ -168,7 +175,7 @@ def run_episode(world, episode, method, sim: AgvSim, cfg: EvalConfig | None = No
         elif gt:
             told = truth
         odom.add(t, truth)
-        end = episode_end(math.dist(truth[:2], goal), t, sim.collisions, cfg.goal_tolerance, cfg.max_time,
+        end = episode_end(math.dist(truth[:2], goal), t, sim.collisions, cfg.goal_tolerance, time_limit,
                           cfg.max_collisions)
         if end is not None:
             break

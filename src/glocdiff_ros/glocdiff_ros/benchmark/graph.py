@@ -21,7 +21,7 @@ import numpy as np
 
 from glocdiff_ros.benchmark.episode import EpisodeResult
 from glocdiff_ros.benchmark.methods import METHODS, weights_for
-from glocdiff_ros.benchmark.runner import episode_row, scene_world
+from glocdiff_ros.benchmark.runner import episode_row, scene_config, scene_world
 
 # the pose rows the graph can drive: ground truth (localization_node mode ground_truth) and
 # KISS-ICP LiDAR odometry anchored at the start (mode odom)
@@ -49,6 +49,7 @@ class GraphSceneRunner:
                 raise SystemExit(f"eval --graph: {method} is not a graph the nodes run (the shipped GlocDiff "
                                  f"with pose {' or '.join(GRAPH_POSES)} is)")
             world = scene_world(seed, episodes, map_yaml)
+            cfg = scene_config(cfg, seed, map_yaml)
             rows = []
             with tempfile.TemporaryDirectory(prefix="glocdiff_graph_") as tmp:
                 folder = world.save(Path(tmp) / "world")
@@ -111,12 +112,12 @@ class GraphSceneRunner:
             wait_for_graph(graph, node, node_names(specs), timeout=self.startup_timeout)
             if not nav.wait_for_server(60):
                 raise GraphError("navigator_node offers no navigate_to_goal action")
-            if not nav.go_to_pose(*ep.goal, goal_tolerance=cfg.goal_tolerance, timeout=cfg.max_time,
+            if not nav.go_to_pose(*ep.goal, goal_tolerance=cfg.goal_tolerance, timeout=cfg.time_limit(ep.geodesic),
                                   max_collisions=cfg.max_collisions):
                 raise GraphError("the goal was rejected")
             # the navigator ends the goal at the time limit (sim time); the wall deadline only
             # guards against a graph that stopped its clock
-            deadline = time.monotonic() + 3 * cfg.max_time / self.rtf + 60
+            deadline = time.monotonic() + 3 * cfg.time_limit(ep.geodesic) / self.rtf + 60
             while not nav.is_task_complete(0.5):
                 if time.monotonic() > deadline:
                     raise GraphError("no result from navigate_to_goal in time")

@@ -13,16 +13,26 @@ import numpy as np
 
 from glocdiff_ros.benchmark.logs import PROTOCOL, drop_unfinished_line, load_rows, protocol_of, traces_path
 from glocdiff_ros.benchmark.methods import METHODS, make_method
+from glocdiff_ros.benchmark.splits import SPLITS, split_of
 
 
 def scene_world(seed, episodes, map_yaml=None):
-    """A held-out procedural world (generator seed), or the --map world furnished with this seed."""
+    """A held-out procedural world (generator seed; its split says what kind), or the --map
+    world furnished with this seed."""
     from glocdiff_ros.sim.world import WorldConfig, generate_world, world_from_map
 
     if map_yaml:
         return world_from_map(map_yaml, furniture_seed=seed, config=WorldConfig(episodes=episodes))
-    style = "office" if seed % 3 == 0 else "apartment"
-    return generate_world(seed, WorldConfig(style=style, episodes=episodes))
+    split = split_of(seed) or SPLITS["procedural-test"]
+    return generate_world(seed, split.world_config(seed, episodes))
+
+
+def scene_config(cfg, seed, map_yaml=None):
+    """The protocol for a scene: its split's time limit (a --map scene keeps the fixed one)."""
+    split = None if map_yaml else split_of(seed)
+    if split is None or cfg.time_per_metre == split.time_per_metre:
+        return cfg
+    return dataclasses.replace(cfg, time_per_metre=split.time_per_metre)
 
 
 def episode_row(seed, i, method, r, wall_s, cfg, loop="fast", look="plain") -> dict:
@@ -34,6 +44,7 @@ def episode_row(seed, i, method, r, wall_s, cfg, loop="fast", look="plain") -> d
             "protocol": PROTOCOL, "loop": loop, "recovery": cfg.recovery_direction,
             **({"policy_latency": cfg.policy_latency} if cfg.policy_latency else {}),
             **({"look": look} if look != "plain" else {}),
+            **({"time_limit": round(cfg.time_limit(r.geodesic), 1)} if cfg.time_per_metre else {}),
             "trace": np.round(np.asarray(r.trace)[::5], 3).tolist()}
 
 
@@ -53,7 +64,7 @@ def run_scene(seed, method, episodes, models, map_yaml=None, ablations="runs/abl
     from glocdiff_ros.sim.pose_sources import pose_source
 
     world = world or scene_world(seed, episodes, map_yaml)
-    cfg = eval_config or EvalConfig.from_params(params_dir)
+    cfg = scene_config(eval_config or EvalConfig.from_params(params_dir), seed, map_yaml)
     if METHODS[method].backup_distance is not None:
         cfg = dataclasses.replace(cfg, recovery=dataclasses.replace(cfg.recovery,
                                                                     backup_distance=METHODS[method].backup_distance))

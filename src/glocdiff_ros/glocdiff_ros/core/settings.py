@@ -148,7 +148,7 @@ class SimNodeConfig:
     map_yaml: str = ""
     furniture_seed: int = -1
     world_seed: int = -1
-    world_style: str = "apartment"
+    world_style: str = "apartment"     # apartment | office | warehouse | depot
     world_out_dir: str = ""
     episode: int = 0
     start: tuple = (float("nan"), float("nan"), 0.0)

@@ -144,3 +144,57 @@ def generate_layout(seed: int, config: LayoutConfig | None = None) -> Layout:
     for axis, s, lo, hi in doors:
         door_rects.append((s - t / 2, lo, s + t / 2, hi) if axis == "v" else (lo, s - t / 2, hi, s + t / 2))
     return Layout(width=W, height=H, walls=np.array(walls, dtype=float), rooms=rooms, doors=door_rects)
+
+
+# -- industrial layouts -------------------------------------------------------------------
+INDUSTRIAL_STYLES = ("warehouse", "depot")
+INDUSTRIAL_SIZE = (30.0, 50.0)     # m, the sides' range where a world config gives none of its own
+
+
+def industrial_layout(seed: int, style: str, width: float, height: float, wall_thickness: float = 0.2) -> Layout:
+    """A warehouse (rows of racks along x with aisles of 2.4-3.6 m, cross aisles every
+    10-18 m, a staging area at each end) or a depot (an open hall with a grid of pillars
+    every 5-9 m and a walled office block in a corner). Racks, pillars and the office are in
+    the floor plan, as they are on a site's map; what is not (pallets, carts) is furniture.
+    `rooms` are open areas for clutter."""
+    if width < 20.0 or height < 15.0:
+        raise ValueError(f"an industrial layout needs at least 20 x 15 m, got {width} x {height} m")
+    rng = np.random.default_rng(seed)
+    t, W, H = wall_thickness, float(width), float(height)
+    walls = [(0, 0, W, t), (0, H - t, W, H), (0, 0, t, H), (W - t, 0, W, H)]
+    rooms = []
+    if style == "warehouse":
+        staging = float(rng.uniform(4.0, 7.0))
+        x_lo, x_hi = staging, W - float(rng.uniform(3.0, 5.0))
+        rack_depth = float(rng.uniform(1.0, 2.2))       # single or back-to-back
+        y = t + float(rng.uniform(2.4, 3.6))
+        while y + rack_depth < H - t - 2.4:
+            x = x_lo
+            while x < x_hi - 2.0:
+                run = float(rng.uniform(10.0, 18.0))
+                end = min(x + run, x_hi)
+                walls.append((x, y, end, y + rack_depth))
+                x = end + float(rng.uniform(2.6, 3.6))  # a cross aisle
+            rooms.append((x_lo, y + rack_depth, x_hi, min(y + rack_depth + 2.4, H - t)))
+            y += rack_depth + float(rng.uniform(2.4, 3.6))
+        rooms += [(t, t, staging, H - t), (x_hi, t, W - t, H - t)]
+    elif style == "depot":
+        ox, oy = float(rng.uniform(6.0, 10.0)), float(rng.uniform(5.0, 8.0))   # office block, one corner
+        walls += [(W - t - ox, H - t - oy, W - t, H - t - oy + t), (W - t - ox, H - t - oy, W - t - ox + t, H - t)]
+        door = float(rng.uniform(1.0, ox - 2.5))                                 # its door, in the bottom wall
+        x0 = W - t - ox
+        walls[-2] = (x0, H - t - oy, x0 + door, H - t - oy + t)
+        walls.append((x0 + door + 1.2, H - t - oy, W - t, H - t - oy + t))
+        sx, sy = float(rng.uniform(5.0, 9.0)), float(rng.uniform(5.0, 9.0))
+        p = float(rng.uniform(0.4, 0.7)) / 2
+        for cx in np.arange(sx, W - 2.0, sx):
+            for cy in np.arange(sy, H - 2.0, sy):
+                if cx + p > x0 - 1.0 and cy + p > H - t - oy - 1.0:
+                    continue                                                    # not in or at the office
+                walls.append((cx - p, cy - p, cx + p, cy + p))
+        for cx in np.arange(t, W - sx, sx):
+            for cy in np.arange(t, H - sy, sy):
+                rooms.append((cx + 0.5, cy + 0.5, cx + sx - 0.5, cy + sy - 0.5))
+    else:
+        raise ValueError(f"unknown industrial style {style!r}; expected one of {INDUSTRIAL_STYLES}")
+    return Layout(width=W, height=H, walls=np.array(walls, dtype=float), rooms=rooms, doors=[])

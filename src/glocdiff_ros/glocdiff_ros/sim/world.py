@@ -20,7 +20,7 @@ from glocdiff_ros.core.errors import GlocDiffError, PlanningError
 from glocdiff_ros.core.floorplan import FloorPlan, load_floorplan, save_floorplan
 from glocdiff_ros.core.planner import FloorPlanPlanner, PlannerConfig, shortcut_path
 from glocdiff_ros.core.geometry import polyline_length
-from glocdiff_ros.sim.layout import Layout, LayoutConfig, generate_layout
+from glocdiff_ros.sim.layout import INDUSTRIAL_SIZE, INDUSTRIAL_STYLES, Layout, LayoutConfig, generate_layout, industrial_layout
 
 RESOLUTION = 0.05
 ROBOT_RADIUS = 0.18
@@ -76,7 +76,7 @@ class Episode:
 
 @dataclasses.dataclass
 class WorldConfig:
-    style: str = "apartment"           # "apartment" | "office"
+    style: str = "apartment"           # "apartment" | "office" | "warehouse" | "depot"
     size: tuple = (8.0, 25.0)          # m, range of the outer sides
     furniture_per_room: tuple = (1, 3) # pieces against walls and in rooms
     on_path_furniture: int = 8         # pieces dropped onto floor-plan paths (what blocks them)
@@ -167,13 +167,20 @@ def generate_world(seed: int, config: WorldConfig | None = None) -> World:
     cfg = config or WorldConfig()
     rng = np.random.default_rng(seed)
     w, h = (float(rng.uniform(*cfg.size)) for _ in range(2))
+    if cfg.style in INDUSTRIAL_STYLES:
+        if min(w, h) < 15.0 or max(w, h) < 20.0:
+            raise GlocDiffError(f"{cfg.style} worlds need sides of at least 20 and 15 m, got the size range {cfg.size} m")
+        layout = industrial_layout(int(rng.integers(1 << 31)), cfg.style, round(max(w, h), 2), round(min(w, h), 2))
+        floorplan = layout.rasterize(cfg.resolution)
+        return furnish(floorplan, layout.walls, rng, cfg, seed=seed, rooms=layout.rooms, name=f"{cfg.style}-{seed}")
     lc = LayoutConfig(width=round(w, 2), height=round(h, 2))
     if cfg.style == "office":
         lc = dataclasses.replace(lc, corridor_width=float(rng.uniform(1.4, 2.0)), min_room=2.8, max_room=6.0)
     elif cfg.style == "apartment":
         lc = dataclasses.replace(lc, min_room=2.4, max_room=5.5)
     else:
-        raise GlocDiffError(f"unknown world style {cfg.style!r}; expected 'apartment' or 'office'")
+        raise GlocDiffError(f"unknown world style {cfg.style!r}; expected 'apartment', 'office', "
+                            + ", ".join(f"'{x}'" for x in INDUSTRIAL_STYLES))
     layout = generate_layout(int(rng.integers(1 << 31)), lc)
     floorplan = layout.rasterize(cfg.resolution)
     return furnish(floorplan, layout.walls, rng, cfg, seed=seed, rooms=layout.rooms, name=f"{cfg.style}-{seed}")
@@ -353,7 +360,8 @@ def load_world(world_dir: str = "", map_yaml: str = "", furniture_seed: int = -1
     if map_yaml:
         world = world_from_map(map_yaml, furniture_seed if furniture_seed >= 0 else None)
     elif world_seed >= 0:
-        world = generate_world(world_seed, WorldConfig(style=style))
+        size = INDUSTRIAL_SIZE if style in INDUSTRIAL_STYLES else WorldConfig.size
+        world = generate_world(world_seed, WorldConfig(style=style, size=size))
     else:
         raise GlocDiffError("set one of 'world_dir', 'map_yaml' or 'world_seed'")
     folder = Path(out_dir or f"/tmp/glocdiff_world_{world.name}")

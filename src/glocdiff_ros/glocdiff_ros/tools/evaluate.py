@@ -3,6 +3,7 @@
     glocdiff eval                                      # procedural-test, 50 scenes x 10 episodes, every method
     glocdiff eval --quick                              # 3 scenes x 1 episode (CI size)
     glocdiff eval --split validation --scenes 25 --episodes 2   # where settings are tuned
+    glocdiff eval --split industrial --scenes 10 --episodes 5 --methods glocdiff,loc_astar,costmap_astar --out results/industrial
     glocdiff eval --map my_map.yaml --scenes 5         # any Nav2 map, furnished with seeds 0..4
     glocdiff eval --methods loc_astar,glocdiff         # a subset
 
@@ -30,19 +31,21 @@ from glocdiff_ros.benchmark.methods import METHODS, weights_for
 from glocdiff_ros.benchmark.plots import plot_episodes
 from glocdiff_ros.benchmark.runner import run_rows
 from glocdiff_ros.benchmark.tables import agreement, comparison, logged_methods, table
-from glocdiff_ros.tools.dataset import TEST_FIRST_SEED
+from glocdiff_ros.benchmark.splits import SPLITS
 
 # procedural-test: scenes 900000-900099 (the paper's size is the first 50); validation (what
-# settings are tuned on, never reported as the benchmark): 900100-900199
-VALIDATION_FIRST_SEED = TEST_FIRST_SEED + 100
+# settings are tuned on, never reported as the benchmark): 900100-900199; industrial: 920000-920099
+VALIDATION_FIRST_SEED = SPLITS["validation"].first_seed
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="glocdiff eval", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--split", default="procedural-test", choices=["procedural-test", "validation"],
-                    help="held-out worlds: procedural-test (generator seeds 900000-900099) or validation "
-                         "(900100-900199: tune settings here, report procedural-test)")
+    ap.add_argument("--split", default="procedural-test", choices=list(SPLITS),
+                    help="held-out worlds: procedural-test (generator seeds 900000-900099), validation "
+                         "(900100-900199: tune settings here, report procedural-test) or industrial "
+                         "(920000-920099: warehouses and depots 30-50 m across; an episode gets "
+                         "max(120 s, 4 s a metre of its shortest path))")
     ap.add_argument("--map", help="a Nav2 map YAML: furnished with seeds 0..scenes-1 (out of distribution)")
     ap.add_argument("--quick", action="store_true", help="3 scenes x 1 episode (CI size)")
     ap.add_argument("--scenes", type=int, default=50)
@@ -99,8 +102,9 @@ def main(argv=None) -> int:
     for m in methods + compare + diagnosed:
         if m not in METHODS:
             ap.error(f"unknown method {m!r}; choose from {', '.join(METHODS)}")
-    if not args.map and args.first_scene + args.scenes > VALIDATION_FIRST_SEED - TEST_FIRST_SEED:
-        ap.error(f"--split {args.split} has {VALIDATION_FIRST_SEED - TEST_FIRST_SEED} scenes; "
+    split = SPLITS[args.split]
+    if not args.map and args.first_scene + args.scenes > split.scenes:
+        ap.error(f"--split {args.split} has {split.scenes} scenes; "
                  f"--first-scene {args.first_scene} --scenes {args.scenes} goes past them")
     if args.map and not Path(args.map).is_file():
         ap.error(f"--map {args.map}: no such file")
@@ -128,7 +132,7 @@ def main(argv=None) -> int:
             if (Path(args.agreement) / f"{m}.jsonl").exists():
                 print(agreement(args.out, args.agreement, m))
         return 0
-    first = 0 if args.map else TEST_FIRST_SEED if args.split == "procedural-test" else VALIDATION_FIRST_SEED
+    first = 0 if args.map else split.first_seed
     seeds = [first + args.first_scene + i for i in range(args.scenes)]
     out = Path(args.out)
     t0 = time.time()

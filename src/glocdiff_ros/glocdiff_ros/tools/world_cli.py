@@ -7,6 +7,8 @@ from pathlib import Path
 
 def main(argv=None) -> int:
     from glocdiff_ros.sim.topdown import draw_world
+    from glocdiff_ros.core.errors import GlocDiffError
+    from glocdiff_ros.sim.layout import INDUSTRIAL_SIZE, INDUSTRIAL_STYLES
     from glocdiff_ros.sim.world import World, WorldConfig, generate_world, world_from_map
 
     ap = argparse.ArgumentParser(prog="glocdiff world", description=__doc__)
@@ -14,9 +16,10 @@ def main(argv=None) -> int:
     g = sub.add_parser("generate", help="a procedural world (floor plan, furniture, episodes) into a folder")
     g.add_argument("out", help="output folder")
     g.add_argument("--seed", type=int, default=1)
-    g.add_argument("--style", choices=["apartment", "office"], default="apartment")
-    g.add_argument("--size", type=float, nargs=2, default=(8.0, 25.0), metavar=("MIN", "MAX"),
-                   help="range of the outer sides, m")
+    g.add_argument("--style", choices=["apartment", "office", *INDUSTRIAL_STYLES], default="apartment",
+                   help="warehouse: rows of racks and aisles; depot: a hall of pillars (both on the floor plan)")
+    g.add_argument("--size", type=float, nargs=2, default=None, metavar=("MIN", "MAX"),
+                   help="range of the outer sides, m (default 8-25; warehouse and depot 30-50)")
     g.add_argument("--episodes", type=int, default=10)
     m = sub.add_parser("from-map", help="a world from any Nav2 map YAML, with seeded furniture")
     m.add_argument("map_yaml")
@@ -39,7 +42,11 @@ def main(argv=None) -> int:
         return _looks(args)
 
     if args.verb == "generate":
-        world = generate_world(args.seed, WorldConfig(style=args.style, size=tuple(args.size), episodes=args.episodes))
+        size = tuple(args.size) if args.size else INDUSTRIAL_SIZE if args.style in INDUSTRIAL_STYLES else WorldConfig.size
+        try:
+            world = generate_world(args.seed, WorldConfig(style=args.style, size=size, episodes=args.episodes))
+        except GlocDiffError as e:
+            ap.error(str(e))
         folder = world.save(args.out)
     elif args.verb == "from-map":
         world = world_from_map(args.map_yaml, args.furniture_seed, WorldConfig(episodes=args.episodes))

@@ -1,0 +1,89 @@
+"""Industrial worlds (warehouses, depots) and their split: the layouts, the seeds, the time limit."""
+import dataclasses
+
+import numpy as np
+import pytest
+
+from glocdiff_ros.benchmark.episode import EvalConfig, run_episode
+from glocdiff_ros.benchmark.method import LocAStar
+from glocdiff_ros.benchmark.runner import episode_row, scene_config, scene_world
+from glocdiff_ros.benchmark.splits import SPLITS, split_of
+from glocdiff_ros.core.errors import GlocDiffError
+from glocdiff_ros.sim.agv import AgvSim
+from glocdiff_ros.sim.world import World, WorldConfig, generate_world
+
+
+@pytest.mark.parametrize("style", ["warehouse", "depot"])
+def test_an_industrial_world_has_its_structures_on_the_floor_plan_and_reachable_episodes(style):
+    cfg = WorldConfig(style=style, size=(22.0, 26.0), episodes=3, min_distance=8.0, on_path_furniture=4)
+    world = generate_world(7, cfg)
+    inner = world.walls[4:]                                      # past the four outer walls
+    assert len(inner) >= (3 if style == "warehouse" else 4)
+    w, h = world.floorplan.size_m
+    assert min(w, h) >= 22.0 - 0.1 and max(w, h) <= 26.0 + 0.1
+    sides = inner[:, 2:] - inner[:, :2]
+    if style == "warehouse":                                     # racks: long, 1.0-2.2 m deep
+        assert (sides.max(axis=1) > 2.0).all() and ((sides.min(axis=1) >= 1.0) & (sides.min(axis=1) <= 2.2)).sum() >= 3
+    else:                                                        # pillars: 0.4-0.7 m squares
+        assert (np.isclose(sides[:, 0], sides[:, 1]) & (sides[:, 0] >= 0.4) & (sides[:, 0] <= 0.7)).sum() >= 4
+    for x0, y0, x1, y1 in inner:                                 # each is occupied on the floor plan
+        cell = world.floorplan.world_to_cell(np.array([[(x0 + x1) / 2, (y0 + y1) / 2]]))[0]
+        assert world.floorplan.grid[cell[1], cell[0]] == 100
+    assert len(world.episodes) == 3 and all(e.geodesic >= e.euclidean - 1e-6 >= 8.0 - 1e-6 for e in world.episodes)
+    again = generate_world(7, cfg)
+    assert np.array_equal(again.walls, world.walls) and again.episodes == world.episodes
+
+
+def test_an_industrial_world_too_small_for_its_racks_is_refused_by_name():
+    with pytest.raises(GlocDiffError, match="warehouse worlds need sides of at least 20 and 15 m"):
+        generate_world(3, WorldConfig(style="warehouse", size=(8.0, 12.0)))
+    with pytest.raises(GlocDiffError, match="unknown world style 'barn'"):
+        generate_world(3, WorldConfig(style="barn"))
+
+
+def test_the_industrial_split_has_its_own_seeds_worlds_and_time_limit():
+    ind = SPLITS["industrial"]
+    assert split_of(ind.first_seed) is ind and split_of(SPLITS["procedural-test"].first_seed).name == "procedural-test"
+    assert all(split_of(s) is None for s in (1000, ind.first_seed + ind.scenes))
+    seeds = set()
+    for s in SPLITS.values():                                    # no seed in two splits
+        assert not seeds & set(range(s.first_seed, s.first_seed + s.scenes))
+        seeds |= set(range(s.first_seed, s.first_seed + s.scenes))
+    assert ind.world_config(ind.first_seed, 2).style == "warehouse"
+    assert ind.world_config(ind.first_seed + 1, 2).style == "depot"
+    assert SPLITS["validation"].world_config(SPLITS["validation"].first_seed, 2).style in ("apartment", "office")
+    cfg = EvalConfig()
+    assert scene_config(cfg, ind.first_seed).time_per_metre == 4.0
+    assert scene_config(cfg, SPLITS["procedural-test"].first_seed) is cfg
+    assert scene_config(cfg, ind.first_seed, map_yaml="site.yaml") is cfg     # a --map scene: the fixed limit
+    limited = scene_config(cfg, ind.first_seed)
+    assert limited.time_limit(10.0) == 120.0 and limited.time_limit(50.0) == 200.0 and cfg.time_limit(50.0) == 120.0
+
+
+def test_an_episode_ends_at_its_time_limit_and_the_row_says_which():
+    w, h, t = 8.0, 3.0, 0.1
+    world = World.from_walls([(0, 0, w, t), (0, h - t, w, h), (0, 0, t, h), (w - t, 0, w, h)], w, h)
+    from glocdiff_ros.sim.world import Episode
+
+    ep = Episode(start=(1.0, 1.5, 0.0), goal=(7.0, 1.5), geodesic=2.0, euclidean=6.0, floorplan_length=6.0,
+                 blocked=False)
+
+    class Still(LocAStar):
+        def plan(self, pose, t):
+            return super().plan(pose, 0.0) if t < 0 else None
+
+    fixed = EvalConfig(max_time=3.0)
+    scaled = dataclasses.replace(fixed, time_per_metre=2.5)                  # 2 m: max(3 s, 5 s)
+    times = {}
+    for name, cfg in (("fixed", fixed), ("scaled", scaled)):
+        r = run_episode(world, ep, Still(world), AgvSim(world), cfg)
+        assert not r.success
+        times[name] = r.time
+        row = episode_row(0, 0, "loc_astar", r, 0.0, cfg)
+        assert row.get("time_limit") == (None if name == "fixed" else 5.0)
+    assert abs(times["fixed"] - 3.0) < 0.11 and abs(times["scaled"] - 5.0) < 0.11
+
+
+def test_the_benchmark_builds_industrial_scenes_from_their_seeds():
+    world = scene_world(SPLITS["industrial"].first_seed + 1, 1)
+    assert world.name.startswith("depot-") and min(world.floorplan.size_m) >= 30.0 - 0.1
