@@ -35,8 +35,10 @@ def test_an_industrial_world_has_its_structures_on_the_floor_plan_and_reachable_
 
 
 def test_an_industrial_world_too_small_for_its_racks_is_refused_by_name():
-    with pytest.raises(GlocDiffError, match="warehouse worlds need sides of at least 20 and 15 m"):
-        generate_world(3, WorldConfig(style="warehouse", size=(8.0, 12.0)))
+    for size in ((8.0, 12.0), (15.0, 25.0)):                        # 15-25 m: some seeds would draw 16 x 17
+        with pytest.raises(GlocDiffError, match=r"warehouse worlds need sides of at least 20 m.*got \(8.0, 12.0\)"
+                           if size[0] == 8.0 else "warehouse worlds need sides of at least 20 m"):
+            generate_world(3, WorldConfig(style="warehouse", size=size))
     with pytest.raises(GlocDiffError, match="unknown world style 'barn'"):
         generate_world(3, WorldConfig(style="barn"))
 
@@ -87,3 +89,28 @@ def test_an_episode_ends_at_its_time_limit_and_the_row_says_which():
 def test_the_benchmark_builds_industrial_scenes_from_their_seeds():
     world = scene_world(SPLITS["industrial"].first_seed + 1, 1)
     assert world.name.startswith("depot-") and min(world.floorplan.size_m) >= 30.0 - 0.1
+
+
+def test_a_log_of_one_split_is_not_appended_to_with_another(tmp_path):
+    import json
+
+    from glocdiff_ros.benchmark.runner import check_log
+
+    log = tmp_path / "glocdiff.jsonl"
+    test_seed, ind_seed = SPLITS["procedural-test"].first_seed, SPLITS["industrial"].first_seed
+    log.write_text(json.dumps({"scene": test_seed, "episode": 0, "protocol": 2, "loop": "fast",
+                               "recovery": "escape"}) + "\n")
+    assert len(check_log(log, "escape", seeds=[test_seed + 1])) == 1
+    with pytest.raises(SystemExit, match="holds episodes of the procedural-test split .this run: industrial"):
+        check_log(log, "escape", seeds=[ind_seed])
+
+
+def test_the_world_command_and_the_benchmark_make_the_same_industrial_world(tmp_path):
+    from glocdiff_ros.tools.world_cli import main
+
+    seed = SPLITS["industrial"].first_seed
+    assert main(["generate", str(tmp_path / "w"), "--seed", str(seed), "--style", "warehouse", "--episodes", "2"]) == 0
+    made = World.load(tmp_path / "w")
+    bench = scene_world(seed, 2)
+    assert np.allclose(made.walls, bench.walls, atol=1e-3) and len(made.furniture) == len(bench.furniture)
+    assert np.allclose([e.goal for e in made.episodes], [e.goal for e in bench.episodes], atol=1e-3)

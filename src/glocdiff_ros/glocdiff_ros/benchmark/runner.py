@@ -115,9 +115,18 @@ class RaySceneRunner:
         return ordered_map(run_scene, [absolute(j) for j in jobs])
 
 
-def check_log(path, recovery: str, loop: str = "fast", policy_latency: float = 0.0):
-    """A log may be appended to only by the loop and settings its episodes ran with."""
+def check_log(path, recovery: str, loop: str = "fast", policy_latency: float = 0.0, seeds=None):
+    """A log may be appended to only by the loop and settings its episodes ran with, and only
+    with scenes of the split its episodes are of (a split has its own worlds and time limit)."""
     old = load_rows(path)
+    if seeds is not None:
+        def split(seed):
+            return getattr(split_of(seed), "name", "no split")
+
+        mixed = {split(r["scene"]) for r in old} - {split(s) for s in seeds}
+        if mixed:
+            raise SystemExit(f"eval: {path} holds episodes of the {mixed.pop()} split (this run: "
+                             f"{', '.join(sorted({split(s) for s in seeds}))}); use another --out")
     latencies = {r.get("policy_latency", 0.0) for r in old} - {policy_latency}
     if latencies:
         raise SystemExit(f"eval: {path} holds episodes run with --policy-latency {latencies.pop()} (this run: "
@@ -155,7 +164,8 @@ def run_rows(out, methods, seeds, episodes, models, ablations, workers, recovery
             if drop_unfinished_line(log):
                 print(f"eval: {log}: dropped an unfinished last line (an interrupted run); that episode runs again")
         loop = "fast" if scene_runner is None else getattr(scene_runner, "loop", "graph")
-        done = {(r["scene"], r["episode"]) for r in check_log(path, recovery, loop, cfg.policy_latency)}
+        done = {(r["scene"], r["episode"]) for r in check_log(path, recovery, loop, cfg.policy_latency,
+                                                              None if map_yaml else seeds)}
         todo = {s: [i for i in range(episodes) if (s, i) not in done] for s in seeds}
         todo = {s: left for s, left in todo.items() if left}
         if not todo:

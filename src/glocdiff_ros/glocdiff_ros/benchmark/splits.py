@@ -25,11 +25,10 @@ class Split:
         return self.first_seed <= int(seed) < self.first_seed + self.scenes
 
     def world_config(self, seed: int, episodes: int):
-        from glocdiff_ros.sim.world import WorldConfig
+        from glocdiff_ros.sim.world import WorldConfig, industrial_config
 
         if self.industrial:
-            return WorldConfig(style="warehouse" if seed % 2 == 0 else "depot", size=(30.0, 50.0), episodes=episodes,
-                               min_distance=10.0, on_path_furniture=16, furniture_per_room=(0, 2))
+            return industrial_config("warehouse" if seed % 2 == 0 else "depot", episodes)
         return WorldConfig(style="office" if seed % 3 == 0 else "apartment", episodes=episodes)
 
 

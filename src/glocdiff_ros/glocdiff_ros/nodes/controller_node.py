@@ -75,6 +75,7 @@ class ControllerNode(GuardedNode):
         """Taken down by the lifecycle manager (another node died): the robot stops now."""
         with self._lock:
             self.plan = None
+            self.heard_pose, self.pose_silent = None, False   # active again: silence counts from the next pose
         self.pd.reset()
         self._publish(0.0, 0.0)
         self.diag.set(Diagnostics.WARN, "inactive")
@@ -116,8 +117,10 @@ class ControllerNode(GuardedNode):
         self._tick()  # act on new waypoints now, not at the next timer tick
 
     def _on_pose(self, _msg):
-        with self._lock:
-            self.heard_pose = stamp_to_sec(self.get_clock().now().to_msg())
+        now = stamp_to_sec(self.get_clock().now().to_msg())
+        if now > 0.0:              # under sim time, not before the first /clock
+            with self._lock:
+                self.heard_pose = now
 
     def _on_odom(self, msg: Odometry):
         with self._lock:
@@ -151,6 +154,8 @@ class ControllerNode(GuardedNode):
         with self._lock:
             plan, state, turn, backing = self.plan, self.state, self.recovery_direction, self.recovery_backing
             lost = next(iter(self.lost), None)
+            if self.heard_pose is not None and now < self.heard_pose:
+                self.heard_pose = now          # the clock went back (a simulator reset)
             silent = (self.localization_timeout > 0 and self.heard_pose is not None
                       and now - self.heard_pose > self.localization_timeout)
             t_odom = self.history.latest[0]

@@ -292,15 +292,22 @@ class BackgroundSpinner:
         self._thread.start()
 
     def _run(self):
+        import traceback
+
         from rclpy.exceptions import InvalidHandle
+        from rclpy.executors import ExternalShutdownException, ShutdownException
 
         while not self._stop.is_set():
             try:
                 self.executor.spin_once(timeout_sec=0.05)
+            except (ExternalShutdownException, ShutdownException):
+                return
             except InvalidHandle:
                 # an entity destroyed by another thread while the executor built its wait set
                 # (a one-shot subscription that got its message): the next spin leaves it out
                 continue
+            except Exception:  # noqa: BLE001 - a callback's error is shown, and the others still run
+                traceback.print_exc()
 
     def stop(self):
         self._stop.set()

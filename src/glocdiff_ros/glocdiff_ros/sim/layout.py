@@ -148,7 +148,7 @@ def generate_layout(seed: int, config: LayoutConfig | None = None) -> Layout:
 
 # -- industrial layouts -------------------------------------------------------------------
 INDUSTRIAL_STYLES = ("warehouse", "depot")
-INDUSTRIAL_SIZE = (30.0, 50.0)     # m, the sides' range where a world config gives none of its own
+INDUSTRIAL_SIZE = (30.0, 50.0)     # m, the range of an industrial world's sides unless told otherwise
 
 
 def industrial_layout(seed: int, style: str, width: float, height: float, wall_thickness: float = 0.2) -> Layout:
@@ -157,8 +157,8 @@ def industrial_layout(seed: int, style: str, width: float, height: float, wall_t
     every 5-9 m and a walled office block in a corner). Racks, pillars and the office are in
     the floor plan, as they are on a site's map; what is not (pallets, carts) is furniture.
     `rooms` are open areas for clutter."""
-    if width < 20.0 or height < 15.0:
-        raise ValueError(f"an industrial layout needs at least 20 x 15 m, got {width} x {height} m")
+    if width < 20.0 or height < 20.0:
+        raise ValueError(f"an industrial layout needs at least 20 x 20 m, got {width} x {height} m")
     rng = np.random.default_rng(seed)
     t, W, H = wall_thickness, float(width), float(height)
     walls = [(0, 0, W, t), (0, H - t, W, H), (0, 0, t, H), (W - t, 0, W, H)]

@@ -162,14 +162,23 @@ def _palette(rng, n, lo=0.25, hi=0.95):
     return [tuple(rng.uniform(lo, hi, 3).round(3).tolist()) + (1.0,) for _ in range(n)]
 
 
+def industrial_config(style: str, episodes: int = 10, **changes) -> WorldConfig:
+    """An industrial world's settings unless told otherwise: 30-50 m sides, start and goal over
+    10 m apart, 16 pieces dropped on floor-plan paths (the benchmark's industrial split, the
+    simulator node and `glocdiff world generate` alike)."""
+    return dataclasses.replace(WorldConfig(style=style, size=INDUSTRIAL_SIZE, episodes=episodes, min_distance=10.0,
+                                           on_path_furniture=16, furniture_per_room=(0, 2)), **changes)
+
+
 def generate_world(seed: int, config: WorldConfig | None = None) -> World:
     """A building with furniture and episodes, all from one seed."""
     cfg = config or WorldConfig()
     rng = np.random.default_rng(seed)
     w, h = (float(rng.uniform(*cfg.size)) for _ in range(2))
     if cfg.style in INDUSTRIAL_STYLES:
-        if min(w, h) < 15.0 or max(w, h) < 20.0:
-            raise GlocDiffError(f"{cfg.style} worlds need sides of at least 20 and 15 m, got the size range {cfg.size} m")
+        if min(cfg.size) < 20.0:
+            raise GlocDiffError(f"{cfg.style} worlds need sides of at least 20 m: a size range from 20 m up, "
+                                f"got {tuple(cfg.size)} m")
         layout = industrial_layout(int(rng.integers(1 << 31)), cfg.style, round(max(w, h), 2), round(min(w, h), 2))
         floorplan = layout.rasterize(cfg.resolution)
         return furnish(floorplan, layout.walls, rng, cfg, seed=seed, rooms=layout.rooms, name=f"{cfg.style}-{seed}")
@@ -360,8 +369,8 @@ def load_world(world_dir: str = "", map_yaml: str = "", furniture_seed: int = -1
     if map_yaml:
         world = world_from_map(map_yaml, furniture_seed if furniture_seed >= 0 else None)
     elif world_seed >= 0:
-        size = INDUSTRIAL_SIZE if style in INDUSTRIAL_STYLES else WorldConfig.size
-        world = generate_world(world_seed, WorldConfig(style=style, size=size))
+        world = generate_world(world_seed, industrial_config(style) if style in INDUSTRIAL_STYLES
+                               else WorldConfig(style=style))
     else:
         raise GlocDiffError("set one of 'world_dir', 'map_yaml' or 'world_seed'")
     folder = Path(out_dir or f"/tmp/glocdiff_world_{world.name}")

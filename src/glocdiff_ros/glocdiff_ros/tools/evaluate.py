@@ -15,7 +15,7 @@
 The fast evaluator runs the nodes' loop (core.loop) with the settings in params/, without DDS;
 --graph runs the same episodes through the deployed graph of separate processes, so that any
 number of the fast evaluator can be checked on the system that ships.
-Held-out worlds (generator seeds from 900000), one worker per core, resumable: every episode
+Held-out worlds (generator seeds from 900000; --split), one worker per core, resumable: every episode
 is a JSON line in <out>/<method>.jsonl (its pose trace in <method>.traces.jsonl, which only
 the plots read); the table (Markdown + CSV) is rebuilt from those. The benchmark's own record,
 committed so that a fresh checkout holds it and resumes it, is docs/results/procedural-test.

@@ -2,14 +2,15 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 from pathlib import Path
 
 
 def main(argv=None) -> int:
     from glocdiff_ros.sim.topdown import draw_world
     from glocdiff_ros.core.errors import GlocDiffError
-    from glocdiff_ros.sim.layout import INDUSTRIAL_SIZE, INDUSTRIAL_STYLES
-    from glocdiff_ros.sim.world import World, WorldConfig, generate_world, world_from_map
+    from glocdiff_ros.sim.layout import INDUSTRIAL_STYLES
+    from glocdiff_ros.sim.world import World, WorldConfig, generate_world, industrial_config, world_from_map
 
     ap = argparse.ArgumentParser(prog="glocdiff world", description=__doc__)
     sub = ap.add_subparsers(dest="verb", required=True)
@@ -42,9 +43,12 @@ def main(argv=None) -> int:
         return _looks(args)
 
     if args.verb == "generate":
-        size = tuple(args.size) if args.size else INDUSTRIAL_SIZE if args.style in INDUSTRIAL_STYLES else WorldConfig.size
+        config = (industrial_config(args.style, args.episodes) if args.style in INDUSTRIAL_STYLES
+                  else WorldConfig(style=args.style, episodes=args.episodes))
+        if args.size:
+            config = dataclasses.replace(config, size=tuple(args.size))
         try:
-            world = generate_world(args.seed, WorldConfig(style=args.style, size=size, episodes=args.episodes))
+            world = generate_world(args.seed, config)
         except GlocDiffError as e:
             ap.error(str(e))
         folder = world.save(args.out)

@@ -28,7 +28,7 @@ import torch.nn.functional as F
 from torch import nn
 
 MANIFEST = "manifest.json"
-FORMAT = 1
+FORMAT = 2                 # 2: 1-D convolutions exported as 2-D ones
 PARTS = ("depth_encoder", "depth_decoder", "floorplan_encoder", "condition_encoder", "denoiser")
 
 
