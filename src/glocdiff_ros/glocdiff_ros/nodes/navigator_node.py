@@ -51,6 +51,7 @@ class NavigatorNode(GuardedNode):
                                                 stuck_distance=float(c.recovery_stuck_distance),
                                                 backup_distance=float(c.recovery_backup_distance)))
         self.pose_timeout = float(c.pose_timeout)
+        self.first_pose_timeout = float(c.first_pose_timeout)
         self.feedback_period = 1.0 / float(c.feedback_rate)
         self.frame_id = str(c.frame_id)
         collision_topic = str(c.collision_topic)
@@ -188,13 +189,13 @@ class NavigatorNode(GuardedNode):
         self.active = True
         req = handle.request
         stats = {"t0": self._now(), "driven": 0.0, "collisions": 0, "recoveries": 0}
-        for _ in range(int(self.pose_timeout / 0.05) + 1):   # a running clock and a first pose
+        for _ in range(int(self.first_pose_timeout / 0.05) + 1):   # a running clock and a first pose
             if self._now() > 0 and self.pose is not None:
                 break
             await self._sleep(0.05)
         else:
-            return self._finish(handle, R.NO_LOCALIZATION, "no /localization/pose (or no /clock under "
-                                "use_sim_time)", stats)
+            return self._finish(handle, R.NO_LOCALIZATION, f"no /localization/pose (or no /clock under "
+                                f"use_sim_time) within {self.first_pose_timeout:g} s", stats)
         stats["t0"] = self._now()
         tolerance = req.goal_tolerance if req.goal_tolerance > 0 else self.goal_tolerance
         timeout = req.timeout if req.timeout > 0 else self.default_timeout

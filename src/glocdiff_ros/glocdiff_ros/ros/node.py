@@ -370,6 +370,8 @@ def _spin(executor, nodes):
     while executor.context.ok():
         try:
             executor.spin_once(timeout_sec=0.5)
+        except ExternalShutdownException:
+            return                                      # the context was shut down: done
         except Exception as e:  # noqa: BLE001 - only what taking a message raised is dropped
             if not (_raised_taking_a_message(e) and _release_after_failed_take(e)):
                 raise
