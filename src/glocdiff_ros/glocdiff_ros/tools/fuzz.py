@@ -73,6 +73,8 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--world-seed", type=int, default=7)
     ap.add_argument("--goal-timeout", type=float, default=150.0, help="s (sim time) for the goal afterwards")
+    ap.add_argument("--attempts", type=int, default=2,
+                    help="tries at the goal afterwards, each from the episode's start (the policy misses some goals)")
     ap.add_argument("--models", default="models")
     ap.add_argument("--log", default="out/fuzz/graph.log", help="every node's output, prefixed by its name")
     ap.add_argument("--set", action="append", metavar="NODE.PARAM=VALUE", help="override a node parameter")
@@ -190,7 +192,7 @@ def main(argv=None) -> int:
             reached, result, restarted, attempts = False, None, False, 0
             # the policy misses some goals on its own (the benchmark measures how many): a second
             # try from the start tells a graph that still works from one the fuzz broke
-            while not dead and not reached and attempts < 2:
+            while not dead and not reached and attempts < max(1, args.attempts):
                 attempts += 1                                 # the fuzzed /cmd_vel drove the robot somewhere:
                 restarted = _restart_episode(node, nav, world.episodes.index(ep))   # back to the start
                 if restarted and nav.go_to_pose(*ep.goal, timeout=args.goal_timeout):
