@@ -236,6 +236,8 @@ def test_the_manager_brings_a_node_up_and_finds_it_frozen_by_its_heartbeat(ros_g
     logs = []
     lm = LifecycleManager(ros_graph.node, ["controller_node"], heartbeat_period=0.2, heartbeat_timeout=1.0,
                           log=logs.append)
+    # the node's name shows before its executor spins: asked until it answers, as bring_up asks
+    assert _until(lambda: lm.state("controller_node", timeout=1.0) is not None, 30.0)
     assert lm.state("controller_node") == "unconfigured"
     assert lm.bring_up() is None and lm.state("controller_node") == "active"
     assert logs == ["controller_node: active"]
