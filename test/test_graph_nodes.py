@@ -311,13 +311,15 @@ def test_a_killed_or_frozen_input_stops_the_robot_before_its_last_plan_goes_stal
     os.killpg(proc.pid, signal.SIGKILL if fault == "kill" else signal.SIGSTOP)
     try:
         # the lease is 0.3 s; up to 5 s is allowed for a loaded machine (the plan is good for 30 s,
-        # so any stop here is the liveliness' doing)
+        # so any stop here is the liveliness' doing); stopped means: zero since the last command
+        # that moved (a loaded machine can lapse odometry for a moment and resume before that)
         deadline = time.monotonic() + 5.0
         while True:
             time.sleep(0.1)
             after = [(t, m) for t, m in cmds if t > t_fault]
-            stopped = [t for t, m in after if m.linear.x == 0.0 and m.angular.z == 0.0]
-            if stopped or time.monotonic() > deadline:
+            moved = [t for t, m in after if m.linear.x != 0.0 or m.angular.z != 0.0]
+            stopped = [t for t, m in after if t > (moved[-1] if moved else t_fault)]
+            if (stopped and time.monotonic() - stopped[0] > 0.5) or time.monotonic() > deadline:
                 break
         time.sleep(0.5)                                   # and watch it stay stopped
         after = [(t, m) for t, m in cmds if t > t_fault]
