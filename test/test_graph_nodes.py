@@ -393,11 +393,13 @@ def test_a_goal_ends_with_pipeline_not_ready_when_the_policy_dies(ros_graph, wor
     ros_graph.start("navigator_node", executable="navigator_node", use_sim_time=True)
     ros_graph.start("plans", command=helper("plan_publisher.py"), node_name="plan_publisher", use_sim_time=True)
     nav = _navigator(ros_graph)
+    from geometry_msgs.msg import PoseWithCovarianceStamped
+    ros_graph.wait_for_message(PoseWithCovarianceStamped, "/localization/pose", timeout=30)   # a cold start
     assert nav.go_to_pose(*ep.goal)
     time.sleep(1.0)
     assert not nav.is_task_complete(0.0)                  # navigating while the policy lives
     os.killpg(ros_graph.graph.procs["plans"].pid, signal.SIGKILL)
-    r = _result(nav, 15)
+    r = _result(nav, 30)
     assert r.error_code == NavigateToGoal.Result.PIPELINE_NOT_READY and "policy_node lost" in r.error_msg
 
 
