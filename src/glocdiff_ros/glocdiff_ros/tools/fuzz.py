@@ -190,8 +190,8 @@ def main(argv=None) -> int:
             time.sleep(3.0)                                   # the navigator ends what was accepted
             dead = sorted(n for n, p in graph.procs.items() if p.poll() is not None)
             reached, result, restarted, attempts = False, None, False, 0
-            # the policy misses some goals on its own (the benchmark measures how many): a second
-            # try from the start tells a graph that still works from one the fuzz broke
+            # the policy misses some goals on its own (the benchmark measures how many): more
+            # tries from the start (--attempts) tell a graph that still works from one the fuzz broke
             while not dead and not reached and attempts < max(1, args.attempts):
                 attempts += 1                                 # the fuzzed /cmd_vel drove the robot somewhere:
                 restarted = _restart_episode(node, nav, world.episodes.index(ep))   # back to the start
