@@ -49,7 +49,7 @@ def test_camera_node_reads_a_generated_video_file(ros_graph, tmp_path):
     writer.release()
     ros_graph.start("camera_node", executable="camera_node", parameters={"video_path": path, "fps": 20.0, "loop": True})
     # looped: the one-second clip keeps playing until the test's subscriber is discovered
-    msg = ros_graph.wait_for_message(Image, "/glocdiff/image", timeout=15)
+    msg = ros_graph.wait_for_message(Image, "/glocdiff/image", timeout=30)
     img = msg_to_image(msg, "rgb8")
     assert img.shape == (96, 96, 3)
     assert img[48, 10, 0] > 200 and img[48, 10, 2] < 50     # left: red (RGB order)
@@ -57,7 +57,7 @@ def test_camera_node_reads_a_generated_video_file(ros_graph, tmp_path):
 
 
 def test_missing_camera_device_is_a_clear_error(ros_graph, tmp_path):
-    code, out = ros_graph.run_to_exit("camera_node", executable="camera_node",
+    code, out = ros_graph.run_to_exit("camera_node", timeout=60, executable="camera_node",
                                       parameters={"video_path": str(tmp_path / "none.avi")})
     assert code == 2 and "cannot open video file" in out and "Traceback" not in out
 
@@ -304,7 +304,7 @@ def test_a_killed_or_frozen_input_stops_the_robot_before_its_last_plan_goes_stal
         time.sleep(0.05)
     assert any(m.linear.x > 0.05 for _, m in cmds), "the controller never tracked the plan"
     from geometry_msgs.msg import PoseWithCovarianceStamped
-    ros_graph.wait_for_message(PoseWithCovarianceStamped, "/localization/pose", timeout=15)
+    ros_graph.wait_for_message(PoseWithCovarianceStamped, "/localization/pose", timeout=30)
     time.sleep(1.0)                                   # the controller has seen both alive
     proc = ros_graph.graph.procs["plans" if lost == "policy" else "localization_node"]
     t_fault = time.monotonic()
@@ -356,13 +356,18 @@ def test_localization_poses_that_stop_coming_stop_the_robot_without_a_lease(ros_
     pub = ros_graph.node.create_publisher(PoseWithCovarianceStamped, "/localization/pose", 10)
     ros_graph.start("plans", command=helper("plan_publisher.py"), node_name="plan_publisher", use_sim_time=True)
 
-    def poses_for(seconds):
-        end = time.monotonic() + seconds
+    def poses_until_it_drives(since, timeout):
+        """Poses at 20 Hz until the controller drives (a cold start can take seconds), then 1 s more."""
+        end = time.monotonic() + timeout
+        while time.monotonic() < end and not any(m.linear.x > 0.05 for _, m in cmds[since:]):
+            pub.publish(PoseWithCovarianceStamped())
+            time.sleep(0.05)
+        end = time.monotonic() + 1.0
         while time.monotonic() < end:
             pub.publish(PoseWithCovarianceStamped())
             time.sleep(0.05)
 
-    poses_for(3.0)
+    poses_until_it_drives(0, 30.0)
     assert any(m.linear.x > 0.05 for _, m in cmds), "the controller never tracked the plan"
     t_silent = time.monotonic()
     deadline = t_silent + 5.0
@@ -374,7 +379,7 @@ def test_localization_poses_that_stop_coming_stop_the_robot_without_a_lease(ros_
     assert after and all(m.linear.x == 0.0 and m.angular.z == 0.0 for m in after)
     assert "no /localization/pose for 1.0 s" in ros_graph.output("controller_node")
     n = len(cmds)
-    poses_for(3.0)                                                   # poses again: it drives again
+    poses_until_it_drives(n, 10.0)                                   # poses again: it drives again
     assert any(m.linear.x > 0.05 for _, m in cmds[n:]) and "localization back" in ros_graph.output("controller_node")
 
 

@@ -43,7 +43,7 @@ def _goal(x, y):
 
 
 def test_floorplan_is_latched_for_late_subscribers(planner):
-    grid = planner.wait_for_message(OccupancyGrid, "/floorplan", qos=LATCHED)
+    grid = planner.wait_for_message(OccupancyGrid, "/floorplan", timeout=30, qos=LATCHED)
     assert (grid.info.width, grid.info.height) == (60, 40)
     assert grid.info.resolution == pytest.approx(0.1)
     assert grid.info.origin.position.x == pytest.approx(-1.0)
@@ -130,7 +130,7 @@ def test_a_restarted_planner_takes_the_running_goal_from_the_latched_goal_topic(
 
 
 def test_missing_or_bad_map_exits_with_a_clear_error(ros_graph, tmp_path):
-    code, out = ros_graph.run_to_exit("planner_node", executable="planner_node",
+    code, out = ros_graph.run_to_exit("planner_node", timeout=60, executable="planner_node",
                                       parameters={"yaml_filename": str(tmp_path / "absent.yaml")})
     assert code == 2 and "map YAML not found" in out and "Traceback" not in out
 

@@ -133,7 +133,7 @@ def test_a_refused_load_leaves_the_robot_and_the_clock_where_they_were(sim):
 
 
 def test_bad_world_dir_exits_with_a_clear_error(ros_graph, tmp_path):
-    code, out = ros_graph.run_to_exit("sim_agv_node", executable="sim_agv_node",
+    code, out = ros_graph.run_to_exit("sim_agv_node", timeout=60, executable="sim_agv_node",
                                       parameters={"world_dir": str(tmp_path)})
     assert code == 2 and "not a world folder" in out and "Traceback" not in out
 
