@@ -1,7 +1,9 @@
 """What a wrong pose does to each policy's waypoints, open loop: on clean training samples,
 how far the predicted waypoints (mean of K = 8 samples) move when the pose input alone is off
 by r m, when the guidance alone is (the recorded path expressed at the wrong pose), and when both
-are, as a localization error makes them. Why the perturbation ablation shows no closed-loop gap.
+are, as a localization error makes them (why the perturbation ablation shows no closed-loop gap);
+and when the floor-plan image is blank or another world's (how much the plan's own encoding is
+read, beside the path drawn from it).
 Run: source env.sh && python scripts/policy_pose_sensitivity.py  (data/train: glocdiff train --stages data;
 the ablation: glocdiff train --ablation no-perturbation). A few minutes on 2 cores."""
 import argparse
@@ -47,9 +49,10 @@ def off_by(r):
 
 
 @torch.no_grad()
-def predict(net, told_pose, guidance_pose):
+def predict(net, told_pose, guidance_pose, plans=None):
     feats = torch.from_numpy(bank.feats[bank.ctx[i]].astype(np.float32))
-    fp = net.floorplan(torch.from_numpy(bank.floorplans[maps])[:, None].float())[torch.from_numpy(fp_index)]
+    plans = bank.floorplans[maps] if plans is None else plans
+    fp = net.floorplan(torch.from_numpy(plans)[:, None].float())[torch.from_numpy(fp_index)]
     c_l = net.geometry_guidance(feats, fp, torch.from_numpy(_pose_goal(told_pose, bank.goal[i], meta)))
     guidance = torch.from_numpy(_to_agent(bank.guid[i], guidance_pose).astype(np.float32))
     g = torch.Generator().manual_seed(0)
@@ -70,4 +73,7 @@ for spec in args.models.split(","):
         wrong = off_by(r)
         for what, told, guided in (("pose input", wrong, pose), ("guidance", pose, wrong), ("both", wrong, wrong)):
             cells.append(f"{r:g} m {what} {np.linalg.norm(predict(net, told, guided) - base, axis=-1).mean():.3f}")
+    others = np.stack([bank.floorplans[m] for m in np.roll(np.arange(len(bank.floorplans)), 1)[maps]])
+    for what, plans in (("blank plan", np.zeros_like(bank.floorplans[maps])), ("another world's plan", others)):
+        cells.append(f"{what} {np.linalg.norm(predict(net, pose, pose, plans) - base, axis=-1).mean():.3f}")
     print("; ".join(cells), flush=True)

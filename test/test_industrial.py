@@ -105,6 +105,29 @@ def test_a_log_of_one_split_is_not_appended_to_with_another(tmp_path):
         check_log(log, "escape", seeds=[ind_seed])
 
 
+def test_a_map_log_holds_one_time_per_metre(tmp_path):
+    import json
+
+    from glocdiff_ros.benchmark.runner import check_log
+
+    cfg = dataclasses.replace(EvalConfig(), time_per_metre=4.0)
+    assert scene_config(cfg, 3, map_yaml="site.yaml") is cfg                  # a --map scene keeps the run's
+    log = tmp_path / "glocdiff.jsonl"
+    log.write_text(json.dumps({"scene": 0, "episode": 0, "protocol": 2, "loop": "fast", "recovery": "escape",
+                               "time_limit": 200.0, "time_per_metre": 4.0}) + "\n")
+    assert len(check_log(log, "escape", time_per_metre=4.0)) == 1
+    with pytest.raises(SystemExit, match="run with --time-per-metre 4 .this run: 0."):
+        check_log(log, "escape", time_per_metre=0.0)
+
+
+def test_time_per_metre_is_refused_without_a_map(capsys):
+    from glocdiff_ros.tools.evaluate import main
+
+    with pytest.raises(SystemExit):
+        main(["--time-per-metre", "4", "--methods", "loc_astar", "--out", "unused"])
+    assert "--time-per-metre is for --map" in capsys.readouterr().err
+
+
 def test_the_world_command_and_the_benchmark_make_the_same_industrial_world(tmp_path):
     from glocdiff_ros.tools.world_cli import main
 

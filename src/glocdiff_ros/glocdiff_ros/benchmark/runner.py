@@ -28,7 +28,8 @@ def scene_world(seed, episodes, map_yaml=None):
 
 
 def scene_config(cfg, seed, map_yaml=None):
-    """The protocol for a scene: its split's time limit (a --map scene keeps the fixed one)."""
+    """The protocol for a scene: its split's time limit (a --map scene keeps the run's: the fixed
+    one unless --time-per-metre)."""
     split = None if map_yaml else split_of(seed)
     if split is None or cfg.time_per_metre == split.time_per_metre:
         return cfg
@@ -44,7 +45,8 @@ def episode_row(seed, i, method, r, wall_s, cfg, loop="fast", look="plain") -> d
             "protocol": PROTOCOL, "loop": loop, "recovery": cfg.recovery_direction,
             **({"policy_latency": cfg.policy_latency} if cfg.policy_latency else {}),
             **({"look": look} if look != "plain" else {}),
-            **({"time_limit": round(cfg.time_limit(r.geodesic), 1)} if cfg.time_per_metre else {}),
+            **({"time_limit": round(cfg.time_limit(r.geodesic), 1), "time_per_metre": cfg.time_per_metre}
+               if cfg.time_per_metre else {}),
             "trace": np.round(np.asarray(r.trace)[::5], 3).tolist()}
 
 
@@ -115,10 +117,17 @@ class RaySceneRunner:
         return ordered_map(run_scene, [absolute(j) for j in jobs])
 
 
-def check_log(path, recovery: str, loop: str = "fast", policy_latency: float = 0.0, seeds=None):
+def check_log(path, recovery: str, loop: str = "fast", policy_latency: float = 0.0, seeds=None,
+              time_per_metre: float | None = None):
     """A log may be appended to only by the loop and settings its episodes ran with, and only
-    with scenes of the split its episodes are of (a split has its own worlds and time limit)."""
+    with scenes of the split its episodes are of (a split has its own worlds and time limit).
+    time_per_metre: a --map run's time limit (a split's is its own), which its log's rows share."""
     old = load_rows(path)
+    if time_per_metre is not None:
+        rates = {float(r.get("time_per_metre", 0.0)) for r in old} - {float(time_per_metre)}
+        if rates:
+            raise SystemExit(f"eval: {path} holds episodes run with --time-per-metre {rates.pop():g} (this run: "
+                             f"{time_per_metre:g}); use another --out")
     if seeds is not None:
         def split(seed):
             return getattr(split_of(seed), "name", "no split")
@@ -147,17 +156,19 @@ def check_log(path, recovery: str, loop: str = "fast", policy_latency: float = 0
 
 
 def run_rows(out, methods, seeds, episodes, models, ablations, workers, recovery="escape", map_yaml=None,
-             scene_runner=None, policy_latency: float = 0.0):
+             scene_runner=None, policy_latency: float = 0.0, time_per_metre: float = 0.0):
     """Every method's missing episodes of `seeds` into out/<method>.jsonl, a scene a job.
     scene_runner(jobs) -> iterator of row lists (default: a pool of `workers` processes running
-    the fast evaluator); rows are written as each scene completes, so a killed run resumes."""
+    the fast evaluator); rows are written as each scene completes, so a killed run resumes.
+    time_per_metre: a --map run's episodes get max(120 s, time_per_metre x shortest path)."""
     from tqdm import tqdm
 
     from glocdiff_ros.benchmark.episode import EvalConfig
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    cfg = EvalConfig.from_params(recovery_direction=recovery, policy_latency=float(policy_latency))
+    cfg = EvalConfig.from_params(recovery_direction=recovery, policy_latency=float(policy_latency),
+                                 time_per_metre=float(time_per_metre) if map_yaml else 0.0)
     for m in methods:
         path = out / f"{m}.jsonl"
         for log in (path, traces_path(path)):
@@ -165,7 +176,8 @@ def run_rows(out, methods, seeds, episodes, models, ablations, workers, recovery
                 print(f"eval: {log}: dropped an unfinished last line (an interrupted run); that episode runs again")
         loop = "fast" if scene_runner is None else getattr(scene_runner, "loop", "graph")
         done = {(r["scene"], r["episode"]) for r in check_log(path, recovery, loop, cfg.policy_latency,
-                                                              None if map_yaml else seeds)}
+                                                              None if map_yaml else seeds,
+                                                              cfg.time_per_metre if map_yaml else None)}
         todo = {s: [i for i in range(episodes) if (s, i) not in done] for s in seeds}
         todo = {s: left for s, left in todo.items() if left}
         if not todo:

@@ -5,6 +5,7 @@
     glocdiff eval --split validation --scenes 25 --episodes 2   # where settings are tuned
     glocdiff eval --split industrial --scenes 10 --episodes 5 --methods glocdiff,loc_astar,costmap_astar --out results/industrial
     glocdiff eval --map my_map.yaml --scenes 5         # any Nav2 map, furnished with seeds 0..4
+    glocdiff eval --map site.yaml --time-per-metre 4   # long routes: max(120 s, 4 s a metre)
     glocdiff eval --methods loc_astar,glocdiff         # a subset
 
     glocdiff eval --out docs/results/procedural-test --compare glocdiff,map_astar   # pair two logged rows
@@ -23,6 +24,7 @@ committed so that a fresh checkout holds it and resumes it, is docs/results/proc
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import time
 from pathlib import Path
@@ -47,6 +49,10 @@ def main(argv=None) -> int:
                          "(920000-920099: warehouses and depots 30-50 m across; an episode gets "
                          "max(120 s, 4 s a metre of its shortest path))")
     ap.add_argument("--map", help="a Nav2 map YAML: furnished with seeds 0..scenes-1 (out of distribution)")
+    ap.add_argument("--time-per-metre", type=float, default=0.0, metavar="S",
+                    help="with --map: an episode gets max(120 s, S x its shortest path), for maps whose routes "
+                         "cannot be driven in 120 s (the industrial split's S is 4; 0: the fixed 120 s; a log "
+                         "holds one S)")
     ap.add_argument("--quick", action="store_true", help="3 scenes x 1 episode (CI size)")
     ap.add_argument("--scenes", type=int, default=50)
     ap.add_argument("--episodes", type=int, default=10)
@@ -106,6 +112,10 @@ def main(argv=None) -> int:
     if not args.map and args.first_scene + args.scenes > split.scenes:
         ap.error(f"--split {args.split} has {split.scenes} scenes; "
                  f"--first-scene {args.first_scene} --scenes {args.scenes} goes past them")
+    if args.time_per_metre and not args.map:
+        ap.error(f"--time-per-metre is for --map; the {args.split} split's episodes keep its own time limit")
+    if not (math.isfinite(args.time_per_metre) and args.time_per_metre >= 0):
+        ap.error(f"--time-per-metre must be a number >= 0, got {args.time_per_metre}")
     if args.map and not Path(args.map).is_file():
         ap.error(f"--map {args.map}: no such file")
     for m in methods:                   # fail before any work when weights are missing
@@ -152,7 +162,7 @@ def main(argv=None) -> int:
 
         scene_runner = RaySceneRunner(args.ray, args.workers)
     run_rows(out, methods, seeds, args.episodes, args.models, args.ablations, args.workers, args.recovery,
-             args.map, scene_runner, policy_latency=args.policy_latency)
+             args.map, scene_runner, policy_latency=args.policy_latency, time_per_metre=args.time_per_metre)
     elapsed = time.time() - t0
     text, _ = table(out, logged_methods(out))
     pngs = plot_episodes(out, methods, seeds, args.episodes, args.map, args.plots, args.plot_dir) if args.plots else []
