@@ -408,6 +408,41 @@ def test_a_goal_ends_with_pipeline_not_ready_when_the_policy_dies(ros_graph, wor
     assert r.error_code == NavigateToGoal.Result.PIPELINE_NOT_READY and "policy_node lost" in r.error_msg
 
 
+def test_a_goal_sent_while_the_policy_is_lost_waits_for_it_to_come_back(ros_graph, world_dir, helper):
+    """A policy lost before the goal (killed, its respawn not yet seen alive) is waited for, up to
+    first_pose_timeout; the loss is not counted from before the goal."""
+    import signal
+
+    world, folder = world_dir
+    ep = world.episodes[0]
+    ros_graph.start("sim_agv_node", executable="sim_agv_node",
+                    parameters={"world_dir": str(folder), "use_sim_time": False,
+                                "start": [float(v) for v in ep.start]})
+    ros_graph.start("planner_node", executable="planner_node", use_sim_time=True,
+                    parameters={"yaml_filename": str(folder / "floorplan.yaml")})
+    ros_graph.start("localization_node", executable="localization_node", use_sim_time=True,
+                    parameters={"mode": "ground_truth"})
+    ros_graph.start("navigator_node", executable="navigator_node", use_sim_time=True,
+                    parameters={"first_pose_timeout": 30.0})
+    ros_graph.start("plans", command=helper("plan_publisher.py"), node_name="plan_publisher", use_sim_time=True)
+    nav = _navigator(ros_graph)
+    from geometry_msgs.msg import PoseWithCovarianceStamped
+    ros_graph.wait_for_message(PoseWithCovarianceStamped, "/localization/pose", timeout=30)
+    ros_graph.wait_for_message(WaypointPlan, "/glocdiff/waypoints", timeout=30)
+    time.sleep(1.0)                                       # the navigator has seen the policy alive
+    os.killpg(ros_graph.graph.procs["plans"].pid, signal.SIGKILL)
+    time.sleep(2.0)                                       # lost for longer than policy_lost_timeout
+    assert nav.go_to_pose(*ep.goal)
+    time.sleep(1.5)
+    assert not nav.is_task_complete(0.0), f"the goal ended at once: {nav.get_result()}"
+    ros_graph.start("plans2", command=helper("plan_publisher.py"), node_name="plan_publisher", use_sim_time=True)
+    time.sleep(3.0)
+    assert not nav.is_task_complete(0.0), f"the goal ended with the policy back: {nav.get_result()}"
+    nav.cancel_task()
+    r = _result(nav, 30)
+    assert r.error_code == NavigateToGoal.Result.CANCELED, r.error_msg
+
+
 def test_the_navigator_holds_the_goal_while_localization_is_lost(ros_graph, world_dir):
     """A pose whose covariance is wider than max_pose_sigma holds the goal (HOLDING, the
     robot stopped); a good pose drives on; held longer than lost_hold_timeout, the goal

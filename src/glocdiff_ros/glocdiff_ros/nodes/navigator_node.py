@@ -189,11 +189,16 @@ class NavigatorNode(GuardedNode):
         self.active = True
         req = handle.request
         stats = {"t0": self._now(), "driven": 0.0, "collisions": 0, "recoveries": 0}
-        for _ in range(int(self.first_pose_timeout / 0.05) + 1):   # a running clock and a first pose
-            if self._now() > 0 and self.pose is not None:
+        # a running clock, a first pose and a live policy (one lost before the goal, e.g. respawned
+        # and not yet seen alive again, gets this long too, not what is left of policy_lost_timeout)
+        for _ in range(int(self.first_pose_timeout / 0.05) + 1):
+            if self._now() > 0 and self.pose is not None and not self.policy_lost:
                 break
             await self._sleep(0.05)
         else:
+            if self._now() > 0 and self.pose is not None:
+                return self._finish(handle, R.PIPELINE_NOT_READY,
+                                    f"{self.policy_lost} (waited {self.first_pose_timeout:g} s)", stats)
             return self._finish(handle, R.NO_LOCALIZATION, f"no /localization/pose (or no /clock under "
                                 f"use_sim_time) within {self.first_pose_timeout:g} s", stats)
         stats["t0"] = self._now()
