@@ -383,11 +383,11 @@ def test_localization_poses_that_stop_coming_stop_the_robot_without_a_lease(ros_
     assert any(m.linear.x > 0.05 for _, m in cmds[n:]) and "localization back" in ros_graph.output("controller_node")
 
 
-def test_a_goal_ends_with_pipeline_not_ready_when_the_policy_dies(ros_graph, world_dir, helper):
-    import signal
+def _goal_graph(ros_graph, folder, ep, helper, **navigator_parameters):
+    """Simulator at ep's start, planner, GT localization, navigator and a stand-in policy; -> a
+    navigator client, once a pose has been heard (a cold start can take seconds)."""
+    from geometry_msgs.msg import PoseWithCovarianceStamped
 
-    world, folder = world_dir
-    ep = world.episodes[0]
     ros_graph.start("sim_agv_node", executable="sim_agv_node",
                     parameters={"world_dir": str(folder), "use_sim_time": False,
                                 "start": [float(v) for v in ep.start]})
@@ -395,11 +395,20 @@ def test_a_goal_ends_with_pipeline_not_ready_when_the_policy_dies(ros_graph, wor
                     parameters={"yaml_filename": str(folder / "floorplan.yaml")})
     ros_graph.start("localization_node", executable="localization_node", use_sim_time=True,
                     parameters={"mode": "ground_truth"})
-    ros_graph.start("navigator_node", executable="navigator_node", use_sim_time=True)
+    ros_graph.start("navigator_node", executable="navigator_node", use_sim_time=True,
+                    parameters=navigator_parameters)
     ros_graph.start("plans", command=helper("plan_publisher.py"), node_name="plan_publisher", use_sim_time=True)
     nav = _navigator(ros_graph)
-    from geometry_msgs.msg import PoseWithCovarianceStamped
-    ros_graph.wait_for_message(PoseWithCovarianceStamped, "/localization/pose", timeout=30)   # a cold start
+    ros_graph.wait_for_message(PoseWithCovarianceStamped, "/localization/pose", timeout=30)
+    return nav
+
+
+def test_a_goal_ends_with_pipeline_not_ready_when_the_policy_dies(ros_graph, world_dir, helper):
+    import signal
+
+    world, folder = world_dir
+    ep = world.episodes[0]
+    nav = _goal_graph(ros_graph, folder, ep, helper)
     assert nav.go_to_pose(*ep.goal)
     time.sleep(1.0)
     assert not nav.is_task_complete(0.0)                  # navigating while the policy lives
@@ -415,19 +424,7 @@ def test_a_goal_sent_while_the_policy_is_lost_waits_for_it_to_come_back(ros_grap
 
     world, folder = world_dir
     ep = world.episodes[0]
-    ros_graph.start("sim_agv_node", executable="sim_agv_node",
-                    parameters={"world_dir": str(folder), "use_sim_time": False,
-                                "start": [float(v) for v in ep.start]})
-    ros_graph.start("planner_node", executable="planner_node", use_sim_time=True,
-                    parameters={"yaml_filename": str(folder / "floorplan.yaml")})
-    ros_graph.start("localization_node", executable="localization_node", use_sim_time=True,
-                    parameters={"mode": "ground_truth"})
-    ros_graph.start("navigator_node", executable="navigator_node", use_sim_time=True,
-                    parameters={"first_pose_timeout": 30.0})
-    ros_graph.start("plans", command=helper("plan_publisher.py"), node_name="plan_publisher", use_sim_time=True)
-    nav = _navigator(ros_graph)
-    from geometry_msgs.msg import PoseWithCovarianceStamped
-    ros_graph.wait_for_message(PoseWithCovarianceStamped, "/localization/pose", timeout=30)
+    nav = _goal_graph(ros_graph, folder, ep, helper, first_pose_timeout=30.0)
     ros_graph.wait_for_message(WaypointPlan, "/glocdiff/waypoints", timeout=30)
     time.sleep(1.0)                                       # the navigator has seen the policy alive
     os.killpg(ros_graph.graph.procs["plans"].pid, signal.SIGKILL)
