@@ -31,7 +31,8 @@ def ablations(tmp_path_factory):
 
     folder = tmp_path_factory.mktemp("ablations")
     torch.manual_seed(0)
-    for name in ("glocdiff_rgb", "glocdiff_nopath", "glocdiff_noperturb", "glocdiff_locnoise", "glocdiff_dr"):
+    for name in ("glocdiff_rgb", "glocdiff_nopath", "glocdiff_noperturb", "glocdiff_locnoise", "glocdiff_dr",
+                 "glocdiff_dr_dagger"):
         save_module(GlocDiffNet(ModelConfig()), folder / f"{name}.safetensors", ModelConfig())
     for name in ("rgb_encoder", "depth_dr"):
         save_module(DepthNet(), folder / f"{name}.safetensors", None, {"in_channels": 3, "feature_dim": 256})
@@ -87,6 +88,8 @@ def test_evaluator_is_deterministic_under_a_fixed_seed():
 def test_missing_ablation_weights_say_how_to_make_them(tmp_path):
     with pytest.raises(SystemExit, match=r"glocdiff_nopath.safetensors is missing.*--ablation no-path"):
         methods.weights_for(methods.METHODS["glocdiff_nopath"], str(ROOT / "models"), str(tmp_path))
+    with pytest.raises(SystemExit, match=r"glocdiff_dr_dagger.safetensors is missing.*--dagger-rounds 1"):
+        methods.weights_for(methods.METHODS["glocdiff_dr_dagger"], str(ROOT / "models"), str(tmp_path))
 
 
 def _blocked_corridor():

@@ -94,6 +94,14 @@ METHODS = {
     "glocdiff_dr_held_out": MethodSpec("glocdiff", "GlocDiff trained on randomised looks, held-out look (GT)",
                                        model="glocdiff_dr.safetensors", depth="depth_dr.safetensors", ablation=True,
                                        look="held_out"),
+    # a candidate: the same, then one round of on-policy data (glocdiff train --dagger-rounds 1), copied
+    # into the ablations folder as glocdiff_dr_dagger (its depth network is depth_dr's)
+    "glocdiff_dr_dagger": MethodSpec("glocdiff", "GlocDiff, randomised looks + on-policy round (GT)",
+                                     model="glocdiff_dr_dagger.safetensors", depth="depth_dr.safetensors",
+                                     ablation=True),
+    "glocdiff_dr_dagger_held_out": MethodSpec("glocdiff", "GlocDiff, randomised looks + on-policy round, "
+                                              "held-out look (GT)", model="glocdiff_dr_dagger.safetensors",
+                                              depth="depth_dr.safetensors", ablation=True, look="held_out"),
 }
 # the paper's pipeline (no contact marks) for the ablations too: the marks narrow their gaps
 for _name in ("glocdiff_nodepth", "glocdiff_noperturb", "glocdiff_noise05", "glocdiff_noperturb_noise05"):
@@ -104,6 +112,8 @@ TRAIN_HINT = {"glocdiff_rgb.safetensors": "rgb-encoder", "rgb_encoder.safetensor
               "glocdiff_locnoise.safetensors": "localization-noise"}
 DR_HINT = ("glocdiff train --look randomized --data data/train_randomized --models runs/randomized, then copy its "
            "glocdiff.safetensors and depth_rgb.safetensors to glocdiff_dr.safetensors and depth_dr.safetensors in")
+DAGGER_HINT = ("glocdiff train --look randomized --data data/train_randomized --models runs/randomized "
+               "--dagger-rounds 1, then copy its glocdiff.safetensors to glocdiff_dr_dagger.safetensors in")
 
 
 
@@ -115,6 +125,7 @@ def weights_for(spec: MethodSpec, models, ablations):
         if not f.exists():
             hint = (f"glocdiff train --ablation {TRAIN_HINT[f.name]} --ablation-dir {ablations}"
                     if f.name in TRAIN_HINT else f"{DR_HINT} {ablations}" if f.name.endswith("_dr.safetensors")
+                    else f"{DAGGER_HINT} {ablations}" if f.name.endswith("_dr_dagger.safetensors")
                     else "glocdiff train")
             raise SystemExit(f"eval: {f} is missing (make it with: {hint})")
     return str(model), str(depth)
