@@ -1,6 +1,7 @@
 """The benchmark's methods, pose sources, obstacle maps, logs and tables."""
 import json
 import math
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -31,9 +32,10 @@ def ablations(tmp_path_factory):
 
     folder = tmp_path_factory.mktemp("ablations")
     torch.manual_seed(0)
-    for name in ("glocdiff_rgb", "glocdiff_nopath", "glocdiff_noperturb", "glocdiff_locnoise", "glocdiff_dr",
-                 "glocdiff_dr_dagger"):
+    for name in ("glocdiff_rgb", "glocdiff_nopath", "glocdiff_noperturb", "glocdiff_locnoise", "glocdiff_dr"):
         save_module(GlocDiffNet(ModelConfig()), folder / f"{name}.safetensors", ModelConfig())
+    # an on-policy round retrains the same network: the same untrained weights as its start
+    shutil.copy(folder / "glocdiff_dr.safetensors", folder / "glocdiff_dr_dagger.safetensors")
     for name in ("rgb_encoder", "depth_dr"):
         save_module(DepthNet(), folder / f"{name}.safetensors", None, {"in_channels": 3, "feature_dim": 256})
     return folder
