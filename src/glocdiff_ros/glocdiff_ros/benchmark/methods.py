@@ -112,8 +112,8 @@ TRAIN_HINT = {"glocdiff_rgb.safetensors": "rgb-encoder", "rgb_encoder.safetensor
               "glocdiff_locnoise.safetensors": "localization-noise"}
 DR_HINT = ("glocdiff train --look randomized --data data/train_randomized --models runs/randomized, then copy its "
            "glocdiff.safetensors and depth_rgb.safetensors to glocdiff_dr.safetensors and depth_dr.safetensors in")
-DAGGER_HINT = ("glocdiff train --look randomized --data data/train_randomized --models runs/randomized "
-               "--dagger-rounds 1, then copy its glocdiff.safetensors to glocdiff_dr_dagger.safetensors in")
+DAGGER_HINT = ("cp models/randomized/glocdiff_dagger.safetensors (made by glocdiff train --data data/train_randomized "
+               "--models runs/randomized --dagger-rounds 1) to glocdiff_dr_dagger.safetensors in")
 
 
 
