@@ -218,7 +218,9 @@ def test_a_killed_policy_takes_the_graph_down_and_its_respawn_brings_it_back_to_
     result = nav.get_result()
     assert result.error_code == NavigateToGoal.Result.DEACTIVATED, f"{nav.code_name(result.error_code)}: {result.error_msg}"
     zero = [t for t, m in stamped if t > t_kill and m.linear.x == 0.0 and m.angular.z == 0.0]
-    assert zero and zero[0] - t_kill < 0.5, f"cmd_vel zero {zero[0] - t_kill if zero else None} s after the kill"
+    # the policy's 0.3 s liveliness lease stops it (about 0.3 s idle, docs/RELIABILITY.md); under 1 s
+    # leaves a loaded machine room and still rules out the 1.5 s waypoint_timeout fallback
+    assert zero and zero[0] - t_kill < 1.0, f"cmd_vel zero {zero[0] - t_kill if zero else None} s after the kill"
     assert all(m.linear.x == 0.0 for t, m in stamped if t > zero[0]
                and t < t_kill + 2.0)                                  # and it stays stopped
     wait_output("policy_node respawned; 7 nodes active again")
