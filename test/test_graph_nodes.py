@@ -409,6 +409,9 @@ def test_a_goal_ends_with_pipeline_not_ready_when_the_policy_dies(ros_graph, wor
     world, folder = world_dir
     ep = world.episodes[0]
     nav = _goal_graph(ros_graph, folder, ep, helper)
+    # the stand-in policy's process can take seconds to start on a loaded machine: a publisher the
+    # navigator never saw alive is not counted as lost, so it must be heard before the kill
+    ros_graph.wait_for_message(WaypointPlan, "/glocdiff/waypoints", timeout=30)
     assert nav.go_to_pose(*ep.goal)
     time.sleep(1.0)
     assert not nav.is_task_complete(0.0)                  # navigating while the policy lives
