@@ -102,6 +102,11 @@ METHODS = {
     "glocdiff_dr_dagger_held_out": MethodSpec("glocdiff", "GlocDiff, randomised looks + on-policy round, "
                                               "held-out look (GT)", model="glocdiff_dr_dagger.safetensors",
                                               depth="depth_dr.safetensors", ablation=True, look="held_out"),
+    # a candidate: the same data (randomised looks and the on-policy round's states), the depth
+    # network pre-trained 3x longer (3600 iterations), its features and the policy redone
+    "glocdiff_dr_longdepth": MethodSpec("glocdiff", "GlocDiff, randomised looks + on-policy round, 3x depth "
+                                        "pre-training (GT)", model="glocdiff_dr_longdepth.safetensors",
+                                        depth="depth_dr_long.safetensors", ablation=True),
 }
 # the paper's pipeline (no contact marks) for the ablations too: the marks narrow their gaps
 for _name in ("glocdiff_nodepth", "glocdiff_noperturb", "glocdiff_noise05", "glocdiff_noperturb_noise05"):
@@ -114,6 +119,10 @@ DR_HINT = ("glocdiff train --look randomized --data data/train_randomized --mode
            "glocdiff.safetensors and depth_rgb.safetensors to glocdiff_dr.safetensors and depth_dr.safetensors in")
 DAGGER_HINT = ("cp models/randomized/glocdiff_dagger.safetensors (made by glocdiff train --data data/train_randomized "
                "--models runs/randomized --dagger-rounds 1) to glocdiff_dr_dagger.safetensors in")
+LONGDEPTH_HINT = ("glocdiff train --data D --models runs/randomized_depth3600 --stages depth,features,policy "
+                  "--depth-iters 3600, D a folder of data/train_randomized's chunk_*.npz without its feat_*.npy; "
+                  "then copy its glocdiff.safetensors and depth_rgb.safetensors to glocdiff_dr_longdepth.safetensors "
+                  "and depth_dr_long.safetensors in")
 
 
 
@@ -126,6 +135,7 @@ def weights_for(spec: MethodSpec, models, ablations):
             hint = (f"glocdiff train --ablation {TRAIN_HINT[f.name]} --ablation-dir {ablations}"
                     if f.name in TRAIN_HINT else f"{DR_HINT} {ablations}" if f.name.endswith("_dr.safetensors")
                     else f"{DAGGER_HINT} {ablations}" if f.name.endswith("_dr_dagger.safetensors")
+                    else f"{LONGDEPTH_HINT} {ablations}" if "_long" in f.name
                     else "glocdiff train")
             raise SystemExit(f"eval: {f} is missing (make it with: {hint})")
     return str(model), str(depth)
