@@ -199,8 +199,9 @@ class PolicyNode(GuardedNode):
         now = stamp_to_sec(self.get_clock().now().to_msg())
         why = ("no /floorplan" if floorplan is None else "no goal" if goal is None
                else f"image {now - t_img:.2f} s old" if now - t_img > self.node_config.image_timeout else why)
-        if why:
+        if why:              # logged too: a drive that stops here must say why in the graph's log
             self.diag.set(Diagnostics.WARN, f"holding: {why}")
+            self.get_logger().warn(f"holding (no plan): {why}", throttle_duration_sec=5.0)
             return fp_key
         if fp_key != id(floorplan):
             self.policy.set_floorplan(floorplan, key=id(floorplan))
