@@ -9,6 +9,7 @@ navigator_node:
     recovery_backup_distance: 0.0  # m backed straight out before that turn (wedged); 0: never (Nav2's BackUp: 0.3)
     pose_timeout: 2.0           # s without a pose during a goal: the goal ends
     first_pose_timeout: 10.0    # s a new goal waits for a first pose, a running clock and a live policy_node (bringup, respawn)
+    planner_timeout: 5.0        # s a new goal waits for planner_node's answer to /planner/set_goal (PIPELINE_NOT_READY after)
     feedback_rate: 2.0
     status_period: 0.05         # s between status heartbeats and between the goal's checks
     frame_id: map

@@ -443,6 +443,30 @@ def test_a_goal_sent_while_the_policy_is_lost_waits_for_it_to_come_back(ros_grap
     assert r.error_code == NavigateToGoal.Result.CANCELED, r.error_msg
 
 
+def test_a_planner_that_never_answers_ends_the_goal_and_the_next_goal_is_taken(ros_graph, world_dir, helper):
+    """A frozen planner_node: the goal ends with PIPELINE_NOT_READY after planner_timeout, not
+    never, and the navigator takes the next goal once the planner answers again."""
+    import signal
+
+    world, folder = world_dir
+    ep = world.episodes[0]
+    nav = _goal_graph(ros_graph, folder, ep, helper, planner_timeout=2.0)
+    ros_graph.wait_for_message(WaypointPlan, "/glocdiff/waypoints", timeout=30)
+    planner = ros_graph.graph.procs["planner_node"]
+    os.killpg(planner.pid, signal.SIGSTOP)
+    try:
+        assert nav.go_to_pose(*ep.goal)
+        r = _result(nav, 30)
+        assert r.error_code == NavigateToGoal.Result.PIPELINE_NOT_READY and "did not answer" in r.error_msg, r.error_msg
+    finally:
+        os.killpg(planner.pid, signal.SIGCONT)
+    assert nav.go_to_pose(*ep.goal), "the navigator refused the goal after the planner came back"
+    time.sleep(1.5)
+    assert not nav.is_task_complete(0.0), f"the goal ended at once: {nav.get_result()}"
+    nav.cancel_task()
+    assert _result(nav, 30).error_code == NavigateToGoal.Result.CANCELED
+
+
 def test_the_navigator_holds_the_goal_while_localization_is_lost(ros_graph, world_dir):
     """A pose whose covariance is wider than max_pose_sigma holds the goal (HOLDING, the
     robot stopped); a good pose drives on; held longer than lost_hold_timeout, the goal

@@ -32,6 +32,13 @@ def test_a_new_drive_restarts_the_context_and_the_same_drive_keeps_it():
         ContextSchedule(float("nan"))
 
 
+def test_a_frame_stamped_far_in_the_future_does_not_stop_the_context_for_the_rest_of_the_drive():
+    s = ContextSchedule(0.2)
+    assert s.admit(100.0) and s.admit(2 ** 31 - 1.0)                 # one bad stamp is taken
+    assert s.admit(100.3) and not s.admit(100.4) and s.admit(100.5)  # time went back: spacing from 100.3
+    assert not s.admit(99.9)                                          # out of order by less than a second: dropped
+
+
 def test_the_recovery_turns_until_its_angle_or_its_timeout():
     turn = Recovery(RecoveryConfig(angle=math.pi / 4, timeout=3.0, angular_speed=1.0))
     d = turn.start(bearing=0.3, pose=(1.0, 2.0, 0.5), t=10.0)        # touched on the left: turn right

@@ -107,23 +107,45 @@ METHODS = {
     "glocdiff_dr_longdepth": MethodSpec("glocdiff", "GlocDiff, randomised looks + on-policy round, 3x depth "
                                         "pre-training (GT)", model="glocdiff_dr_longdepth.safetensors",
                                         depth="depth_dr_long.safetensors", ablation=True),
+    # a candidate: the on-policy model's data plus plain-look frames of 40 training worlds (the
+    # plain look as one more variation), the policy retrained on depth_dr's features of all
+    "glocdiff_dr_plainmix": MethodSpec("glocdiff", "GlocDiff, randomised + plain looks + on-policy round (GT)",
+                                       model="glocdiff_dr_plainmix.safetensors", depth="depth_dr.safetensors",
+                                       ablation=True),
+    "glocdiff_dr_plainmix_held_out": MethodSpec("glocdiff", "GlocDiff, randomised + plain looks + on-policy round, "
+                                                "held-out look (GT)", model="glocdiff_dr_plainmix.safetensors",
+                                                depth="depth_dr.safetensors", ablation=True, look="held_out"),
 }
 # the paper's pipeline (no contact marks) for the ablations too: the marks narrow their gaps
 for _name in ("glocdiff_nodepth", "glocdiff_noperturb", "glocdiff_noise05", "glocdiff_noperturb_noise05"):
     METHODS[f"{_name}_nocontacts"] = dataclasses.replace(METHODS[_name], contact_map=False,
                                                          label=METHODS[_name].label + ", w/o contact marks")
-TRAIN_HINT = {"glocdiff_rgb.safetensors": "rgb-encoder", "rgb_encoder.safetensors": "rgb-encoder",
-              "glocdiff_nopath.safetensors": "no-path", "glocdiff_noperturb.safetensors": "no-perturbation",
-              "glocdiff_locnoise.safetensors": "localization-noise"}
-DR_HINT = ("glocdiff train --look randomized --data data/train_randomized --models runs/randomized, then copy its "
-           "glocdiff.safetensors and depth_rgb.safetensors to glocdiff_dr.safetensors and depth_dr.safetensors in")
-DAGGER_HINT = ("cp models/randomized/glocdiff_dagger.safetensors (made by glocdiff train --data data/train_randomized "
-               "--models runs/randomized --dagger-rounds 1) to glocdiff_dr_dagger.safetensors in")
-LONGDEPTH_HINT = ("glocdiff train --data D --models runs/randomized_depth3600 --stages depth,features,policy "
-                  "--depth-iters 3600, D a folder of data/train_randomized's chunk_*.npz without its feat_*.npy; "
-                  "then copy its glocdiff.safetensors and depth_rgb.safetensors to glocdiff_dr_longdepth.safetensors "
-                  "and depth_dr_long.safetensors in")
-
+_DR = ("glocdiff train --look randomized --data data/train_randomized --models runs/randomized, then copy its "
+       "glocdiff.safetensors and depth_rgb.safetensors to glocdiff_dr.safetensors and depth_dr.safetensors in {ablations}")
+_LONGDEPTH = ("glocdiff train --data D --models runs/randomized_depth3600 --stages depth,features,policy "
+              "--depth-iters 3600, D a folder of data/train_randomized's chunk_*.npz without its feat_*.npy; "
+              "then copy its glocdiff.safetensors and depth_rgb.safetensors to glocdiff_dr_longdepth.safetensors "
+              "and depth_dr_long.safetensors in {ablations}")
+# a missing weights file -> how to make it ({ablations}: the ablations folder)
+HINTS = {
+    **{f"{name}.safetensors": f"glocdiff train --ablation {ablation} --ablation-dir {{ablations}}"
+       for name, ablation in (("glocdiff_rgb", "rgb-encoder"), ("rgb_encoder", "rgb-encoder"),
+                              ("glocdiff_nopath", "no-path"), ("glocdiff_noperturb", "no-perturbation"),
+                              ("glocdiff_locnoise", "localization-noise"))},
+    "glocdiff_dr.safetensors": _DR,
+    "depth_dr.safetensors": _DR,
+    "glocdiff_dr_dagger.safetensors": ("cp models/randomized/glocdiff_dagger.safetensors (made by glocdiff train "
+                                       "--data data/train_randomized --models runs/randomized --dagger-rounds 1) to "
+                                       "glocdiff_dr_dagger.safetensors in {ablations}"),
+    "glocdiff_dr_longdepth.safetensors": _LONGDEPTH,
+    "depth_dr_long.safetensors": _LONGDEPTH,
+    "glocdiff_dr_plainmix.safetensors": (
+        "glocdiff dataset --out data/plain40 --worlds 40 --look plain; a folder D of links to "
+        "data/train_randomized's chunk_*.npz and feat_*.npy and to data/plain40's chunks as chunk_plain_*.npz; "
+        "glocdiff train --data D --models M --stages features,policy --seed 1, M holding depth_dr.safetensors "
+        "as depth_rgb.safetensors; then copy M's glocdiff.safetensors to glocdiff_dr_plainmix.safetensors in "
+        "{ablations}"),
+}
 
 
 def weights_for(spec: MethodSpec, models, ablations):
@@ -132,11 +154,7 @@ def weights_for(spec: MethodSpec, models, ablations):
     depth = Path(ablations if spec.ablation and spec.depth != "depth_rgb.safetensors" else models) / spec.depth
     for f in (model, depth):
         if not f.exists():
-            hint = (f"glocdiff train --ablation {TRAIN_HINT[f.name]} --ablation-dir {ablations}"
-                    if f.name in TRAIN_HINT else f"{DR_HINT} {ablations}" if f.name.endswith("_dr.safetensors")
-                    else f"{DAGGER_HINT} {ablations}" if f.name.endswith("_dr_dagger.safetensors")
-                    else f"{LONGDEPTH_HINT} {ablations}" if "_long" in f.name
-                    else "glocdiff train")
+            hint = HINTS.get(f.name, "glocdiff train").format(ablations=ablations)
             raise SystemExit(f"eval: {f} is missing (make it with: {hint})")
     return str(model), str(depth)
 

@@ -54,7 +54,12 @@ class ContextSchedule:
         return t - self.last >= self.frame_spacing - STAMP_TOLERANCE
 
     def admit(self, t: float) -> bool:
-        """Whether the image stamped t enters the context (and, if so, it is taken)."""
+        """Whether the image stamped t enters the context (and, if so, it is taken). A frame
+        stamped more than a spacing (and a second) before the last one taken means time went
+        back (a simulator reset, or one bad stamp far in the future taken before): the schedule
+        starts over from it rather than wait for time to catch up."""
+        if t < self.last - max(self.frame_spacing, 1.0):
+            self.reset()
         if not self.is_context_frame(t):
             return False
         self.last = float(t)

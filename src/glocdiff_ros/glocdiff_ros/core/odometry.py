@@ -22,12 +22,34 @@ class ScanOdometryConfig:
     max_jump: float = 0.5            # m per scan beyond which a registration is called unhealthy
 
 
+def scan_geometry_error(n: int, angle_min: float, angle_increment: float, range_min: float,
+                        range_max: float) -> str:
+    """Why a LaserScan's geometry cannot be a real sensor's ("" when it can): its beams' angles
+    and its range window must be finite, the beams distinct and within one turn, the window
+    ordered. A scan that fails is dropped whole: registered, its points would stay in the local
+    map and pull every later scan off."""
+    values = {"angle_min": angle_min, "angle_increment": angle_increment, "range_min": range_min,
+              "range_max": range_max}
+    bad = [f"{k} {v}" for k, v in values.items() if not math.isfinite(v)]
+    if bad:
+        return "non-finite " + ", ".join(bad)
+    if n > 1 and angle_increment == 0.0:
+        return f"angle_increment 0 for {n} beams"
+    if abs(angle_increment) * max(n - 1, 0) > 2.0 * math.pi + 1e-3 or abs(angle_min) > 4.0 * math.pi:
+        return (f"beams beyond one turn: angle_min {angle_min:.4g}, angle_increment {angle_increment:.4g} "
+                f"x {n} beams")
+    if not 0.0 <= range_min < range_max:
+        return f"range window [{range_min:.4g}, {range_max:.4g}] m is not 0 <= range_min < range_max"
+    return ""
+
+
 def scan_to_points(ranges, angle_min: float, angle_increment: float, range_min: float, range_max: float):
-    """LaserScan ranges -> (N, 3) float64 points in the scan frame, z = 0."""
+    """LaserScan ranges -> (N, 3) float64 points in the scan frame, z = 0 (finite points only)."""
     r = np.asarray(ranges, dtype=np.float64)
-    a = angle_min + angle_increment * np.arange(len(r))
-    ok = np.isfinite(r) & (r >= range_min) & (r <= range_max)
-    return np.stack([r[ok] * np.cos(a[ok]), r[ok] * np.sin(a[ok]), np.zeros(int(ok.sum()))], axis=1)
+    with np.errstate(invalid="ignore", over="ignore"):
+        a = angle_min + angle_increment * np.arange(len(r))
+        ok = np.isfinite(r) & np.isfinite(a) & (r >= range_min) & (r <= range_max)
+        return np.stack([r[ok] * np.cos(a[ok]), r[ok] * np.sin(a[ok]), np.zeros(int(ok.sum()))], axis=1)
 
 
 class ScanOdometry:

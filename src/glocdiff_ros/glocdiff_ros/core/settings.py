@@ -127,6 +127,7 @@ class NavigatorConfig:
     recovery_backup_distance: float = 0.0  # m backed out before the turn when wedged (0: never)
     pose_timeout: float = 2.0          # s without a pose during a goal: the goal ends
     first_pose_timeout: float = 10.0   # s a new goal waits for a first pose, a running clock, a live policy
+    planner_timeout: float = 5.0       # s a new goal waits for planner_node's answer to /planner/set_goal
     feedback_rate: float = 2.0
     status_period: float = 0.05        # s between status heartbeats and between the goal's checks
     frame_id: str = "map"

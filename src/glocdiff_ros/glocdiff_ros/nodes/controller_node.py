@@ -7,6 +7,7 @@ timeout on its messages as a backstop); stops when the navigator is not
 navigating; turns in place while the navigator recovers from a collision."""
 from __future__ import annotations
 
+import math
 import threading
 
 from geometry_msgs.msg import PoseWithCovarianceStamped, Twist, TwistStamped
@@ -123,8 +124,12 @@ class ControllerNode(GuardedNode):
                 self.heard_pose = now
 
     def _on_odom(self, msg: Odometry):
+        pose = pose_msg_xyyaw(msg)
+        if not all(math.isfinite(v) for v in pose):   # kept, it would turn every plan near its stamp to NaN
+            self.warn_limited("odometry", f"ignoring a non-finite pose {pose}")
+            return
         with self._lock:
-            self.history.add(stamp_to_sec(msg.header.stamp), pose_msg_xyyaw(msg))
+            self.history.add(stamp_to_sec(msg.header.stamp), pose)
 
     def _on_status(self, msg: NavStatus):
         with self._lock:

@@ -52,6 +52,9 @@ class NavigatorNode(GuardedNode):
                                                 backup_distance=float(c.recovery_backup_distance)))
         self.pose_timeout = float(c.pose_timeout)
         self.first_pose_timeout = float(c.first_pose_timeout)
+        self.planner_timeout = float(c.planner_timeout)
+        if not self.planner_timeout > 0:
+            raise GlocDiffError(f"navigator_node: planner_timeout must be > 0 s, got {self.planner_timeout}")
         self.feedback_period = 1.0 / float(c.feedback_rate)
         self.frame_id = str(c.frame_id)
         collision_topic = str(c.collision_topic)
@@ -123,6 +126,7 @@ class NavigatorNode(GuardedNode):
         if self.active:
             self.warn_limited("navigate_to_goal (rejected)", "a goal is already running; rejecting the new one (cancel it first)")
             return GoalResponse.REJECT
+        self.active = True           # taken now: a goal arriving before this one's execute starts is refused too
         return GoalResponse.ACCEPT
 
     def _on_goal_pose(self, msg: PoseStamped):
@@ -186,12 +190,38 @@ class NavigatorNode(GuardedNode):
 
     # -- the action ------------------------------------------------------------------------
     async def _execute(self, handle):
+        """Every goal ends with a result, whatever raised: one that did not would hold the
+        navigator busy, refusing every later goal."""
         self.active = True
-        req = handle.request
         stats = {"t0": self._now(), "driven": 0.0, "collisions": 0, "recoveries": 0}
+        try:
+            return await self._drive(handle, stats)
+        except Exception as e:  # noqa: BLE001 - the goal ends, the navigator takes the next one
+            self.get_logger().error(f"goal failed: {type(e).__name__}: {e}")
+            return self._finish(handle, R.UNKNOWN, f"navigator_node failed: {type(e).__name__}: {e}", stats)
+
+    async def _ask_planner(self, handle, goal, stats):
+        """planner_node's SetGoal answer, or (None, the result that ended the goal): a planner
+        that never answers, or a cancel while waiting, must not hold the goal for ever."""
+        fut = self.planner.call_async(SetGoal.Request(goal=goal))
+        deadline = self._steady.now().nanoseconds * 1e-9 + self.planner_timeout
+        while not fut.done():
+            if handle.is_cancel_requested or self._steady.now().nanoseconds * 1e-9 > deadline:
+                self.planner.remove_pending_request(fut)
+                if handle.is_cancel_requested:
+                    return None, self._finish(handle, R.CANCELED, "canceled", stats)
+                return None, self._finish(handle, R.PIPELINE_NOT_READY, "planner_node did not answer "
+                                          f"/planner/set_goal within {self.planner_timeout:g} s", stats)
+            await self._sleep(0.02)
+        return fut.result(), None
+
+    async def _drive(self, handle, stats):
+        req = handle.request
         # a running clock, a first pose and a live policy (one lost before the goal, e.g. respawned
         # and not yet seen alive again, gets this long too, not what is left of policy_lost_timeout)
         for _ in range(int(self.first_pose_timeout / 0.05) + 1):
+            if handle.is_cancel_requested:
+                return self._finish(handle, R.CANCELED, "canceled", stats)
             if self._now() > 0 and self.pose is not None and not self.policy_lost:
                 break
             await self._sleep(0.05)
@@ -216,7 +246,9 @@ class NavigatorNode(GuardedNode):
                     break
             else:
                 return self._finish(handle, R.PIPELINE_NOT_READY, "planner_node's /planner/set_goal is not up", stats)
-        resp = await self.planner.call_async(SetGoal.Request(goal=goal))
+        resp, ended = await self._ask_planner(handle, goal, stats)
+        if ended is not None:
+            return ended
         if not resp.accepted:
             return self._finish(handle, _PLANNER_CODES.get(resp.error_code, R.UNKNOWN), resp.message, stats)
         target = (resp.goal_used.x, resp.goal_used.y)

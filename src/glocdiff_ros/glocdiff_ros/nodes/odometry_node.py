@@ -6,7 +6,7 @@ from __future__ import annotations
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import LaserScan
 
-from glocdiff_ros.core.odometry import ScanOdometry, ScanOdometryConfig, scan_to_points
+from glocdiff_ros.core.odometry import ScanOdometry, ScanOdometryConfig, scan_geometry_error, scan_to_points
 from glocdiff_ros.core.settings import OdometryNodeConfig
 from glocdiff_ros.ros.conversions import pose_msg_xyyaw, xyyaw_to_pose
 from glocdiff_ros.ros.node import Diagnostics, GuardedNode, declare_config, run_node
@@ -41,6 +41,12 @@ class OdometryNode(GuardedNode):
             self.create_subscription(Odometry, "/wheel/odom", self._on_wheel, 10)
 
     def _on_scan(self, scan: LaserScan):
+        why = scan_geometry_error(len(scan.ranges), scan.angle_min, scan.angle_increment, scan.range_min,
+                                  scan.range_max)
+        if why:
+            self.warn_limited("/scan", f"ignoring a scan: {why}")
+            self.diag.set(Diagnostics.WARN, f"scan ignored: {why}", scans=self.icp.scans)
+            return
         pts = scan_to_points(scan.ranges, scan.angle_min, scan.angle_increment, scan.range_min, scan.range_max)
         pose = self.icp.register(pts)
         self._publish(scan.header.stamp, pose)

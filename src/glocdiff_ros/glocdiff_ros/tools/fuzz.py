@@ -7,8 +7,10 @@ malformed messages (ros/fuzz.py: NaN and inf in every float, empty and huge arra
 whose data is not their size, wrong encodings and frame ids, stamps far in the past and
 future), plus malformed NavigateToGoal goals. Meanwhile it watches the controller's /cmd_vel
 (the fuzzer's own /cmd_vel messages are told apart by their values) against the controller's
-limits. Then the fuzzing stops, the simulator puts the robot back at the episode's start (the
-fuzzed /cmd_vel drove it around), and the graph must still reach that episode's goal. Counts each node's
+limits. Then the fuzzing stops, every goal still running is cancelled (the action's cancel-all
+request: a fuzzed goal may have been a valid one), the simulator puts the robot back at the
+episode's start (the fuzzed /cmd_vel drove it around), and the graph must still reach that
+episode's goal; a try that does not prints each node's newest /diagnostics line. Counts each node's
 warnings, and whether any node died or printed a traceback. Exit 0 when no node died, every
 speed stayed inside the limits and the goal was reached. Last line: JSON."""
 from __future__ import annotations
@@ -65,6 +67,36 @@ def _restart_episode(node, nav, episode: int) -> bool:
     return bool(ok)
 
 
+def _cancel_every_goal(node, nav, navigator_state, timeout: float = 10.0) -> bool:
+    """The action's cancel service with an empty request (a zero goal id and stamp: every goal,
+    as ROS 2 actions define it), then until the navigator reports no goal running: a fuzzed goal
+    the navigator accepted, whose answer came too late to be cancelled by its handle, would
+    otherwise refuse the goal afterwards. True once the navigator is idle."""
+    from action_msgs.srv import CancelGoal
+
+    from glocdiff_msgs.msg import NavStatus
+
+    client = node.create_client(CancelGoal, "navigate_to_goal/_action/cancel_goal")
+    if not client.wait_for_service(timeout_sec=timeout):
+        return False
+    done, futures = threading.Event(), []
+    nav._in_executor(lambda: futures.append(client.call_async(CancelGoal.Request())))
+    futures[0].add_done_callback(lambda _: done.set())
+    done.wait(timeout)
+    deadline = time.monotonic() + timeout
+    active = (None, NavStatus.NAVIGATING, NavStatus.RECOVERING)     # None: no status heard since
+    while navigator_state[0] in active and time.monotonic() < deadline:
+        time.sleep(0.1)
+    return navigator_state[0] not in active
+
+
+def _node_states(diagnostics: dict) -> str:
+    """Each node's newest /diagnostics line: why a graph that did not reach its goal held."""
+    levels = {0: "OK", 1: "WARN", 2: "ERROR", 3: "STALE"}
+    return "; ".join(f"{name.lstrip('/')} {levels.get(level, level)} '{message}'"
+                     for name, (level, message) in sorted(diagnostics.items()))
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="glocdiff fuzz", description=__doc__)
     ap.add_argument("--seconds", type=float, default=30.0, help="how long to fuzz (wall seconds)")
@@ -82,10 +114,12 @@ def main(argv=None) -> int:
     from glocdiff_ros.tools.cli import sets_or_exit
 
     extra = sets_or_exit(ap, args.set)
+    from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import Twist
     from rclpy.action import ActionClient
 
     from glocdiff_msgs.action import NavigateToGoal
+    from glocdiff_msgs.msg import NavStatus
     from glocdiff_ros.core.controller import ControllerConfig
     from glocdiff_ros.core.settings import ControllerNodeConfig, project_root, read_params
     from glocdiff_ros.navigator_client import GlocDiffNavigator
@@ -119,9 +153,20 @@ def main(argv=None) -> int:
     fuzzer = MessageFuzzer(args.seed, real_frames=REAL_FRAMES)
     counts = collections.Counter()
     goal_handles, goal_count = [], [0]
+    navigator_state, diagnostics = [None], {}
+
+    def on_status(msg):
+        navigator_state[0] = msg.state
+
+    def on_diagnostics(msg):
+        for status in msg.status:
+            diagnostics[status.name] = (int.from_bytes(status.level, "little") if isinstance(status.level, bytes)
+                                        else int(status.level), status.message)
     Path(args.log).parent.mkdir(parents=True, exist_ok=True)
     with open(args.log, "w") as log, graph_session("glocdiff_fuzz", out=log) as (graph, node):
         node.create_subscription(Twist, "/cmd_vel", on_cmd, 100)
+        node.create_subscription(NavStatus, "/glocdiff/status", on_status, 10)
+        node.create_subscription(DiagnosticArray, "/diagnostics", on_diagnostics, 50)
         nav = GlocDiffNavigator(node=node)
         try:
             for s in specs:
@@ -188,14 +233,24 @@ def main(argv=None) -> int:
                 if handle is not None and handle.accepted:
                     nav._in_executor(lambda h=handle: h.cancel_goal_async())
             time.sleep(3.0)                                   # the navigator ends what was accepted
+            navigator_state[0] = None                         # from here on, only the navigator's statuses
+            diagnostics.clear()
             dead = sorted(n for n, p in graph.procs.items() if p.poll() is not None)
             reached, result, restarted, attempts = False, None, False, 0
             # the policy misses some goals on its own (the benchmark measures how many): more
             # tries from the start (--attempts) tell a graph that still works from one the fuzz broke
             while not dead and not reached and attempts < max(1, args.attempts):
-                attempts += 1                                 # the fuzzed /cmd_vel drove the robot somewhere:
-                restarted = _restart_episode(node, nav, world.episodes.index(ep))   # back to the start
-                if restarted and nav.go_to_pose(*ep.goal, timeout=args.goal_timeout):
+                attempts += 1
+                if not _cancel_every_goal(node, nav, navigator_state):
+                    print(f"goal afterwards, try {attempts}: the navigator still runs a goal after cancelling "
+                          f"every goal; {_node_states(diagnostics)}", flush=True)
+                # the fuzzed /cmd_vel drove the robot somewhere: back to the start
+                restarted = _restart_episode(node, nav, world.episodes.index(ep))
+                accepted = restarted and nav.go_to_pose(*ep.goal, timeout=args.goal_timeout)
+                if restarted and not accepted:
+                    print(f"goal afterwards, try {attempts}: refused by the navigator; {_node_states(diagnostics)}",
+                          flush=True)
+                if accepted:
                     deadline = time.monotonic() + args.goal_timeout * 2 + 30
                     while not nav.is_task_complete(0.5) and time.monotonic() < deadline:
                         pass
@@ -203,8 +258,8 @@ def main(argv=None) -> int:
                     reached = result is not None and result.error_code == 0
                     if not reached:
                         print(f"goal afterwards, try {attempts}: "
-                              f"{nav.code_name(result.error_code) + ': ' + result.error_msg if result else 'no result'}",
-                              flush=True)
+                              f"{nav.code_name(result.error_code) + ': ' + result.error_msg if result else 'no result'}; "
+                              f"{_node_states(diagnostics)}", flush=True)
                 dead = sorted(n for n, p in graph.procs.items() if p.poll() is not None)
             dead = sorted(n for n, p in graph.procs.items() if p.poll() is not None)
             outputs = {n: graph.output(n) for n in graph.procs}
