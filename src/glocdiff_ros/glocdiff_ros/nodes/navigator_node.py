@@ -199,6 +199,8 @@ class NavigatorNode(GuardedNode):
         except Exception as e:  # noqa: BLE001 - the goal ends, the navigator takes the next one
             self.get_logger().error(f"goal failed: {type(e).__name__}: {e}")
             return self._finish(handle, R.UNKNOWN, f"navigator_node failed: {type(e).__name__}: {e}", stats)
+        finally:
+            self.active = False      # even when ending the goal raised too
 
     async def _ask_planner(self, handle, goal, stats):
         """planner_node's SetGoal answer, or (None, the result that ended the goal): a planner
