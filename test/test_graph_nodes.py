@@ -452,6 +452,10 @@ def test_a_planner_that_never_answers_ends_the_goal_and_the_next_goal_is_taken(r
     ep = world.episodes[0]
     nav = _goal_graph(ros_graph, folder, ep, helper, planner_timeout=2.0)
     ros_graph.wait_for_message(WaypointPlan, "/glocdiff/waypoints", timeout=30)
+    from glocdiff_msgs.srv import SetGoal
+    client = ros_graph.node.create_client(SetGoal, "/planner/set_goal")
+    assert client.wait_for_service(timeout_sec=30), "planner_node never offered /planner/set_goal"
+    time.sleep(1.0)                                       # the navigator has found it too: frozen, not absent
     planner = ros_graph.graph.procs["planner_node"]
     os.killpg(planner.pid, signal.SIGSTOP)
     try:
