@@ -75,6 +75,35 @@ def test_signal_stops_every_node_cleanly(tmp_path, sig):
     assert not _pids_alive(pids)
 
 
+def test_stop_all_interrupts_each_node_once_so_a_slow_shutdown_runs_to_the_end(monkeypatch):
+    """A second SIGINT during a node's shutdown would cut it short (a KeyboardInterrupt in its
+    cleanup). The sends are spaced so that each lands after the last was handled."""
+    import io
+
+    from glocdiff_ros.tools import bringup
+
+    sent, real_killpg = [], os.killpg
+
+    def spaced_killpg(pid, sig):
+        real_killpg(pid, sig)
+        sent.append((pid, sig))
+        if sig == signal.SIGINT:
+            time.sleep(0.3)
+
+    graph = bringup.ProcessGraph(env=bringup.child_env(), out=io.StringIO())
+    for name in ("a", "b"):
+        graph.start(bringup.NodeSpec(name, _sleeper(name, "slow-shutdown")["command"]))
+    deadline = time.monotonic() + 20
+    while time.monotonic() < deadline and sum("up" in "".join(v) for v in graph.lines.values()) < 2:
+        time.sleep(0.05)
+    monkeypatch.setattr(bringup.os, "killpg", spaced_killpg)
+    graph.stop_all(timeout=10.0)
+    for name in ("a", "b"):
+        out = "".join(graph.lines[name])
+        assert "sleeper shut down" in out and "KeyboardInterrupt" not in out, f"{name}: {out}"
+        assert sum(1 for pid, sig in sent if pid == graph.procs[name].pid and sig == signal.SIGINT) == 1
+
+
 def test_node_ignoring_sigint_is_killed_and_nothing_is_left(tmp_path):
     g = _graph(tmp_path, [_sleeper("stubborn", "stubborn"), _sleeper("failing", "exit", "4", "1.0")])
     proc = _bringup(g)

@@ -1,4 +1,5 @@
-"""Test process for the supervisor: prints, then sleeps, exits with a code, or ignores SIGINT."""
+"""Test process for the supervisor: prints, then sleeps, exits with a code, ignores SIGINT, or
+takes a second to shut down."""
 import signal
 import sys
 import time
@@ -16,4 +17,7 @@ try:
         time.sleep(0.05)
 except KeyboardInterrupt:
     print("sleeper interrupted", flush=True)
+    if mode == "slow-shutdown":   # a node whose shutdown takes a while: a second SIGINT would cut it short
+        time.sleep(1.0)
+        print("sleeper shut down", flush=True)
     sys.exit(0)

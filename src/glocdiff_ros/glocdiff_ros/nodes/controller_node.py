@@ -17,12 +17,13 @@ from rclpy.event_handler import SubscriptionEventCallbacks
 from glocdiff_msgs.msg import NavStatus, WaypointPlan
 from glocdiff_ros.core.controller import ControllerConfig, PDController
 from glocdiff_ros.core.errors import GlocDiffError
+from glocdiff_ros.core.liveness import PublisherLiveness
 from glocdiff_ros.core.loop import Recovery, RecoveryConfig, plan_in_base_frame
 from glocdiff_ros.core.settings import ControllerNodeConfig
 from glocdiff_ros.core.timeline import PoseHistory
 from glocdiff_ros.ros.conversions import msg_to_points, pose_msg_xyyaw, stamp_to_sec
 from glocdiff_ros.ros.node import Diagnostics, GuardedNode, declare_config, run_node
-from glocdiff_ros.ros.qos import check_lease, plans_watched, watched
+from glocdiff_ros.ros.qos import check_lease, plans_watched, publisher_ids, watched
 
 
 class ControllerNode(GuardedNode):
@@ -55,6 +56,7 @@ class ControllerNode(GuardedNode):
         # inputs whose publisher showed it was alive and then stopped: the robot stops at once.
         # One never seen alive is not missed (a controller driven by a test or a bag)
         self.lost = {}                   # name -> topic, while lost
+        self.watches = []                # a poll each, for a lost input's return (core.liveness)
         self.localization_timeout = float(nc.localization_timeout)
         if not self.localization_timeout >= 0:
             raise GlocDiffError(f"controller_node: localization_timeout must be >= 0 s (0: not watched), "
@@ -82,35 +84,38 @@ class ControllerNode(GuardedNode):
         self.diag.set(Diagnostics.WARN, "inactive")
 
     def _watch(self, name, msg_type, topic, callback, qos, lease):
-        seen = [False]
+        watch = PublisherLiveness(publisher_ids(self, topic))
 
-        def on_liveliness(info):
-            # lost: a publisher seen alive stopped (a writer just matched may be reported not
-            # alive until it first asserts itself: that is not a loss)
-            alive = info.alive_count > 0
-            seen[0] = seen[0] or alive
-            if not alive and not seen[0]:
+        def change(what):
+            if what is None:
                 return
             with self._lock:
-                was_lost = name in self.lost
-                if alive:
+                if what == "back":
                     self.lost.pop(name, None)
                 else:
                     self.lost[name] = topic
                     if name == "policy":
                         self.plan = None     # its last plan is not followed on
-            if not alive and not was_lost:
+            if what == "lost":
                 self.get_logger().error(f"{name} lost: {topic}'s publisher not alive for {lease} s; stopping")
                 self._tick()
-            elif alive and was_lost:
+            else:
                 self.get_logger().info(f"{name} back" + (": following its next plan" if name == "policy" else ""))
 
+        def on_liveliness(info):
+            change(watch.liveliness(info.alive_count, self._clock_now()))
+
         def on_message(msg):
-            seen[0] = True           # liveliness events may come late and merged: a message is proof enough
+            change(watch.message(stamp_to_sec(msg.header.stamp)))
             return callback(msg)
 
+        if lease > 0:
+            self.watches.append(lambda now: change(watch.poll(now)))
         events = SubscriptionEventCallbacks(liveliness=on_liveliness) if lease > 0 else None
         self.create_subscription(msg_type, topic, on_message, qos, event_callbacks=events)
+
+    def _clock_now(self) -> float:
+        return stamp_to_sec(self.get_clock().now().to_msg())
 
     def _on_plan(self, msg: WaypointPlan):
         with self._lock:
@@ -153,7 +158,10 @@ class ControllerNode(GuardedNode):
             self.cmd_pub.publish(twist)
 
     def _tick(self):
-        now = stamp_to_sec(self.get_clock().now().to_msg())
+        now = self._clock_now()
+        if self.lost:
+            for poll in self.watches:
+                poll(now)
         dt = 1.0 / self.rate if self.last_time is None else max(0.0, now - self.last_time)
         self.last_time = now
         with self._lock:

@@ -22,12 +22,13 @@ from glocdiff_msgs.action import NavigateToGoal
 from glocdiff_msgs.msg import CollisionEvent, NavStatus, WaypointPlan
 from glocdiff_msgs.srv import SetGoal
 from glocdiff_ros.core.errors import GlocDiffError
+from glocdiff_ros.core.liveness import PublisherLiveness
 from glocdiff_ros.core.localization import position_sigma
 from glocdiff_ros.core.loop import REACHED, TIMEOUT, TOO_MANY_COLLISIONS, Recovery, RecoveryConfig, episode_end
 from glocdiff_ros.core.settings import NavigatorConfig
 from glocdiff_ros.ros.conversions import covariance_from_msg, pose_msg_xyyaw, stamp_to_sec
 from glocdiff_ros.ros.node import Diagnostics, GuardedNode, declare_config, run_node
-from glocdiff_ros.ros.qos import ALIVE_OFFERED, LATCHED, check_lease, plans_watched
+from glocdiff_ros.ros.qos import ALIVE_OFFERED, LATCHED, check_lease, plans_watched, publisher_ids
 
 R = NavigateToGoal.Result
 _PLANNER_CODES = {SetGoal.Response.GOAL_OUTSIDE_MAP: R.GOAL_OUTSIDE_MAP,
@@ -72,8 +73,8 @@ class NavigatorNode(GuardedNode):
         self.create_subscription(CollisionEvent, collision_topic, self._on_collision, 10)
         self.create_subscription(PoseStamped, "/goal_pose", self._on_goal_pose, 10)
         self.policy_lost = None      # why, once policy_node stopped showing it is alive
-        self.policy_lost_since = None
-        self.policy_seen = False     # a loss is a publisher seen alive that stopped
+        self.policy_lost_since = None   # steady seconds
+        self.policy = PublisherLiveness(publisher_ids(self, "/glocdiff/waypoints"))
         check_lease("navigator_node", "policy_lease", c.policy_lease)
         if c.policy_lease > 0:
             self.create_subscription(WaypointPlan, "/glocdiff/waypoints", self._on_plan, plans_watched(c.policy_lease),
@@ -99,16 +100,22 @@ class NavigatorNode(GuardedNode):
         self.pose, self.pose_time = pose_msg_xyyaw(msg), stamp_to_sec(msg.header.stamp)
         self.pose_sigma = position_sigma(covariance_from_msg(msg.pose.covariance))
 
-    def _on_plan(self, _msg):
-        self.policy_seen = True      # its liveliness events may come late and merged: a plan is proof enough
+    def _on_plan(self, msg):
+        self._policy_change(self.policy.message(stamp_to_sec(msg.header.stamp)))
 
     def _on_policy_liveliness(self, info):
-        self.policy_seen = self.policy_seen or info.alive_count > 0
-        if info.alive_count == 0 and not self.policy_seen:
-            return               # a writer just matched, not yet asserted alive: not a loss
-        self.policy_lost = None if info.alive_count > 0 else (
-            f"policy_node lost: /glocdiff/waypoints' publisher not alive for {self.config.policy_lease} s")
-        self.policy_lost_since = None if self.policy_lost is None else self._steady.now().nanoseconds * 1e-9
+        self._policy_change(self.policy.liveliness(info.alive_count, self._now()))
+
+    def _poll_policy(self):
+        """A respawned policy whose liveliness event never came is found in the graph."""
+        self._policy_change(self.policy.poll(self._now()))
+
+    def _policy_change(self, change):
+        if change == "lost":
+            self.policy_lost = f"policy_node lost: /glocdiff/waypoints' publisher not alive for {self.config.policy_lease} s"
+            self.policy_lost_since = self._steady.now().nanoseconds * 1e-9
+        elif change == "back":
+            self.policy_lost = self.policy_lost_since = None
 
     def _on_collision(self, msg):
         self.collision_count += 1
@@ -224,6 +231,7 @@ class NavigatorNode(GuardedNode):
         for _ in range(int(self.first_pose_timeout / 0.05) + 1):
             if handle.is_cancel_requested:
                 return self._finish(handle, R.CANCELED, "canceled", stats)
+            self._poll_policy()
             if self._now() > 0 and self.pose is not None and not self.policy_lost:
                 break
             await self._sleep(0.05)
@@ -272,6 +280,7 @@ class NavigatorNode(GuardedNode):
             if now - self.pose_time > self.pose_timeout:
                 return self._finish(handle, R.NO_LOCALIZATION,
                                     f"/localization/pose is {now - self.pose_time:.1f} s old", stats)
+            self._poll_policy()
             if self.policy_lost and (self._steady.now().nanoseconds * 1e-9 - self.policy_lost_since
                                      > self.config.policy_lost_timeout):
                 return self._finish(handle, R.PIPELINE_NOT_READY, self.policy_lost, stats)

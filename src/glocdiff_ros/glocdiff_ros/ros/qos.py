@@ -52,3 +52,8 @@ def watched(lease_s: float, depth: int = 10) -> QoSProfile:
         return QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE)
     return QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE, liveliness=LivelinessPolicy.AUTOMATIC,
                       liveliness_lease_duration=Duration(seconds=lease_s))
+
+
+def publisher_ids(node, topic: str):
+    """The `publishers` of a core.liveness.PublisherLiveness for a node's topic: endpoint GIDs."""
+    return lambda: [bytes(info.endpoint_gid) for info in node.get_publishers_info_by_topic(topic)]

@@ -305,14 +305,16 @@ class ProcessGraph:
                 return None
             time.sleep(poll)
 
-    def stop(self, name: str, timeout: float = 5.0) -> int | None:
-        """SIGINT, then SIGTERM, then SIGKILL to the process group; returns the exit code."""
+    def stop(self, name: str, timeout: float = 5.0, interrupted: bool = False) -> int | None:
+        """SIGINT, then SIGTERM, then SIGKILL to the process group; returns the exit code.
+        interrupted: its SIGINT is sent already (a second one would cut its shutdown short)."""
         proc = self.procs[name]
         for sig, wait in ((signal.SIGINT, timeout), (signal.SIGTERM, 3.0), (signal.SIGKILL, 3.0)):
             if proc.poll() is not None:
                 break
             try:
-                os.killpg(proc.pid, sig)
+                if not (interrupted and sig == signal.SIGINT):
+                    os.killpg(proc.pid, sig)
             except ProcessLookupError:
                 break
             try:
@@ -326,14 +328,15 @@ class ProcessGraph:
         return proc.poll()
 
     def stop_all(self, timeout: float = 5.0):
-        names = self.running()
-        for name in names:  # signal all first, so they shut down in parallel
+        interrupted = set()
+        for name in self.running():  # signal all first, so they shut down in parallel
             try:
                 os.killpg(self.procs[name].pid, signal.SIGINT)
+                interrupted.add(name)
             except ProcessLookupError:
                 pass
         for name in list(self.procs):
-            self.stop(name, timeout)
+            self.stop(name, timeout, interrupted=name in interrupted)
         for t in self._threads.values():
             t.join(timeout=1.0)
 
