@@ -88,3 +88,29 @@ def test_chunks_record_their_look_and_a_folder_of_another_look_is_refused(tmp_pa
     with pytest.raises(SystemExit, match="plain look"):
         main(["--out", str(tmp_path), "--worlds", "1", "--first-seed", "4246", "--look", "randomized"])
     assert not (tmp_path / "chunk_0004246.npz").exists()
+
+
+def test_the_plain_look_share_is_the_first_training_worlds_again_in_the_plain_look(tmp_path):
+    from glocdiff_ros.tools.dataset import TRAIN_FIRST_SEED, build_plain_share, chunk_look
+
+    n = build_plain_share(tmp_path, 1, workers=1, episodes=1)
+    plain = tmp_path / f"chunk_plain_{TRAIN_FIRST_SEED:07d}.npz"
+    assert n > 20 and chunk_look(plain) == "plain"
+    assert build_plain_share(tmp_path, 1, workers=1, episodes=1) == 0, "made once, then skipped"
+    build_chunk(TRAIN_FIRST_SEED, str(tmp_path), episodes=1)
+    a, b = np.load(plain), np.load(tmp_path / f"chunk_{TRAIN_FIRST_SEED:07d}.npz")
+    assert str(b["look"]) == "randomized"
+    assert np.array_equal(a["pose"], b["pose"]), "the same expert episodes, seen in another look"
+    assert not np.array_equal(a["rgb"], b["rgb"])
+
+
+def test_a_plain_look_share_without_on_policy_rounds_is_refused():
+    import pytest
+
+    from glocdiff_ros.tools.train import main
+
+    with pytest.raises(SystemExit) as e:
+        main(["--plain-worlds", "40", "--stages", "policy"])
+    assert e.value.code == 2
+    with pytest.raises(SystemExit):
+        main(["--plain-worlds", "40", "--dagger-rounds", "1", "--look", "plain"])

@@ -28,10 +28,10 @@ def chunk_world(seed: int, episodes: int, style_mix: bool = True, size=None):
 
 
 def build_chunk(seed: int, out_dir: str, episodes: int, style_mix: bool = True, size=None,
-                look: str = "randomized") -> tuple[int, int, int]:
-    """make_chunk, written to out_dir/chunk_<seed>.npz (skipped when there) -> (seed, frames
-    or -1 when skipped, goals reached)."""
-    path = chunk_path(out_dir, seed)
+                look: str = "randomized", path=None) -> tuple[int, int, int]:
+    """make_chunk, written to out_dir/chunk_<seed>.npz or `path` (skipped when there) -> (seed,
+    frames or -1 when skipped, goals reached)."""
+    path = chunk_path(out_dir, seed) if path is None else Path(path)
     if path.exists():
         return seed, -1, 0
     out, n, reached = make_chunk(seed, episodes, style_mix, size, look)
@@ -41,6 +41,25 @@ def build_chunk(seed: int, out_dir: str, episodes: int, style_mix: bool = True, 
 
 def chunk_path(out_dir, seed: int) -> Path:
     return Path(out_dir) / f"chunk_{seed:07d}.npz"
+
+
+def plain_chunk_path(out_dir, seed: int) -> Path:
+    return Path(out_dir) / f"chunk_plain_{seed:07d}.npz"
+
+
+def build_plain_share(out_dir, worlds: int, workers: int = 2, episodes: int = 6) -> int:
+    """The first `worlds` training worlds' expert episodes again, in the plain look, beside a
+    randomised-look dataset: out_dir/chunk_plain_<seed>.npz (skipped when there) -> new frames.
+    The same episodes as their randomised chunks, so the plain look is one more variation."""
+    seeds = [s for s in range(TRAIN_FIRST_SEED, TRAIN_FIRST_SEED + worlds) if not plain_chunk_path(out_dir, s).exists()]
+    if not seeds:
+        return 0
+    from tqdm import tqdm
+
+    with mp.get_context("spawn").Pool(workers) as pool:
+        jobs = [pool.apply_async(build_chunk, (s, str(out_dir), episodes, True, None, "plain",
+                                               str(plain_chunk_path(out_dir, s)))) for s in seeds]
+        return sum(max(job.get()[1], 0) for job in tqdm(jobs, desc="plain-look share", unit="world"))
 
 
 def write_chunk(path: Path, arrays: dict):

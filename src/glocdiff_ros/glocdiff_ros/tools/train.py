@@ -10,7 +10,9 @@ Stages (each skipped when its output exists; --force redoes it):
                                                                   -> models/glocdiff.safetensors
   dagger    (--dagger-rounds N) N rounds of on-policy data: the current policy drives the
             training worlds, the expert labels every state it visited (sim/onpolicy.py)
-            -> data/train/chunk_r<k>_*.npz; features; the policy retrained on all samples.
+            -> data/train/chunk_r<k>_*.npz; with --plain-worlds N, the first N worlds' expert
+            episodes in the plain look too -> data/train/chunk_plain_*.npz (made once);
+            features; the policy retrained on all samples.
             A round is done when data/train/dagger_round_<k>.json exists (resumable per round)
 Seeded; uses CUDA when present; under torchrun each rank trains on its own batches (DDP).
 Checkpoints every --ckpt-every iterations (safetensors + JSON), resumed automatically.
@@ -405,8 +407,9 @@ def _load_opt(opt, path, meta):
 
 def dagger_round(args, k: int, weights: Path, depth_w: Path):
     """Round k: rollouts of the current weights in the first --dagger-worlds training worlds
-    (chunks skipped when there), their features, the policy retrained on every chunk (its own
-    checkpoints, so an interrupted round resumes), then the round's marker."""
+    (chunks skipped when there), the plain-look share (--plain-worlds, made once), their
+    features, the policy retrained on every chunk (its own checkpoints, so an interrupted round
+    resumes), then the round's marker."""
     import multiprocessing as mp
 
     from tqdm import tqdm
@@ -427,13 +430,19 @@ def dagger_round(args, k: int, weights: Path, depth_w: Path):
             frames += max(n, 0)
             reached += r
     t_roll = time.time() - t
+    plain = 0
+    if args.plain_worlds > 0:
+        from glocdiff_ros.tools.dataset import build_plain_share
+
+        plain = build_plain_share(args.data, args.plain_worlds, os.cpu_count() or 2)
     compute_features(args.data, depth_w)
     t = time.time()
     loss = train_policy(args.data, weights, args.iters, args.batch, args.seed + k, args.lr,
                         ckpt_dir=f"{args.ckpt_dir}_dagger{k}", ckpt_every=args.ckpt_every,
                         perturbation=args.perturbation)
     marker.write_text(json.dumps({"round": k, "worlds": len(seeds), "episodes": args.dagger_episodes,
-                                  "new_frames": frames, "policy_reached": reached, "rollouts_s": round(t_roll),
+                                  "new_frames": frames, "plain_look_frames": plain,
+                                  "policy_reached": reached, "rollouts_s": round(t_roll),
                                   "policy_s": round(time.time() - t), "loss": float(loss)}, indent=1))
     print(f"train: dagger round {k}: {frames} new frames, the policy reached {reached} of "
           f"{len(seeds) * args.dagger_episodes} goals, rollouts {t_roll:.0f} s, policy loss {loss:.4f} -> {weights}")
@@ -467,10 +476,17 @@ def main(argv=None) -> int:
     ap.add_argument("--dagger-rounds", type=int, default=0, help="rounds of on-policy data and retraining")
     ap.add_argument("--dagger-worlds", type=int, default=40, help="training worlds the policy drives per round")
     ap.add_argument("--dagger-episodes", type=int, default=3, help="episodes per world and round")
+    ap.add_argument("--plain-worlds", type=int, default=0,
+                    help="with --dagger-rounds: the on-policy retraining also learns from the first N training "
+                         "worlds' expert episodes in the plain look (data/train/chunk_plain_*.npz), so that the "
+                         "plain look is one more variation")
     ap.add_argument("--force", action="store_true")
     ap.add_argument("--ray", nargs="?", const="local", default=None, metavar="ADDRESS",
                     help="the data stage's worlds as Ray tasks (glocdiff dataset --ray)")
     args = ap.parse_args(argv)
+    if args.plain_worlds < 0 or (args.plain_worlds > 0 and (args.dagger_rounds < 1 or args.look != "randomized")):
+        ap.error(f"--plain-worlds {args.plain_worlds}: a plain-look share is added to randomised-look data "
+                 "(--look randomized) by the on-policy rounds: give --dagger-rounds 1 or more")
     import torch
 
     use_path, features = True, "feat_"
