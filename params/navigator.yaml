@@ -16,5 +16,6 @@ navigator_node:
     collision_topic: /sim/collision
     policy_lease: 0.3           # s: policy_node must show it is alive this often during a goal (0: not watched)
     policy_lost_timeout: 1.0    # s lost before the goal ends with PIPELINE_NOT_READY (the controller stops at once)
+    plan_timeout: 15.0          # s navigating with no new plan before the goal ends with PIPELINE_NOT_READY (0: off)
     max_pose_sigma: 0.5         # m; a pose less certain than this is lost: the robot stops, the goal is held (0: off)
     lost_hold_timeout: 30.0     # s held in a row before the goal ends with LOCALIZATION_LOST

@@ -383,7 +383,7 @@ def test_localization_poses_that_stop_coming_stop_the_robot_without_a_lease(ros_
     assert any(m.linear.x > 0.05 for _, m in cmds[n:]) and "localization back" in ros_graph.output("controller_node")
 
 
-def _goal_graph(ros_graph, folder, ep, helper, **navigator_parameters):
+def _goal_graph(ros_graph, folder, ep, helper, stand_in_policy=True, **navigator_parameters):
     """Simulator at ep's start, planner, GT localization, navigator and a stand-in policy; -> a
     navigator client, once a pose has been heard (a cold start can take seconds)."""
     from geometry_msgs.msg import PoseWithCovarianceStamped
@@ -397,7 +397,8 @@ def _goal_graph(ros_graph, folder, ep, helper, **navigator_parameters):
                     parameters={"mode": "ground_truth"})
     ros_graph.start("navigator_node", executable="navigator_node", use_sim_time=True,
                     parameters=navigator_parameters)
-    ros_graph.start("plans", command=helper("plan_publisher.py"), node_name="plan_publisher", use_sim_time=True)
+    if stand_in_policy:
+        ros_graph.start("plans", command=helper("plan_publisher.py"), node_name="plan_publisher", use_sim_time=True)
     nav = _navigator(ros_graph)
     ros_graph.wait_for_message(PoseWithCovarianceStamped, "/localization/pose", timeout=30)
     return nav
@@ -418,6 +419,26 @@ def test_a_goal_ends_with_pipeline_not_ready_when_the_policy_dies(ros_graph, wor
     os.killpg(ros_graph.graph.procs["plans"].pid, signal.SIGKILL)
     r = _result(nav, 30)
     assert r.error_code == NavigateToGoal.Result.PIPELINE_NOT_READY and "policy_node lost" in r.error_msg
+
+
+def test_a_goal_with_no_plans_ends_after_plan_timeout_and_one_with_plans_drives_on(ros_graph, world_dir, helper):
+    """A pipeline that does not plan (a policy fed no camera frames) ends the goal with
+    PIPELINE_NOT_READY after plan_timeout, not at the goal's own timeout; plans keep it going."""
+    world, folder = world_dir
+    ep = world.episodes[0]
+    nav = _goal_graph(ros_graph, folder, ep, helper, stand_in_policy=False, policy_lease=0.0, plan_timeout=2.0)
+    assert nav.go_to_pose(*ep.goal)
+    r = _result(nav, 30)
+    assert r.error_code == NavigateToGoal.Result.PIPELINE_NOT_READY and "no plan on /glocdiff/waypoints" in r.error_msg, \
+        r.error_msg
+    assert r.elapsed >= 2.0
+    ros_graph.start("plans", command=helper("plan_publisher.py"), node_name="plan_publisher", use_sim_time=True)
+    ros_graph.wait_for_message(WaypointPlan, "/glocdiff/waypoints", timeout=30)
+    assert nav.go_to_pose(*ep.goal)
+    time.sleep(5.0)                                       # over twice plan_timeout
+    assert not nav.is_task_complete(0.0), f"the goal ended with plans coming: {nav.get_result()}"
+    nav.cancel_task()
+    assert _result(nav, 30).error_code == NavigateToGoal.Result.CANCELED
 
 
 def test_a_goal_sent_while_the_policy_is_lost_waits_for_it_to_come_back(ros_graph, world_dir, helper):

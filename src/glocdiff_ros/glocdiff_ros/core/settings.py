@@ -138,6 +138,10 @@ class NavigatorConfig:
     # s the policy may stay lost before the goal ends (the controller stops the robot at once;
     # a lapse shorter than this, a starved machine's, does not end the goal)
     policy_lost_timeout: float = 1.0
+    # s navigating without a new plan (since the newest, or since navigating began) before the
+    # goal ends with PIPELINE_NOT_READY: a live policy_node that does not plan (no camera
+    # frames, no guidance) must not hold the goal until its timeout. 0: not watched
+    plan_timeout: float = 15.0
     # m; a pose whose position standard deviation (from its covariance) is larger is lost: the
     # robot stops and the goal is held (HOLDING) until the pose is good again. 0: not watched
     max_pose_sigma: float = 0.5

@@ -79,6 +79,12 @@ class NavigatorNode(GuardedNode):
         if c.policy_lease > 0:
             self.create_subscription(WaypointPlan, "/glocdiff/waypoints", self._on_plan, plans_watched(c.policy_lease),
                                      event_callbacks=SubscriptionEventCallbacks(liveliness=self._on_policy_liveliness))
+        elif c.plan_timeout > 0:
+            self.create_subscription(WaypointPlan, "/glocdiff/waypoints", self._on_plan, plans_watched(0.0))
+        if not c.plan_timeout >= 0:
+            raise GlocDiffError(f"navigator_node: plan_timeout must be >= 0 s (0: not watched), got {c.plan_timeout}")
+        self.plan_time = -math.inf       # node-clock seconds of the newest plan heard
+        self.navigating_since = None     # node-clock seconds the state last became NAVIGATING
         self.diag = Diagnostics(self)
         self.server = self.own(ActionServer(self, NavigateToGoal, "navigate_to_goal", execute_callback=self._execute,
                                             goal_callback=self._on_goal_request,
@@ -101,6 +107,7 @@ class NavigatorNode(GuardedNode):
         self.pose_sigma = position_sigma(covariance_from_msg(msg.pose.covariance))
 
     def _on_plan(self, msg):
+        self.plan_time = self._now()
         self._policy_change(self.policy.message(stamp_to_sec(msg.header.stamp)))
 
     def _on_policy_liveliness(self, info):
@@ -151,6 +158,8 @@ class NavigatorNode(GuardedNode):
         return status
 
     def _set_state(self, state, message=""):
+        if state == NavStatus.NAVIGATING and self.status.state != NavStatus.NAVIGATING:
+            self.navigating_since = self._now()
         self.status.state, self.status.message = state, message
         self.status_pub.publish(self._stamped(self.status))
 
@@ -266,6 +275,7 @@ class NavigatorNode(GuardedNode):
         self.goal_pub.publish(goal)
         self.status = NavStatus(state=NavStatus.NAVIGATING, goal=goal)
         self._set_state(NavStatus.NAVIGATING)
+        self.navigating_since = self._now()
         seen_collisions = self.collision_count
         last_pose, last_feedback = self.pose, -1e9
         held_since = None            # when the pose became too uncertain to drive on
@@ -284,6 +294,12 @@ class NavigatorNode(GuardedNode):
             if self.policy_lost and (self._steady.now().nanoseconds * 1e-9 - self.policy_lost_since
                                      > self.config.policy_lost_timeout):
                 return self._finish(handle, R.PIPELINE_NOT_READY, self.policy_lost, stats)
+            silent = now - max(self.plan_time, self.navigating_since or now)
+            if self.config.plan_timeout > 0 and self.status.state == NavStatus.NAVIGATING \
+                    and silent > self.config.plan_timeout:
+                return self._finish(handle, R.PIPELINE_NOT_READY, f"no plan on /glocdiff/waypoints for {silent:.0f} s "
+                                    "while navigating: policy_node is not planning (no camera frames or no guidance? "
+                                    "its /diagnostics say why)", stats)
             if self.config.max_pose_sigma > 0 and not self.pose_sigma <= self.config.max_pose_sigma:
                 if held_since is None:
                     held_since = now
