@@ -113,19 +113,24 @@ def test_goal_in_wall_and_off_map_are_rejected_with_error_codes(ros_graph, world
     ros_graph.start("navigator_node", executable="navigator_node", use_sim_time=True)
     nav = _navigator(ros_graph)
     statuses = ros_graph.collect(__import__("glocdiff_msgs.msg", fromlist=["NavStatus"]).NavStatus, "/glocdiff/status")
+    from geometry_msgs.msg import PoseWithCovarianceStamped   # a cold start can take longer than first_pose_timeout
+    ros_graph.wait_for_message(PoseWithCovarianceStamped, "/localization/pose", timeout=30)
 
     def send(x, y):
         assert nav.go_to_pose(x, y)
         return _result(nav, 30)
 
     r = send(100.0, 100.0)
-    assert r.error_code == NavigateToGoal.Result.GOAL_OUTSIDE_MAP and "outside the map" in r.error_msg
+    assert r.error_code == NavigateToGoal.Result.GOAL_OUTSIDE_MAP and "outside the map" in r.error_msg, \
+        (r.error_code, r.error_msg)
     x0, y0, x1, y1 = max(world.walls[4:], key=lambda w: max(w[2] - w[0], w[3] - w[1]))  # a long inner wall
     r = send((x0 + x1) / 2, (y0 + y1) / 2)
-    assert r.error_code == NavigateToGoal.Result.GOAL_IN_OBSTACLE and "in an obstacle" in r.error_msg
+    assert r.error_code == NavigateToGoal.Result.GOAL_IN_OBSTACLE and "in an obstacle" in r.error_msg, \
+        (r.error_code, r.error_msg)
     time.sleep(0.5)
+    states = [(s.state, s.message) for s in statuses]
     assert statuses and statuses[-1].state == statuses[-1].FAILED and not any(
-        s.state == s.NAVIGATING for s in statuses)
+        s.state == s.NAVIGATING for s in statuses), states[-10:]
 
 
 def test_controller_turns_the_recovery_the_way_the_navigator_says(ros_graph):

@@ -112,6 +112,9 @@ METHODS = {
     "glocdiff_dr_plainmix": MethodSpec("glocdiff", "GlocDiff, randomised + plain looks + on-policy round (GT)",
                                        model="glocdiff_dr_plainmix.safetensors", depth="depth_dr.safetensors",
                                        ablation=True),
+    "glocdiff_dr_plainmix_seen": MethodSpec("glocdiff", "GlocDiff, randomised + plain looks + on-policy round, "
+                                            "seen obstacles on the plan (GT)", model="glocdiff_dr_plainmix.safetensors",
+                                            depth="depth_dr.safetensors", ablation=True, seen_marks=True),
     "glocdiff_dr_plainmix_held_out": MethodSpec("glocdiff", "GlocDiff, randomised + plain looks + on-policy round, "
                                                 "held-out look (GT)", model="glocdiff_dr_plainmix.safetensors",
                                                 depth="depth_dr.safetensors", ablation=True, look="held_out"),
