@@ -499,3 +499,21 @@ def test_failures_are_sorted_by_what_their_traces_show():
     assert classify(rocking, 120.0, to_goal, far, far) == "oscillating"
     away = np.hstack([-20.0 * t, 0 * t])                                 # steadily the other way
     assert classify(away, 120.0, to_goal, far, far) == "led the wrong way"
+
+
+def test_a_log_holds_the_episodes_of_one_model(tmp_path):
+    """Episodes carry their weights' digest; a log refuses episodes of other weights (a model
+    file replaced since), so a row never mixes two models."""
+    (tmp_path / "glocdiff_dr_plainmix.safetensors").write_bytes(b"policy")
+    (tmp_path / "depth_dr.safetensors").write_bytes(b"depth")
+    a = runner.weights_digest("glocdiff_dr_plainmix", str(ROOT / "models"), str(tmp_path))
+    (tmp_path / "glocdiff_dr_plainmix.safetensors").write_bytes(b"policy, retrained")
+    b = runner.weights_digest("glocdiff_dr_plainmix", str(ROOT / "models"), str(tmp_path))
+    assert len(a) == len(b) == 12 and a != b
+    assert runner.weights_digest("loc_astar", str(ROOT / "models"), str(tmp_path)) is None
+    log = tmp_path / "glocdiff_dr_plainmix.jsonl"
+    row = {"scene": TEST_FIRST_SEED, "episode": 0, "protocol": 2, "loop": "fast", "recovery": "escape"}
+    log.write_text(json.dumps({**row, "weights": a}) + "\n" + json.dumps({**row, "episode": 1}) + "\n")
+    assert len(runner.check_log(log, "escape", weights=a)) == 2      # a row logged before digests: any
+    with pytest.raises(SystemExit, match=f"other weights .digest {a}; this run's: {b}"):
+        runner.check_log(log, "escape", weights=b)

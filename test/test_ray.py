@@ -22,6 +22,7 @@ def _rows(path):
 
 @pytest.mark.timeout(900)
 def test_ray_tasks_give_the_evaluators_rows_episode_for_episode(cluster, tmp_path):
+    from glocdiff_ros.benchmark import runner
     from glocdiff_ros.benchmark.runner import RaySceneRunner, run_rows
     from glocdiff_ros.core.settings import project_root
 
@@ -36,6 +37,8 @@ def test_ray_tasks_give_the_evaluators_rows_episode_for_episode(cluster, tmp_pat
         assert pool == ray, m
         loops = {json.loads(line)["loop"] for line in (tmp_path / "ray" / f"{m}.jsonl").read_text().splitlines()}
         assert loops == {"fast"}                        # the fast evaluator's rows, not the graph's
+    digests = {json.loads(line).get("weights") for line in (tmp_path / "ray" / "glocdiff.jsonl").read_text().splitlines()}
+    assert digests == {runner.weights_digest("glocdiff", models, "runs/ablations")}
 
 
 @pytest.mark.timeout(900)

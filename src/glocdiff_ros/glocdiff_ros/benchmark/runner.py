@@ -117,12 +117,34 @@ class RaySceneRunner:
         return ordered_map(run_scene, [absolute(j) for j in jobs])
 
 
+def weights_digest(method, models, ablations) -> str | None:
+    """The first 12 hex digits of the sha256 of a learned row's weights (policy, then depth or
+    RGB encoder), logged with each episode: a log holds the episodes of one model."""
+    import hashlib
+
+    spec = METHODS[method]
+    if spec.kind != "glocdiff":
+        return None
+    from glocdiff_ros.benchmark.methods import weights_for
+
+    h = hashlib.sha256()
+    for f in weights_for(spec, models, ablations):
+        h.update(Path(f).read_bytes())
+    return h.hexdigest()[:12]
+
+
 def check_log(path, recovery: str, loop: str = "fast", policy_latency: float = 0.0, seeds=None,
-              time_per_metre: float | None = None):
-    """A log may be appended to only by the loop and settings its episodes ran with, and only
-    with scenes of the split its episodes are of (a split has its own worlds and time limit).
-    time_per_metre: a --map run's time limit (a split's is its own), which its log's rows share."""
+              time_per_metre: float | None = None, weights: str | None = None):
+    """A log may be appended to only by the loop, settings and weights its episodes ran with,
+    and only with scenes of the split its episodes are of (a split has its own worlds and time
+    limit). time_per_metre: a --map run's time limit (a split's is its own), which its log's
+    rows share. weights: this run's weights_digest (rows logged before digests were: any)."""
     old = load_rows(path)
+    if weights is not None:
+        others = {r["weights"] for r in old if r.get("weights")} - {weights}
+        if others:
+            raise SystemExit(f"eval: {path} holds episodes of other weights (digest {others.pop()}; this run's: "
+                             f"{weights}): the model files changed since. Use another --out, or move that log aside")
     if time_per_metre is not None:
         rates = {float(r.get("time_per_metre", 0.0)) for r in old} - {float(time_per_metre)}
         if rates:
@@ -175,9 +197,10 @@ def run_rows(out, methods, seeds, episodes, models, ablations, workers, recovery
             if drop_unfinished_line(log):
                 print(f"eval: {log}: dropped an unfinished last line (an interrupted run); that episode runs again")
         loop = "fast" if scene_runner is None else getattr(scene_runner, "loop", "graph")
+        digest = weights_digest(m, models, ablations)
         done = {(r["scene"], r["episode"]) for r in check_log(path, recovery, loop, cfg.policy_latency,
                                                               None if map_yaml else seeds,
-                                                              cfg.time_per_metre if map_yaml else None)}
+                                                              cfg.time_per_metre if map_yaml else None, digest)}
         todo = {s: [i for i in range(episodes) if (s, i) not in done] for s in seeds}
         todo = {s: left for s, left in todo.items() if left}
         if not todo:
@@ -192,6 +215,9 @@ def run_rows(out, methods, seeds, episodes, models, ablations, workers, recovery
             try:
                 for rows in results:          # a scene's lines in one write each
                     traces = [{"scene": r["scene"], "episode": r["episode"], "trace": r.pop("trace")} for r in rows]
+                    for r in rows:
+                        if digest:
+                            r["weights"] = digest
                     ft.write("".join(json.dumps(t) + "\n" for t in traces))
                     ft.flush()
                     f.write("".join(json.dumps(r) + "\n" for r in rows))
