@@ -114,3 +114,17 @@ def test_a_plain_look_share_without_on_policy_rounds_is_refused():
     assert e.value.code == 2
     with pytest.raises(SystemExit):
         main(["--plain-worlds", "40", "--dagger-rounds", "1", "--look", "plain"])
+
+
+def test_a_round_done_without_the_plain_look_share_is_not_taken_for_one_with_it(tmp_path):
+    import json
+    import types
+
+    import pytest
+
+    from glocdiff_ros.tools.train import dagger_round
+
+    (tmp_path / "dagger_round_1.json").write_text(json.dumps({"round": 1, "new_frames": 10}))
+    with pytest.raises(SystemExit, match="done with --plain-worlds 0 .*asks for 40"):
+        dagger_round(types.SimpleNamespace(data=str(tmp_path), plain_worlds=40), 1, None, None)
+    dagger_round(types.SimpleNamespace(data=str(tmp_path), plain_worlds=0), 1, None, None)   # done: skipped

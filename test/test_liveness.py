@@ -1,67 +1,93 @@
 """core.liveness: a lost publisher is back on its liveliness event, on a message made after the
-loss, or on a publisher the graph did not hold at the loss, never on the frozen one's own ids."""
+loss, or on a new publisher of the same node in the graph; never on the frozen one's own ids,
+and never on another node's (a bag player)."""
 from glocdiff_ros.core.liveness import PublisherLiveness
 
 
-def _watch(graph):
-    return PublisherLiveness(lambda: list(graph), poll_period=0.25)
+class Steady:
+    def __init__(self):
+        self.t = 0.0
+
+    def __call__(self):
+        return self.t
 
 
-def test_a_writer_just_matched_and_not_yet_alive_is_not_a_loss():
-    w = _watch({b"a"})
-    assert w.liveliness(0, 1.0) is None and not w.lost
-    assert w.liveliness(1, 1.1) is None and w.seen
-    assert w.liveliness(0, 2.0) == "lost" and w.lost
-    assert w.liveliness(0, 2.1) is None, "a second loss event is no new change"
-    assert w.liveliness(1, 3.0) == "back" and not w.lost
+def _watch(graph, steady=None):
+    return PublisherLiveness(lambda: sorted(graph), poll_period=0.25, steady=steady or Steady())
+
+
+def test_only_a_drop_of_the_alive_count_to_none_is_a_loss():
+    w = _watch({(b"a", "/policy_node")})
+    assert w.liveliness(0, 0, 1.0) is None and not w.lost, "a writer just matched, never seen alive"
+    assert w.liveliness(1, 1, 1.1) is None and w.seen
+    assert w.liveliness(0, 0, 1.5) is None and not w.lost, "a second writer matched, not yet asserted"
+    assert w.liveliness(0, -1, 2.0) == "lost" and w.lost
+    assert w.liveliness(0, -1, 2.1) is None, "a second loss event is no new change"
+    assert w.liveliness(1, 1, 3.0) == "back" and not w.lost
 
 
 def test_a_message_seen_counts_as_alive_before_any_event():
-    w = _watch({b"a"})
+    w = _watch({(b"a", "/policy_node")})
     assert w.message(0.5) is None and w.seen
-    assert w.liveliness(0, 1.0) == "lost"
+    assert w.liveliness(0, -1, 1.0) == "lost"
 
 
 def test_only_a_message_made_after_the_loss_brings_it_back():
-    w = _watch({b"a"})
-    w.liveliness(1, 0.0)
-    w.liveliness(0, 5.0)
+    w = _watch({(b"a", "/policy_node")})
+    w.liveliness(1, 1, 0.0)
+    w.liveliness(0, -1, 5.0)
     assert w.message(4.9) is None and w.lost, "a message queued before the loss is no proof"
     assert w.message(5.2) == "back" and not w.lost
 
 
 def test_a_respawned_publisher_is_found_in_the_graph_when_its_event_never_comes():
-    graph = {b"old"}
-    w = _watch(graph)
-    w.liveliness(1, 0.0)
-    assert w.liveliness(0, 10.0) == "lost"
-    assert w.poll(10.3) is None, "a frozen process keeps its ids: still lost"
-    graph.add(b"new")
-    assert w.poll(10.4) is None, "polled 0.1 s ago: the graph is not asked again yet"
-    assert w.poll(10.6) == "back" and not w.lost
-    assert w.poll(11.0) is None
+    graph, steady = {(b"old", "/policy_node")}, Steady()
+    w = _watch(graph, steady)
+    w.liveliness(1, 1, 0.0)
+    assert w.liveliness(0, -1, 10.0) == "lost"
+    steady.t = 0.3
+    assert w.poll() is None, "a frozen process keeps its ids: still lost"
+    graph.add((b"new", "/policy_node"))
+    steady.t = 0.4
+    assert w.poll() is None, "polled 0.1 s ago: the graph is not asked again yet"
+    steady.t = 0.6
+    assert w.poll() == "back" and not w.lost
+    assert w.liveliness(0, 0, 10.7) is None and not w.lost, "the respawn's own match event is no loss"
+
+
+def test_another_nodes_publisher_does_not_bring_a_frozen_one_back():
+    graph, steady = {(b"old", "/policy_node")}, Steady()
+    w = _watch(graph, steady)
+    w.liveliness(1, 1, 0.0)
+    w.liveliness(0, -1, 1.0)
+    graph.add((b"bag", "/rosbag2_player"))
+    steady.t = 1.0
+    assert w.poll() is None and w.lost
 
 
 def test_the_graph_is_asked_at_most_every_poll_period_and_not_at_all_while_alive():
-    asked = []
-    w = PublisherLiveness(lambda: asked.append(1) or [b"a"], poll_period=0.25)
-    w.liveliness(1, 0.0)
-    assert w.poll(1.0) is None and not asked, "alive: no graph query"
-    w.liveliness(0, 2.0)
+    asked, steady = [], Steady()
+    w = PublisherLiveness(lambda: asked.append(1) or [(b"a", "/policy_node")], poll_period=0.25, steady=steady)
+    w.liveliness(1, 1, 0.0)
     n = len(asked)
-    for t in (2.05, 2.1, 2.2):
-        w.poll(t)
+    steady.t = 1.0
+    assert w.poll() is None and len(asked) == n, "alive: no graph query"
+    w.liveliness(0, -1, 2.0)
+    n = len(asked)
+    for t in (1.05, 1.1, 1.2):
+        steady.t = t
+        w.poll()
     assert len(asked) == n, "within the first poll period"
-    w.poll(2.3)
+    steady.t = 1.3
+    w.poll()
     assert len(asked) == n + 1
-    w.poll(0.5)                  # a clock gone back (a simulator reset) polls at once
-    assert len(asked) == n + 2
 
 
 def test_a_publisher_gone_from_the_graph_is_not_mistaken_for_a_new_one():
-    graph = {b"old", b"bag"}
-    w = _watch(graph)
-    w.liveliness(1, 0.0)
-    w.liveliness(0, 1.0)
-    graph.discard(b"old")
-    assert w.poll(2.0) is None and w.lost
+    graph, steady = {(b"old", "/policy_node"), (b"bag", "/player")}, Steady()
+    w = _watch(graph, steady)
+    w.liveliness(1, 1, 0.0)
+    w.liveliness(0, -1, 1.0)
+    graph.discard((b"old", "/policy_node"))
+    steady.t = 2.0
+    assert w.poll() is None and w.lost

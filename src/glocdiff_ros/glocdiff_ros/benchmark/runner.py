@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from glocdiff_ros.benchmark.logs import PROTOCOL, drop_unfinished_line, load_rows, protocol_of, traces_path
-from glocdiff_ros.benchmark.methods import METHODS, make_method
+from glocdiff_ros.benchmark.methods import METHODS, make_method, weights_for
 from glocdiff_ros.benchmark.splits import SPLITS, split_of
 
 
@@ -76,6 +76,7 @@ def run_scene(seed, method, episodes, models, map_yaml=None, ablations="runs/abl
     sim = AgvSim(world, sim_config)
     controller = node_config("controller_node", ControllerConfig, params_dir)
     m = make_method(method, world, cfg, models, ablations, params_dir)
+    digest = weights_digest(method, models, ablations)     # of the files as this worker read them
     rows = []
     for i, ep in enumerate(world.episodes[:episodes]):
         if only is not None and i not in only:
@@ -87,6 +88,8 @@ def run_scene(seed, method, episodes, models, map_yaml=None, ablations="runs/abl
         r = run_episode(world, ep, m, sim, cfg, controller, rng=np.random.default_rng([seed, i]),
                         pose_source=pose_source(METHODS[method].pose))
         rows.append(episode_row(seed, i, method, r, time.perf_counter() - t0, cfg, look=sim_config.look))
+        if digest:
+            rows[-1]["weights"] = digest
     sim.close()
     return rows
 
@@ -118,17 +121,20 @@ class RaySceneRunner:
 
 
 def weights_digest(method, models, ablations) -> str | None:
-    """The first 12 hex digits of the sha256 of a learned row's weights (policy, then depth or
-    RGB encoder), logged with each episode: a log holds the episodes of one model."""
+    """The first 12 hex digits of the sha256 of what a row learned: a policy's weights and its
+    depth or RGB encoder's, a predicted-depth costmap's depth network; None for a row that
+    learned nothing. Logged with each episode: a log holds the episodes of one model."""
     import hashlib
 
     spec = METHODS[method]
-    if spec.kind != "glocdiff":
+    if spec.kind == "glocdiff":
+        files = weights_for(spec, models, ablations)
+    elif spec.kind == "map_astar" and not spec.oracle_depth:
+        files = weights_for(spec, models, ablations)[1:]
+    else:
         return None
-    from glocdiff_ros.benchmark.methods import weights_for
-
     h = hashlib.sha256()
-    for f in weights_for(spec, models, ablations):
+    for f in files:
         h.update(Path(f).read_bytes())
     return h.hexdigest()[:12]
 
@@ -197,14 +203,15 @@ def run_rows(out, methods, seeds, episodes, models, ablations, workers, recovery
             if drop_unfinished_line(log):
                 print(f"eval: {log}: dropped an unfinished last line (an interrupted run); that episode runs again")
         loop = "fast" if scene_runner is None else getattr(scene_runner, "loop", "graph")
-        digest = weights_digest(m, models, ablations)
-        done = {(r["scene"], r["episode"]) for r in check_log(path, recovery, loop, cfg.policy_latency,
-                                                              None if map_yaml else seeds,
-                                                              cfg.time_per_metre if map_yaml else None, digest)}
+        checks = (path, recovery, loop, cfg.policy_latency, None if map_yaml else seeds,
+                  cfg.time_per_metre if map_yaml else None)
+        done = {(r["scene"], r["episode"]) for r in check_log(*checks)}
         todo = {s: [i for i in range(episodes) if (s, i) not in done] for s in seeds}
         todo = {s: left for s, left in todo.items() if left}
         if not todo:
             continue
+        digest = weights_digest(m, models, ablations)
+        check_log(*checks, weights=digest)
         jobs = [(s, m, episodes, models, map_yaml, ablations, left, cfg) for s, left in todo.items()]
         with open(path, "a") as f, open(traces_path(path), "a") as ft, tqdm(total=len(todo), desc=m, unit="scene") as bar:
             if scene_runner is None:
@@ -214,10 +221,14 @@ def run_rows(out, methods, seeds, episodes, models, ablations, workers, recovery
                 pool, results = None, scene_runner(jobs)
             try:
                 for rows in results:          # a scene's lines in one write each
+                    changed = {r.get("weights") for r in rows} - {digest, None}
+                    if changed:
+                        raise SystemExit(f"eval: {m}'s weights changed during this run (digest {changed.pop()}, "
+                                         f"{digest} at its start); that scene's episodes are not logged")
                     traces = [{"scene": r["scene"], "episode": r["episode"], "trace": r.pop("trace")} for r in rows]
                     for r in rows:
                         if digest:
-                            r["weights"] = digest
+                            r.setdefault("weights", digest)    # the graph's rows: the files it was given
                     ft.write("".join(json.dumps(t) + "\n" for t in traces))
                     ft.flush()
                     f.write("".join(json.dumps(r) + "\n" for r in rows))

@@ -103,14 +103,14 @@ class ControllerNode(GuardedNode):
                 self.get_logger().info(f"{name} back" + (": following its next plan" if name == "policy" else ""))
 
         def on_liveliness(info):
-            change(watch.liveliness(info.alive_count, self._clock_now()))
+            change(watch.liveliness(info.alive_count, info.alive_count_change, self._clock_now()))
 
         def on_message(msg):
             change(watch.message(stamp_to_sec(msg.header.stamp)))
             return callback(msg)
 
         if lease > 0:
-            self.watches.append(lambda now: change(watch.poll(now)))
+            self.watches.append(lambda: change(watch.poll()))
         events = SubscriptionEventCallbacks(liveliness=on_liveliness) if lease > 0 else None
         self.create_subscription(msg_type, topic, on_message, qos, event_callbacks=events)
 
@@ -161,7 +161,7 @@ class ControllerNode(GuardedNode):
         now = self._clock_now()
         if self.lost:
             for poll in self.watches:
-                poll(now)
+                poll()
         dt = 1.0 / self.rate if self.last_time is None else max(0.0, now - self.last_time)
         self.last_time = now
         with self._lock:

@@ -111,11 +111,11 @@ class NavigatorNode(GuardedNode):
         self._policy_change(self.policy.message(stamp_to_sec(msg.header.stamp)))
 
     def _on_policy_liveliness(self, info):
-        self._policy_change(self.policy.liveliness(info.alive_count, self._now()))
+        self._policy_change(self.policy.liveliness(info.alive_count, info.alive_count_change, self._now()))
 
     def _poll_policy(self):
         """A respawned policy whose liveliness event never came is found in the graph."""
-        self._policy_change(self.policy.poll(self._now()))
+        self._policy_change(self.policy.poll())
 
     def _policy_change(self, change):
         if change == "lost":

@@ -55,5 +55,10 @@ def watched(lease_s: float, depth: int = 10) -> QoSProfile:
 
 
 def publisher_ids(node, topic: str):
-    """The `publishers` of a core.liveness.PublisherLiveness for a node's topic: endpoint GIDs."""
-    return lambda: [bytes(info.endpoint_gid) for info in node.get_publishers_info_by_topic(topic)]
+    """The `publishers` of a core.liveness.PublisherLiveness for a node's topic: (endpoint GID,
+    node's full name) of each."""
+    def endpoints():
+        return [(bytes(i.endpoint_gid), f"{i.node_namespace.rstrip('/')}/{i.node_name}")
+                for i in node.get_publishers_info_by_topic(topic)]
+
+    return endpoints

@@ -418,6 +418,11 @@ def dagger_round(args, k: int, weights: Path, depth_w: Path):
 
     marker = Path(args.data) / f"dagger_round_{k}.json"
     if marker.exists():
+        done_with = json.loads(marker.read_text()).get("plain_worlds", 0)
+        if done_with != args.plain_worlds:
+            raise SystemExit(f"train: on-policy round {k} was done with --plain-worlds {done_with} ({marker}), this "
+                             f"run asks for {args.plain_worlds}: use another --data, or move the marker aside to "
+                             "redo the round")
         return
     t = time.time()
     seeds = list(range(TRAIN_FIRST_SEED, TRAIN_FIRST_SEED + args.dagger_worlds))
@@ -441,7 +446,8 @@ def dagger_round(args, k: int, weights: Path, depth_w: Path):
                         ckpt_dir=f"{args.ckpt_dir}_dagger{k}", ckpt_every=args.ckpt_every,
                         perturbation=args.perturbation)
     marker.write_text(json.dumps({"round": k, "worlds": len(seeds), "episodes": args.dagger_episodes,
-                                  "new_frames": frames, "plain_look_frames": plain,
+                                  "new_frames": frames,
+                                  "plain_worlds": args.plain_worlds, "plain_look_frames": plain,
                                   "policy_reached": reached, "rollouts_s": round(t_roll),
                                   "policy_s": round(time.time() - t), "loss": float(loss)}, indent=1))
     print(f"train: dagger round {k}: {frames} new frames, the policy reached {reached} of "
@@ -484,9 +490,10 @@ def main(argv=None) -> int:
     ap.add_argument("--ray", nargs="?", const="local", default=None, metavar="ADDRESS",
                     help="the data stage's worlds as Ray tasks (glocdiff dataset --ray)")
     args = ap.parse_args(argv)
-    if args.plain_worlds < 0 or (args.plain_worlds > 0 and (args.dagger_rounds < 1 or args.look != "randomized")):
+    if args.plain_worlds < 0 or (args.plain_worlds > 0 and (args.dagger_rounds < 1 or args.look != "randomized"
+                                                             or args.ablation)):
         ap.error(f"--plain-worlds {args.plain_worlds}: a plain-look share is added to randomised-look data "
-                 "(--look randomized) by the on-policy rounds: give --dagger-rounds 1 or more")
+                 "(--look randomized) by the on-policy rounds: give --dagger-rounds 1 or more (an ablation has none)")
     import torch
 
     use_path, features = True, "feat_"
