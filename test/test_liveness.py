@@ -16,6 +16,15 @@ def _watch(graph, steady=None):
     return PublisherLiveness(lambda: sorted(graph), poll_period=0.25, steady=steady or Steady())
 
 
+def _lost(graph):
+    """A watch on `graph`'s publishers, seen alive at 0 s and lost at 1 s; and its steady clock."""
+    steady = Steady()
+    w = _watch(graph, steady)
+    w.liveliness(1, 1, 0.0)
+    assert w.liveliness(0, -1, 1.0) == "lost"
+    return w, steady
+
+
 def test_only_a_drop_of_the_alive_count_to_none_is_a_loss():
     w = _watch({(b"a", "/policy_node")})
     assert w.liveliness(0, 0, 1.0) is None and not w.lost, "a writer just matched, never seen alive"
@@ -56,10 +65,8 @@ def test_a_respawned_publisher_is_found_in_the_graph_when_its_event_never_comes(
 
 
 def test_another_nodes_publisher_does_not_bring_a_frozen_one_back():
-    graph, steady = {(b"old", "/policy_node")}, Steady()
-    w = _watch(graph, steady)
-    w.liveliness(1, 1, 0.0)
-    w.liveliness(0, -1, 1.0)
+    graph = {(b"old", "/policy_node")}
+    w, steady = _lost(graph)
     graph.add((b"bag", "/rosbag2_player"))
     steady.t = 1.0
     assert w.poll() is None and w.lost
@@ -84,10 +91,8 @@ def test_the_graph_is_asked_at_most_every_poll_period_and_not_at_all_while_alive
 
 
 def test_a_publisher_gone_from_the_graph_is_not_mistaken_for_a_new_one():
-    graph, steady = {(b"old", "/policy_node"), (b"bag", "/player")}, Steady()
-    w = _watch(graph, steady)
-    w.liveliness(1, 1, 0.0)
-    w.liveliness(0, -1, 1.0)
+    graph = {(b"old", "/policy_node"), (b"bag", "/player")}
+    w, steady = _lost(graph)
     graph.discard((b"old", "/policy_node"))
     steady.t = 2.0
     assert w.poll() is None and w.lost
