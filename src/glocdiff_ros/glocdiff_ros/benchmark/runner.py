@@ -139,6 +139,16 @@ def weights_digest(method, models, ablations) -> str | None:
     return h.hexdigest()[:12]
 
 
+def check_weights(path, old, weights: str | None):
+    """A log's rows (`old`) are of this run's weights_digest (rows logged before digests were: any)."""
+    if weights is None:
+        return
+    others = {r["weights"] for r in old if r.get("weights")} - {weights}
+    if others:
+        raise SystemExit(f"eval: {path} holds episodes of other weights (digest {others.pop()}; this run's: "
+                         f"{weights}): the model files changed since. Use another --out, or move that log aside")
+
+
 def check_log(path, recovery: str, loop: str = "fast", policy_latency: float = 0.0, seeds=None,
               time_per_metre: float | None = None, weights: str | None = None):
     """A log may be appended to only by the loop, settings and weights its episodes ran with,
@@ -146,11 +156,7 @@ def check_log(path, recovery: str, loop: str = "fast", policy_latency: float = 0
     limit). time_per_metre: a --map run's time limit (a split's is its own), which its log's
     rows share. weights: this run's weights_digest (rows logged before digests were: any)."""
     old = load_rows(path)
-    if weights is not None:
-        others = {r["weights"] for r in old if r.get("weights")} - {weights}
-        if others:
-            raise SystemExit(f"eval: {path} holds episodes of other weights (digest {others.pop()}; this run's: "
-                             f"{weights}): the model files changed since. Use another --out, or move that log aside")
+    check_weights(path, old, weights)
     if time_per_metre is not None:
         rates = {float(r.get("time_per_metre", 0.0)) for r in old} - {float(time_per_metre)}
         if rates:
@@ -203,15 +209,15 @@ def run_rows(out, methods, seeds, episodes, models, ablations, workers, recovery
             if drop_unfinished_line(log):
                 print(f"eval: {log}: dropped an unfinished last line (an interrupted run); that episode runs again")
         loop = "fast" if scene_runner is None else getattr(scene_runner, "loop", "graph")
-        checks = (path, recovery, loop, cfg.policy_latency, None if map_yaml else seeds,
-                  cfg.time_per_metre if map_yaml else None)
-        done = {(r["scene"], r["episode"]) for r in check_log(*checks)}
+        old = check_log(path, recovery, loop, cfg.policy_latency, None if map_yaml else seeds,
+                        cfg.time_per_metre if map_yaml else None)
+        done = {(r["scene"], r["episode"]) for r in old}
         todo = {s: [i for i in range(episodes) if (s, i) not in done] for s in seeds}
         todo = {s: left for s, left in todo.items() if left}
         if not todo:
             continue
         digest = weights_digest(m, models, ablations)
-        check_log(*checks, weights=digest)
+        check_weights(path, old, digest)
         jobs = [(s, m, episodes, models, map_yaml, ablations, left, cfg) for s, left in todo.items()]
         with open(path, "a") as f, open(traces_path(path), "a") as ft, tqdm(total=len(todo), desc=m, unit="scene") as bar:
             if scene_runner is None:

@@ -273,9 +273,8 @@ class NavigatorNode(GuardedNode):
         target = (resp.goal_used.x, resp.goal_used.y)
         goal.pose.position.x, goal.pose.position.y = target
         self.goal_pub.publish(goal)
-        self.status = NavStatus(state=NavStatus.NAVIGATING, goal=goal)
-        self._set_state(NavStatus.NAVIGATING)
-        self.navigating_since = self._now()
+        self.status = NavStatus(state=NavStatus.IDLE, goal=goal)
+        self._set_state(NavStatus.NAVIGATING)      # and navigating_since
         seen_collisions = self.collision_count
         last_pose, last_feedback = self.pose, -1e9
         held_since = None            # when the pose became too uncertain to drive on
