@@ -10,7 +10,7 @@ planner_node:
     contact_marks: true      # collisions are marked on the plan (cleared per goal), guidance goes around them
     contact_depth: 0.5       # m beyond the touched arc that a collision marks (furniture has depth)
     collision_topic: /sim/collision
-    seen_marks: false        # what depth_topic shows ahead is marked on the plan too, cleared when seen free
+    seen_marks: true         # what depth_topic shows ahead is marked on the plan too, cleared when seen free
     depth_topic: /glocdiff/depth   # policy_node's predicted depth (or a depth camera's: 32FC1, metres)
     # SeenObstacleConfig (with seen_marks)
     seen.min_hits: 2         # frames that show a cell occupied before it is marked

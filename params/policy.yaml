@@ -32,4 +32,4 @@ policy_node:
     replay_plans_topic: ""      # recorded plans to remake from their inputs (a bag's /glocdiff/waypoints remapped); "" = live
     map_frame: map              # the floor plan's, the pose's and the goal's frame; messages in another are refused
     slowdown: 1.0               # each step takes this many times as long, on purpose (load tests); 1: as fast as it is
-    publish_depth: false        # each step's depth on /glocdiff/depth (32FC1), for planner_node's seen_marks
+    publish_depth: true         # each step's depth on /glocdiff/depth (32FC1), for planner_node's seen_marks

@@ -110,10 +110,24 @@ def test_a_plain_look_share_without_on_policy_rounds_is_refused():
     from glocdiff_ros.tools.train import main
 
     with pytest.raises(SystemExit) as e:
-        main(["--plain-worlds", "40", "--stages", "policy"])
+        main(["--plain-worlds", "40", "--dagger-rounds", "0", "--stages", "policy"])
     assert e.value.code == 2
     with pytest.raises(SystemExit):
         main(["--plain-worlds", "40", "--dagger-rounds", "1", "--look", "plain"])
+
+
+def test_the_default_recipe_is_the_shipped_one_and_the_plain_look_one_has_no_rounds():
+    from glocdiff_ros.tools.train import parse_args
+
+    shipped = parse_args([])
+    assert (shipped.look, shipped.dagger_rounds, shipped.plain_worlds) == ("randomized", 1, 40)
+    plain = parse_args(["--look", "plain"])
+    assert (plain.dagger_rounds, plain.plain_worlds) == (0, 0)
+    ablation = parse_args(["--ablation", "no-path"])
+    assert (ablation.dagger_rounds, ablation.plain_worlds) == (0, 0)
+    assert parse_args(["--dagger-rounds", "2"]).plain_worlds == 40
+    assert parse_args(["--dagger-rounds", "0"]).plain_worlds == 0
+    assert parse_args(["--plain-worlds", "0"]).dagger_rounds == 1
 
 
 def test_a_round_done_without_the_plain_look_share_is_not_taken_for_one_with_it(tmp_path):

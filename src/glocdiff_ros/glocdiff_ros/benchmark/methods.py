@@ -123,7 +123,8 @@ METHODS = {
 for _name in ("glocdiff_nodepth", "glocdiff_noperturb", "glocdiff_noise05", "glocdiff_noperturb_noise05"):
     METHODS[f"{_name}_nocontacts"] = dataclasses.replace(METHODS[_name], contact_map=False,
                                                          label=METHODS[_name].label + ", w/o contact marks")
-_DR = ("glocdiff train --look randomized --data data/train_randomized --models runs/randomized, then copy its "
+_DR = ("glocdiff train --look randomized --data data/train_randomized --models runs/randomized --dagger-rounds 0, "
+       "then copy its "
        "glocdiff.safetensors and depth_rgb.safetensors to glocdiff_dr.safetensors and depth_dr.safetensors in {ablations}")
 _LONGDEPTH = ("glocdiff train --data D --models runs/randomized_depth3600 --stages depth,features,policy "
               "--depth-iters 3600, D a folder of data/train_randomized's chunk_*.npz without its feat_*.npy; "
@@ -136,14 +137,15 @@ HINTS = {
                               ("glocdiff_nopath", "no-path"), ("glocdiff_noperturb", "no-perturbation"),
                               ("glocdiff_locnoise", "localization-noise"))},
     "glocdiff_dr.safetensors": _DR,
-    "depth_dr.safetensors": _DR,
+    "depth_dr.safetensors": "cp models/depth_rgb.safetensors (the shipped depth network) to depth_dr.safetensors in {ablations}",
     "glocdiff_dr_dagger.safetensors": ("cp models/randomized/glocdiff_dagger.safetensors (made by glocdiff train "
-                                       "--data data/train_randomized --models runs/randomized --dagger-rounds 1) to "
+                                       "--data data/train_randomized --models runs/randomized --dagger-rounds 1 --plain-worlds 0) to "
                                        "glocdiff_dr_dagger.safetensors in {ablations}"),
     "glocdiff_dr_longdepth.safetensors": _LONGDEPTH,
     "depth_dr_long.safetensors": _LONGDEPTH,
     "glocdiff_dr_plainmix.safetensors": (
-        "glocdiff dataset --out data/plain40 --worlds 40 --look plain; a folder D of links to "
+        "cp models/glocdiff.safetensors (the shipped policy) to glocdiff_dr_plainmix.safetensors in {ablations}; "
+        "it was made so: glocdiff dataset --out data/plain40 --worlds 40 --look plain; a folder D of links to "
         "data/train_randomized's chunk_*.npz and feat_*.npy and to data/plain40's chunks as chunk_plain_*.npz; "
         "glocdiff train --data D --models M --stages features,policy --seed 1, M holding depth_dr.safetensors "
         "as depth_rgb.safetensors; then copy M's glocdiff.safetensors to glocdiff_dr_plainmix.safetensors in "

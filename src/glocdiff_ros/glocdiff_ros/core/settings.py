@@ -71,7 +71,7 @@ class PlannerNodeConfig:
     contact_marks: bool = True         # collisions marked on the plan (cleared per goal)
     contact_depth: float = 0.5         # m beyond the touched arc that a collision marks
     collision_topic: str = "/sim/collision"
-    seen_marks: bool = False           # what depth_topic shows ahead is marked too (seen free: cleared)
+    seen_marks: bool = True            # what depth_topic shows ahead is marked too (seen free: cleared)
     depth_topic: str = "/glocdiff/depth"   # policy_node's predicted depth, or a depth camera's (32FC1, metres)
 
 
@@ -91,7 +91,7 @@ class PolicyNodeConfig:
     slowdown: float = 1.0
     # each step's depth (predicted; a depth camera's in RGB-D mode) on /glocdiff/depth (32FC1),
     # for planner_node's seen_marks
-    publish_depth: bool = False
+    publish_depth: bool = True
 
 
 @dataclasses.dataclass

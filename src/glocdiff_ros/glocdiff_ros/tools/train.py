@@ -8,12 +8,15 @@ Stages (each skipped when its output exists; --force redoes it):
             the localization's U(0, 1 m) error                    -> data/train/replan_*.npz
   policy    GlocDiffNet on the samples (AdamW, cosine LR, the paper's perturbations, EMA)
                                                                   -> models/glocdiff.safetensors
-  dagger    (--dagger-rounds N) N rounds of on-policy data: the current policy drives the
-            training worlds, the expert labels every state it visited (sim/onpolicy.py)
-            -> data/train/chunk_r<k>_*.npz; with --plain-worlds N, the first N worlds' expert
-            episodes in the plain look too -> data/train/chunk_plain_*.npz (made once);
-            features; the policy retrained on all samples.
-            A round is done when data/train/dagger_round_<k>.json exists (resumable per round)
+  dagger    (--dagger-rounds N, default 1) N rounds of on-policy data: the current policy
+            drives the training worlds, the expert labels every state it visited
+            (sim/onpolicy.py) -> data/train/chunk_r<k>_*.npz; with --plain-worlds N (default
+            40), the first N worlds' expert episodes in the plain look too
+            -> data/train/chunk_plain_*.npz (made once); features; the policy retrained on all
+            samples. A round is done when data/train/dagger_round_<k>.json exists (resumable
+            per round)
+The defaults are the shipped model's recipe: randomised looks, one on-policy round with a
+plain-look share. --look plain (no rounds unless asked) is the model shipped before it.
 Seeded; uses CUDA when present; under torchrun each rank trains on its own batches (DDP).
 Checkpoints every --ckpt-every iterations (safetensors + JSON), resumed automatically.
 """
@@ -454,7 +457,8 @@ def dagger_round(args, k: int, weights: Path, depth_w: Path):
           f"{len(seeds) * args.dagger_episodes} goals, rollouts {t_roll:.0f} s, policy loss {loss:.4f} -> {weights}")
 
 
-def main(argv=None) -> int:
+def parse_args(argv=None) -> argparse.Namespace:
+    """The command line, with the recipe's defaults resolved (they depend on --look and --ablation)."""
     ap = argparse.ArgumentParser(prog="glocdiff train", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--data", default="data/train")
@@ -462,7 +466,7 @@ def main(argv=None) -> int:
     ap.add_argument("--worlds", type=int, default=120)
     ap.add_argument("--look", choices=["randomized", "plain"], default="randomized",
                     help="the data stage's camera look (glocdiff dataset --look); the shipped weights were "
-                         "trained on plain")
+                         "trained on randomized (and a plain share, --plain-worlds)")
     ap.add_argument("--depth-iters", type=int, default=1200)
     ap.add_argument("--depth-batch", type=int, default=48)
     ap.add_argument("--iters", type=int, default=6000)
@@ -479,21 +483,35 @@ def main(argv=None) -> int:
     ap.add_argument("--ablation-dir", default="runs/ablations", help="where ablation weights go (not shipped)")
     ap.add_argument("--out-name", default="glocdiff.safetensors")
     ap.add_argument("--stages", default="data,depth,features,policy,dagger")
-    ap.add_argument("--dagger-rounds", type=int, default=0, help="rounds of on-policy data and retraining")
+    ap.add_argument("--dagger-rounds", type=int, default=None,
+                    help="rounds of on-policy data and retraining (default: 1; with --look plain or an "
+                         "ablation: 0)")
     ap.add_argument("--dagger-worlds", type=int, default=40, help="training worlds the policy drives per round")
     ap.add_argument("--dagger-episodes", type=int, default=3, help="episodes per world and round")
-    ap.add_argument("--plain-worlds", type=int, default=0,
+    ap.add_argument("--plain-worlds", type=int, default=None,
                     help="with --dagger-rounds: the on-policy retraining also learns from the first N training "
                          "worlds' expert episodes in the plain look (data/train/chunk_plain_*.npz), so that the "
-                         "plain look is one more variation")
+                         "plain look is one more variation (default: 40 where there are rounds on "
+                         "randomised-look data, else 0)")
     ap.add_argument("--force", action="store_true")
     ap.add_argument("--ray", nargs="?", const="local", default=None, metavar="ADDRESS",
                     help="the data stage's worlds as Ray tasks (glocdiff dataset --ray)")
     args = ap.parse_args(argv)
+    if args.dagger_rounds is None:      # the shipped recipe; the plain-look model and the ablations had none
+        args.dagger_rounds = 0 if args.look == "plain" or args.ablation else 1
+    if args.dagger_rounds < 0:
+        ap.error(f"--dagger-rounds must be 0 or more, got {args.dagger_rounds}")
+    if args.plain_worlds is None:
+        args.plain_worlds = 40 if args.dagger_rounds > 0 and args.look == "randomized" and not args.ablation else 0
     if args.plain_worlds < 0 or (args.plain_worlds > 0 and (args.dagger_rounds < 1 or args.look != "randomized"
                                                              or args.ablation)):
         ap.error(f"--plain-worlds {args.plain_worlds}: a plain-look share is added to randomised-look data "
                  "(--look randomized) by the on-policy rounds: give --dagger-rounds 1 or more (an ablation has none)")
+    return args
+
+
+def main(argv=None) -> int:
+    args = parse_args(argv)
     import torch
 
     use_path, features = True, "feat_"
