@@ -96,10 +96,10 @@ def test_missing_ablation_weights_say_how_to_make_them(tmp_path):
         methods.weights_for(methods.METHODS["glocdiff_dr_dagger"], str(ROOT / "models"), str(tmp_path))
     with pytest.raises(SystemExit, match=r"glocdiff_dr_longdepth.safetensors is missing.*--depth-iters 3600"):
         methods.weights_for(methods.METHODS["glocdiff_dr_longdepth"], str(ROOT / "models"), str(tmp_path))
-    with pytest.raises(SystemExit, match=r"glocdiff_dr_plainmix.safetensors is missing.*--look plain"):
+    with pytest.raises(SystemExit, match=r"glocdiff_dr_plainmix.safetensors is missing.*cp models/glocdiff.safetensors"):
         methods.weights_for(methods.METHODS["glocdiff_dr_plainmix"], str(ROOT / "models"), str(tmp_path))
     (tmp_path / "glocdiff_dr_plainmix.safetensors").write_bytes(b"")      # its depth network is depth_dr's
-    with pytest.raises(SystemExit, match=r"depth_dr.safetensors is missing.*--look randomized"):
+    with pytest.raises(SystemExit, match=r"depth_dr.safetensors is missing.*cp models/depth_rgb.safetensors"):
         methods.weights_for(methods.METHODS["glocdiff_dr_plainmix"], str(ROOT / "models"), str(tmp_path))
 
 

@@ -73,7 +73,9 @@ def test_policy_sees_an_obstacle_in_front_of_the_camera(policy):
     clear = _predict(policy, corridor(False), straight)
     blocked = _predict(policy, corridor(True), straight)
     assert np.linalg.norm(clear.samples.mean(0) - blocked.samples.mean(0), axis=1).mean() > 0.05
-    assert np.isfinite(blocked.clearance).all() and blocked.clearance.max() < 2.0   # it saw the box
+    # it saw the box: samples pass within 0.5 m of what the depth shows (clearance is inf beyond),
+    # where in the empty corridor none does
+    assert np.isinf(clear.clearance).all() and np.isfinite(blocked.clearance).any()
 
 
 def test_policy_rejects_bad_input(policy):
