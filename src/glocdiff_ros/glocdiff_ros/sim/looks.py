@@ -1,7 +1,8 @@
 """What the simulated camera sees: the look of a world, and the camera's faults.
 
 - "plain": flat-coloured walls and furniture on a checkered floor under one fixed light, as
-  the simulator has always rendered (the look the shipped model was trained on).
+  the simulator has always rendered (the model shipped before was trained on it alone; the
+  shipped one sees it in a share of its data).
 - "randomized": domain randomisation for training data: procedural textures (textures.py,
   TRAINING_FAMILIES), colours, a ceiling grid of lights with random spacing, colour and
   intensity, shadows, and on every frame the camera's faults (exposure and white-balance

@@ -4,7 +4,8 @@ One compressed .npz chunk per world (numpy arrays only, no pickles), made by a p
 (one per core) or by Ray tasks (`--ray`), seeded by the world seed, skipped when present
 (resumable). Frames are rendered in the randomised look by default (sim.looks: textures,
 lights, camera faults; each episode its own), so that a model trained on them has seen more
-than one look; `--look plain` gives the flat-coloured frames the shipped model was trained on."""
+than one look; `--look plain` gives the flat-coloured frames the model shipped before was
+trained on alone (the shipped one has a share of them: glocdiff train --plain-worlds)."""
 from __future__ import annotations
 
 import argparse

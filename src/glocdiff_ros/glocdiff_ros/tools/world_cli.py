@@ -85,7 +85,7 @@ def _looks(args) -> int:
     rows.append(frames(world, "held_out", 4))
     labels.append(f"held-out look (never trained on), test world {args.held_out_world}")
     rows.append(frames(world, "plain", 4))
-    labels.append("plain look (the shipped model's training data), the same views")
+    labels.append("plain look (a share of the training data), the same views")
     out = Path(args.output)
     out.parent.mkdir(parents=True, exist_ok=True)
     cv2.imwrite(str(out), contact_sheet(rows, labels)[..., ::-1])
