@@ -2,6 +2,7 @@
 graph down when a node dies and bringing a respawned one back."""
 import math
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -178,6 +179,27 @@ def _policy_pid(supervisor_pid):
     return None
 
 
+def test_a_respawn_brings_back_a_node_whose_deactivate_answered_late(ros_graph, tmp_path):
+    """One node dies; the other's deactivate answers after the manager stopped waiting (2 s). It is
+    inactive all the same, and the respawn must bring it back with the dead one."""
+    helper = str(ROOT / "test" / "helpers" / "lifecycle_stub.py")
+    graph = {"nodes": [{"name": "slow_node", "command": [sys.executable, helper, "slow_node", "3.0"]},
+                       {"name": "dying_node", "command": [sys.executable, helper, "dying_node"],
+                        "respawn": True, "respawn_delay": 0.2}],
+             "lifecycle": {"nodes": ["slow_node", "dying_node"]}}
+    path = tmp_path / "graph.yaml"
+    path.write_text(yaml.safe_dump(graph))
+    ros_graph.start("bringup", command=[sys.executable, "-m", "glocdiff_ros", "bringup", str(path)], wait=False)
+    out = lambda: ros_graph.output("bringup")                            # noqa: E731
+    assert _until(lambda: "lifecycle: 2 nodes active" in out(), 60), out()
+    pid = int(subprocess.run(["pgrep", "-f", f"{helper} dying_node"], capture_output=True, text=True).stdout.split()[0])
+    os.kill(pid, signal.SIGKILL)
+    assert _until(lambda: "dying_node respawned" in out(), 60), out()
+    assert "slow_node: did not answer deactivate within 2 s" in out()   # the late answer this is about
+    assert "dying_node respawned; 2 nodes active again" in out()
+    assert _until(lambda: out().count("slow_node activated") == 2, 10), out()
+
+
 @pytest.mark.timeout(600)
 def test_a_killed_policy_takes_the_graph_down_and_its_respawn_brings_it_back_to_a_goal(ros_graph, tmp_path):
     """SIGKILL policy_node mid-goal under glocdiff bringup: cmd_vel zero within 0.5 s, the goal
@@ -200,8 +222,11 @@ def test_a_killed_policy_takes_the_graph_down_and_its_respawn_brings_it_back_to_
     ros_graph.start("bringup", command=_graph_with_respawn(tmp_path, folder, start), wait=False)
 
     def wait_output(text, count=1, timeout=120.0):
-        assert _until(lambda: ros_graph.output("bringup").count(text) >= count, timeout), \
-            f"no {text!r} in:\n{ros_graph.output('bringup')[-4000:]}"
+        if not _until(lambda: ros_graph.output("bringup").count(text) >= count, timeout):
+            out = ros_graph.output("bringup")
+            own = "\n".join(line for line in out.splitlines()          # the supervisor's and manager's lines
+                             if "[lifecycle]" in line or not re.search(r"\[\w+_node\]", line))
+            pytest.fail(f"no {text!r}; the supervisor said:\n{own[-4000:]}\nthe last output:\n{out[-1500:]}")
 
     wait_output("[bringup] lifecycle: 7 nodes active")
     cmds = ros_graph.collect(Twist, "/cmd_vel", qos=100)

@@ -386,9 +386,10 @@ def run_graph(specs: list[NodeSpec], env: dict | None = None, lifecycle: dict | 
                 break
             name, rc = event
             spec = graph.specs[name]
-            down = []
+            down, was_active = [], set()
             if manager:
                 manager.lm.forget(name)
+                was_active = set(manager.lm.active)
                 down = manager.lm.take_down()
                 if down:
                     print(f"[bringup] {name} exited with code {rc}; deactivated {', '.join(down)}", flush=True)
@@ -398,7 +399,9 @@ def run_graph(specs: list[NodeSpec], env: dict | None = None, lifecycle: dict | 
                     break
                 graph.start(spec)
                 if manager:
-                    again = [n for n in order if n == name or n in down]
+                    # every node that was active comes back, also one whose deactivate answered
+                    # late (it may be inactive by now: bring_up asks each its state first)
+                    again = [n for n in order if n == name or n in was_active]
                     failed = manager.lm.bring_up(again, alive=alive)
                     if failed:
                         print(f"[bringup] {failed} could not be brought back up; stopping the graph",
