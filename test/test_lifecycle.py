@@ -200,6 +200,49 @@ def test_a_respawn_brings_back_a_node_whose_deactivate_answered_late(ros_graph, 
     assert _until(lambda: out().count("slow_node activated") == 2, 10), out()
 
 
+def test_a_late_deactivate_is_undone_by_the_heartbeat_and_a_hand_made_one_is_not(ros_graph):
+    """A deactivate that answered after take_down stopped waiting may reach the node again after it
+    was brought back up (queued behind): the heartbeat activates it again. A node deactivated by
+    hand, with no late deactivate behind it, stays inactive."""
+    from lifecycle_msgs.msg import Transition
+    from lifecycle_msgs.srv import ChangeState
+
+    from glocdiff_ros.ros.lifecycle_manager import LifecycleManager
+
+    helper = str(ROOT / "test" / "helpers" / "lifecycle_stub.py")
+    ros_graph.start("slow", command=[sys.executable, helper, "slow_node", "1.0"], wait=False)
+    ros_graph.start("plain", command=[sys.executable, helper, "plain_node"], wait=False)
+    logs = []
+    lm = LifecycleManager(ros_graph.node, ["slow_node", "plain_node"], heartbeat_period=0.1, log=logs.append)
+    for name in ("slow_node", "plain_node"):
+        assert _until(lambda: lm.state(name, timeout=1.0) is not None, 30.0)
+    assert lm.bring_up() is None
+    assert lm.take_down(["slow_node"], timeout=0.2) == []                  # it answers 1 s late
+    assert _until(lambda: lm.state("slow_node", timeout=1.0) == "inactive", 5.0)
+    assert lm.bring_up(["slow_node"]) is None
+
+    def deactivate(name):                               # another client: the late request, or a user
+        request = ChangeState.Request()
+        request.transition.id = Transition.TRANSITION_DEACTIVATE
+        future = ros_graph.node.create_client(ChangeState, f"/{name}/change_state").call_async(request)
+        assert _until(future.done, 10.0) and future.result().success
+
+    deactivate("slow_node")
+    deactivate("plain_node")
+    assert lm.state("slow_node") == "inactive" and lm.state("plain_node") == "inactive"
+
+    def beat():
+        lm.unresponsive()
+        return lm.state("slow_node", timeout=1.0) == "active"
+    assert _until(beat, 10.0)
+    assert "slow_node: its late deactivate arrived; activating it again" in logs
+    t0 = time.monotonic()
+    while time.monotonic() < t0 + 1.0:
+        lm.unresponsive()
+        time.sleep(0.05)
+    assert lm.state("plain_node") == "inactive"         # deactivated by hand: left so
+
+
 @pytest.mark.timeout(600)
 def test_a_killed_policy_takes_the_graph_down_and_its_respawn_brings_it_back_to_a_goal(ros_graph, tmp_path):
     """SIGKILL policy_node mid-goal under glocdiff bringup: cmd_vel zero within 0.5 s, the goal

@@ -13,6 +13,8 @@ from lifecycle_msgs.srv import ChangeState, GetState
 _LABELS = {State.PRIMARY_STATE_UNCONFIGURED: "unconfigured", State.PRIMARY_STATE_INACTIVE: "inactive",
            State.PRIMARY_STATE_ACTIVE: "active", State.PRIMARY_STATE_FINALIZED: "finalized"}
 
+LATE_WINDOW = 30.0    # s after a deactivate that did not answer in time, within which it may still arrive
+
 
 class LifecycleManager:
     def __init__(self, node, names, heartbeat_period: float = 0.5, heartbeat_timeout: float = 4.0,
@@ -24,6 +26,7 @@ class LifecycleManager:
         self._change = {n: node.create_client(ChangeState, f"/{n}/change_state") for n in self.names}
         self._get = {n: node.create_client(GetState, f"/{n}/get_state") for n in self.names}
         self._pending: dict = {}        # name -> (future, sent at)
+        self._late: dict = {}           # name -> until when a late deactivate may still reach it
         self._next_beat = 0.0
 
     # -- calls -----------------------------------------------------------------------------
@@ -112,6 +115,7 @@ class LifecycleManager:
                 done.append(name)
                 self.log(f"{name}: inactive")
             else:
+                self._late[name] = time.monotonic() + LATE_WINDOW
                 self.log(f"{name}: did not answer deactivate within {timeout:g} s")
         return done
 
@@ -121,6 +125,21 @@ class LifecycleManager:
         self._pending.pop(name, None)
 
     # -- heartbeat -------------------------------------------------------------------------
+    def _reactivate_if_inactive(self, name: str, response):
+        """A node whose deactivate did not answer in time, brought back up since, may take that
+        deactivate after (it was queued): found inactive within LATE_WINDOW s of it, it is
+        activated again (not waited for). A node deactivated by hand stays so."""
+        deadline = self._late.get(name)
+        if deadline is None:
+            return
+        if time.monotonic() > deadline:
+            del self._late[name]
+        elif (name in self.active and response is not None
+              and response.current_state.id == State.PRIMARY_STATE_INACTIVE):
+            del self._late[name]
+            self.log(f"{name}: its late deactivate arrived; activating it again")
+            self._request(name, Transition.TRANSITION_ACTIVATE)
+
     def unresponsive(self) -> list[str]:
         """Active nodes that have not answered a GetState for heartbeat_timeout s; sends the
         next heartbeat every heartbeat_period s. Call it often (it never blocks)."""
@@ -129,6 +148,7 @@ class LifecycleManager:
         for name, (future, sent) in list(self._pending.items()):
             if future.done():
                 del self._pending[name]
+                self._reactivate_if_inactive(name, future.result())
             elif now - sent > self.heartbeat_timeout:
                 failed.append(name)
         if now >= self._next_beat:
