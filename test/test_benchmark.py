@@ -35,7 +35,7 @@ def ablations(tmp_path_factory):
     for name in ("glocdiff_rgb", "glocdiff_nopath", "glocdiff_noperturb", "glocdiff_locnoise", "glocdiff_dr"):
         save_module(GlocDiffNet(ModelConfig()), folder / f"{name}.safetensors", ModelConfig())
     # an on-policy round retrains the same network: the same untrained weights as its start
-    for name in ("glocdiff_dr_dagger", "glocdiff_dr_longdepth", "glocdiff_dr_plainmix"):
+    for name in ("glocdiff_dr_dagger", "glocdiff_dr_longdepth", "glocdiff_dr_plainmix", "glocdiff_dr_r2"):
         shutil.copy(folder / "glocdiff_dr.safetensors", folder / f"{name}.safetensors")
     for name in ("rgb_encoder", "depth_dr"):
         save_module(DepthNet(), folder / f"{name}.safetensors", None, {"in_channels": 3, "feature_dim": 256})
@@ -94,6 +94,8 @@ def test_missing_ablation_weights_say_how_to_make_them(tmp_path):
         methods.weights_for(methods.METHODS["glocdiff_nopath"], str(ROOT / "models"), str(tmp_path))
     with pytest.raises(SystemExit, match=r"glocdiff_dr_dagger.safetensors is missing.*--dagger-rounds 1"):
         methods.weights_for(methods.METHODS["glocdiff_dr_dagger"], str(ROOT / "models"), str(tmp_path))
+    with pytest.raises(SystemExit, match=r"glocdiff_dr_r2.safetensors is missing.*--dagger-rounds 2"):
+        methods.weights_for(methods.METHODS["glocdiff_dr_r2"], str(ROOT / "models"), str(tmp_path))
     with pytest.raises(SystemExit, match=r"glocdiff_dr_longdepth.safetensors is missing.*--depth-iters 3600"):
         methods.weights_for(methods.METHODS["glocdiff_dr_longdepth"], str(ROOT / "models"), str(tmp_path))
     with pytest.raises(SystemExit, match=r"glocdiff_dr_plainmix.safetensors is missing.*cp models/glocdiff.safetensors"):

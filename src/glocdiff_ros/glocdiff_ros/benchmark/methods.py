@@ -118,6 +118,10 @@ METHODS = {
     "glocdiff_dr_plainmix_held_out": MethodSpec("glocdiff", "GlocDiff, randomised + plain looks + on-policy round, "
                                                 "held-out look (GT)", model="glocdiff_dr_plainmix.safetensors",
                                                 depth="depth_dr.safetensors", ablation=True, look="held_out"),
+    # a candidate: the shipped model's data plus a second on-policy round driven by the shipped
+    # model (glocdiff train --dagger-rounds 2 on the shipped model's data)
+    "glocdiff_dr_r2": MethodSpec("glocdiff", "GlocDiff, randomised + plain looks + two on-policy rounds (GT)",
+                                 model="glocdiff_dr_r2.safetensors", depth="depth_dr.safetensors", ablation=True),
 }
 # the paper's pipeline (no contact marks) for the ablations too: the marks narrow their gaps
 for _name in ("glocdiff_nodepth", "glocdiff_noperturb", "glocdiff_noise05", "glocdiff_noperturb_noise05"):
@@ -150,6 +154,11 @@ HINTS = {
         "glocdiff train --data D --models M --stages features,policy --seed 1, M holding depth_dr.safetensors "
         "as depth_rgb.safetensors; then copy M's glocdiff.safetensors to glocdiff_dr_plainmix.safetensors in "
         "{ablations}"),
+    "glocdiff_dr_r2.safetensors": (
+        "a folder D of links to the shipped model's data (glocdiff_dr_plainmix.safetensors' hint) with "
+        "data/train_randomized's dagger_round_1.json plus \"plain_worlds\": 40; M holding models/glocdiff.safetensors "
+        "and models/depth_rgb.safetensors; glocdiff train --data D --models M --stages dagger --dagger-rounds 2 "
+        "--plain-worlds 40; then copy M's glocdiff.safetensors to glocdiff_dr_r2.safetensors in {ablations}"),
 }
 
 
