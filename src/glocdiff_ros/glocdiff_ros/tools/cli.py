@@ -56,6 +56,8 @@ def _bench(args) -> int:
         from glocdiff_ros.tools.bench_bag import main as bench_main
     elif args.what == "eval":
         from glocdiff_ros.tools.bench_eval import main as bench_main
+    elif args.what == "depth":
+        from glocdiff_ros.tools.bench_depth import main as bench_main
     else:
         print(f"glocdiff bench: unknown benchmark {args.what!r}", file=sys.stderr)
         return 2
@@ -101,7 +103,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub.add_parser("soak", help="back-to-back episodes through the sim graph, each node's memory, threads and "
                    "descriptors watched (a load test with --camera-rate, --policy-slowdown)", add_help=False)
     be = sub.add_parser("bench", help="benchmarks that print their figures (last line: JSON)")
-    be.add_argument("what", choices=["planner", "sim", "policy", "graph", "bag", "localizer", "eval"])
+    be.add_argument("what", choices=["planner", "sim", "policy", "graph", "bag", "localizer", "eval", "depth"])
     be.add_argument("rest", nargs=argparse.REMAINDER)
     be.set_defaults(func=_bench)
     return p
