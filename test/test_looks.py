@@ -113,6 +113,23 @@ def test_held_out_textures_never_appear_in_a_training_world(world):
     sim.close()
 
 
+def test_training_draws_include_dark_against_light_colours_and_dim_metering(world):
+    from glocdiff_ros.sim.looks import _training_colours
+
+    rng = np.random.default_rng(0)
+    pairs = [_training_colours(rng) for _ in range(300)]
+    assert all(0.0 <= c.min() and c.max() <= 1.0 for pair in pairs for c in pair)
+    contrast = [abs(float(np.mean(c1) - np.mean(c0))) for c0, c1 in pairs]
+    assert 0.15 < np.mean(np.array(contrast) > 0.4) < 0.6      # about a third are dark against light
+    sim = AgvSim(world, SimConfig(look="randomized"))
+    targets = []
+    for seed in range(20):
+        sim.randomize_look(seed)
+        targets.append(sim.look.faults["auto_target"])
+    assert min(targets) < 0.25 and max(targets) > 0.35 and all(0.12 <= t <= 0.5 for t in targets)
+    sim.close()
+
+
 @pytest.mark.parametrize("family", TRAINING_FAMILIES + HELD_OUT_FAMILIES)
 def test_every_texture_family_makes_an_image(family):
     img = make_texture(family, np.random.default_rng(1), 128, (0.2, 0.3, 0.4), (0.8, 0.7, 0.6))

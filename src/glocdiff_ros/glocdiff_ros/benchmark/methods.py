@@ -122,6 +122,13 @@ METHODS = {
     # model (glocdiff train --dagger-rounds 2 on the shipped model's data)
     "glocdiff_dr_r2": MethodSpec("glocdiff", "GlocDiff, randomised + plain looks + two on-policy rounds (GT)",
                                  model="glocdiff_dr_r2.safetensors", depth="depth_dr.safetensors", ablation=True),
+    # a candidate: the shipped policy with its depth encoder made look-invariant (glocdiff train
+    # --stages invariance on a copy of models/), in the plain and the held-out look
+    "glocdiff_inv": MethodSpec("glocdiff", "GlocDiff, look-invariant depth encoder (GT)",
+                               model="glocdiff_dr_plainmix.safetensors", depth="depth_inv.safetensors", ablation=True),
+    "glocdiff_inv_held_out": MethodSpec("glocdiff", "GlocDiff, look-invariant depth encoder, held-out look (GT)",
+                                        model="glocdiff_dr_plainmix.safetensors", depth="depth_inv.safetensors",
+                                        ablation=True, look="held_out"),
 }
 # the paper's pipeline (no contact marks) for the ablations too: the marks narrow their gaps
 for _name in ("glocdiff_nodepth", "glocdiff_noperturb", "glocdiff_noise05", "glocdiff_noperturb_noise05"):
@@ -154,6 +161,9 @@ HINTS = {
         "glocdiff train --data D --models M --stages features,policy --seed 1, M holding depth_dr.safetensors "
         "as depth_rgb.safetensors; then copy M's glocdiff.safetensors to glocdiff_dr_plainmix.safetensors in "
         "{ablations}"),
+    "depth_inv.safetensors": (
+        "a folder M holding copies of models/glocdiff.safetensors and models/depth_rgb.safetensors; glocdiff train "
+        "--models M --stages invariance; then copy M's depth_rgb.safetensors to depth_inv.safetensors in {ablations}"),
     "glocdiff_dr_r2.safetensors": (
         "a folder D of links to the shipped model's data (glocdiff_dr_plainmix.safetensors' hint) with "
         "data/train_randomized's dagger_round_1.json plus \"plain_worlds\": 40; M holding models/glocdiff.safetensors "

@@ -4,9 +4,10 @@
   the simulator has always rendered (the model shipped before was trained on it alone; the
   shipped one sees it in a share of its data).
 - "randomized": domain randomisation for training data: procedural textures (textures.py,
-  TRAINING_FAMILIES), colours, a ceiling grid of lights with random spacing, colour and
-  intensity, shadows, and on every frame the camera's faults (exposure and white-balance
-  jitter, Gaussian and shot noise, motion blur from the robot's speed, JPEG artefacts) and a
+  TRAINING_FAMILIES), colours (a third of them dark against light), a ceiling grid of lights
+  with random spacing, colour and intensity, shadows, and on every frame the camera's faults
+  (exposure and white-balance jitter, an auto-exposure that meters toward a brightness of its
+  own, Gaussian and shot noise, motion blur from the robot's speed, JPEG artefacts) and a
   per-episode mount error (height, pitch). A real camera should be one more variation.
 - "held_out": a look no training world uses, for the benchmark only: parquet floor, brick
   walls, woven furniture (HELD_OUT_FAMILIES), warm light with strong shadows, and its own
@@ -100,8 +101,7 @@ class Look:
                 c0, c1 = _held_out_colours(rng, kind)
             else:
                 family = str(rng.choice(TRAINING_FAMILIES))
-                c0 = rng.uniform(0.05, 0.95, 3)
-                c1 = np.clip(c0 + rng.normal(0, 0.35, 3), 0.0, 1.0)
+                c0, c1 = _training_colours(rng)
             img = make_texture(family, rng, size, c0, c1)
             self.textures[name] = (family, img)
             adr, nch = int(model.tex_adr[t]), int(model.tex_nchannel[t])
@@ -136,7 +136,7 @@ class Look:
             colours = [np.array([1.0, 0.72, 0.45]) * k for k in (1.2, 0.6, 0.45)]
             tilt = rng.normal(0, 0.15, 2)
         elif lights:
-            vis.ambient[:] = rng.uniform(0.15, 0.5)
+            vis.ambient[:] = rng.uniform(0.05, 0.5)
             vis.diffuse[:] = rng.uniform(0.0, 0.4)
             spacing = float(rng.uniform(3.0, 6.0))
             offset = rng.uniform(0, spacing, 2)
@@ -144,7 +144,7 @@ class Look:
             colours = []
             for _ in range(LIGHTS):
                 t = rng.uniform()
-                colours.append(((1 - t) * warm + t * cool) * rng.uniform(0.3, 0.9))
+                colours.append(((1 - t) * warm + t * cool) * rng.uniform(0.2, 0.9))
             tilt = rng.normal(0, 0.3, 2)
         else:
             vis.ambient[:] = 0.45
@@ -174,6 +174,8 @@ class Look:
         self.faults = {
             "gain": float(np.exp(rng.normal(0, 0.1 if held else 0.3))),
             "auto": float(rng.uniform(0.0, 0.7)),
+            # the brightness auto-exposure pulls toward: cameras meter differently, dim rooms stay dim
+            "auto_target": 0.45 if held else float(rng.uniform(0.12, 0.5)),
             "wb": (np.array([1.08, 1.0, 0.85]) if held else np.exp(rng.normal(0, 0.08, 3))).astype(np.float32),
             "sigma": float(rng.uniform(0.008, 0.015) if held else rng.uniform(0.002, 0.02)),
             "shot": float(rng.uniform(0.0, 0.003)),
@@ -213,7 +215,7 @@ class Look:
             gain = f["gain"] * float(np.exp(self.rng.normal(0, 0.04)))
             mean = float(img.mean())
             if mean > 1e-3:                       # auto-exposure pulls part way toward mid-grey
-                gain *= (0.45 / mean) ** f["auto"]
+                gain *= (f["auto_target"] / mean) ** f["auto"]
             img = img * min(gain, 4.0)
         if self.on("white_balance"):
             img = img * (f["wb"] * np.exp(self.rng.normal(0, 0.01, 3))).astype(np.float32)
@@ -236,6 +238,17 @@ def mujoco_id(model, geom_name: str):
         return model.geom(geom_name).id
     except KeyError:
         return None
+
+
+def _training_colours(rng):
+    """A texture's two colours: mostly near each other; in a third of the draws a dark one and a
+    light one (dark boards with light joints, black-and-white stone)."""
+    c0 = rng.uniform(0.05, 0.95, 3)
+    if rng.uniform() < 1 / 3:
+        hue = rng.uniform(0.5, 1.0, 3)
+        c0, c1 = hue * rng.uniform(0.03, 0.3), hue * rng.uniform(0.6, 1.0)
+        return (c0, c1) if rng.uniform() < 0.5 else (c1, c0)
+    return c0, np.clip(c0 + rng.normal(0, 0.35, 3), 0.0, 1.0)
 
 
 def _held_out_colours(rng, kind):

@@ -10,7 +10,8 @@ import math
 import cv2
 import numpy as np
 
-TRAINING_FAMILIES = ("noise", "stripes", "tiles", "planks", "checker", "speckle", "flat")
+TRAINING_FAMILIES = ("noise", "stripes", "tiles", "planks", "checker", "speckle", "flat", "marble", "cells",
+                     "dots", "carpet", "blotches")
 HELD_OUT_FAMILIES = ("parquet", "brick", "weave")
 
 
@@ -101,6 +102,59 @@ def _flat(rng, size, c0, c1):
     return _mix(0.08 * value_noise(rng, size), c0, c1)
 
 
+def _marble(rng, size, c0, c1):
+    """Thin veins through a smooth base (stone, polished concrete)."""
+    yy, xx = np.mgrid[0:size, 0:size].astype(np.float32)
+    angle = rng.uniform(0, math.pi)
+    u = (xx * math.cos(angle) + yy * math.sin(angle)) / size
+    turbulence = value_noise(rng, size, octaves=(4, 8, 16, 32))
+    veins = np.abs(np.sin(2 * math.pi * (rng.uniform(1.5, 4.0) * u + rng.uniform(2.0, 5.0) * turbulence)))
+    t = 1.0 - veins ** rng.uniform(0.2, 0.5)
+    return _mix(np.clip(0.8 * t + 0.2 * value_noise(rng, size), 0, 1), c0, c1)
+
+
+def _cells(rng, size, c0, c1):
+    """Irregular flagstones (Voronoi cells), each its own shade, with dark seams."""
+    n = int(rng.integers(6, 40))
+    pts = rng.random((n, 2)).astype(np.float32) * size
+    pts = np.concatenate([pts + (dx, dy) for dx in (-size, 0, size) for dy in (-size, 0, size)])  # tiles seamlessly
+    yy, xx = np.mgrid[0:size, 0:size].astype(np.float32)
+    near = np.full((size, size), np.inf, np.float32)      # the nearest and second-nearest centre
+    second = np.full((size, size), np.inf, np.float32)
+    label = np.zeros((size, size), np.int64)
+    for k, (px, py) in enumerate(pts):
+        d = (xx - px) ** 2 + (yy - py) ** 2
+        closer = d < near
+        second = np.where(closer, near, np.minimum(second, d))
+        label = np.where(closer, k % n, label)
+        near = np.minimum(near, d)
+    seam = (np.sqrt(second) - np.sqrt(near)) < rng.uniform(0.8, 2.5)
+    shade = rng.uniform(0.7, 1.15, n)[label]
+    img = _mix(0.2 * value_noise(rng, size), c1, c1) * shade[..., None].astype(np.float32)
+    img[seam] = np.asarray(c0, np.float32)
+    return img
+
+
+def _dots(rng, size, c0, c1):
+    """Dots on a regular grid (a rubber floor, perforated panels)."""
+    period = int(rng.choice([8, 16, 32]))
+    yy, xx = np.mgrid[0:size, 0:size].astype(np.float32)
+    r = np.hypot((xx % period) - period / 2, (yy % period) - period / 2)
+    return _mix((r < period * rng.uniform(0.15, 0.4)).astype(np.float32), c0, c1)
+
+
+def _carpet(rng, size, c0, c1):
+    """Fine, high-contrast loop pile: pixel-scale noise over a faint larger pattern."""
+    fine = rng.random((size, size)).astype(np.float32)
+    return _mix(np.clip(0.6 * fine + 0.4 * value_noise(rng, size, octaves=(8, 16)), 0, 1), c0, c1)
+
+
+def _blotches(rng, size, c0, c1):
+    """Large soft stains and worn patches: brightness that changes over a metre, as shade does."""
+    t = value_noise(rng, size, octaves=(2, 4, 8))
+    return _mix(np.clip((t - rng.uniform(0.3, 0.6)) * rng.uniform(2.0, 5.0) + 0.5, 0, 1), c0, c1)
+
+
 def _parquet(rng, size, c0, c1):
     """Basket-weave parquet at 45 degrees: blocks of short boards, alternating direction."""
     big = size * 2
@@ -155,7 +209,8 @@ def _weave(rng, size, c0, c1):
 
 
 _FAMILIES = {"noise": _noise, "stripes": _stripes, "tiles": _tiles, "planks": _planks, "checker": _checker,
-             "speckle": _speckle, "flat": _flat, "parquet": _parquet, "brick": _brick, "weave": _weave}
+             "speckle": _speckle, "flat": _flat, "marble": _marble, "cells": _cells, "dots": _dots,
+             "carpet": _carpet, "blotches": _blotches, "parquet": _parquet, "brick": _brick, "weave": _weave}
 
 
 def make_texture(family: str, rng, size: int, c0, c1) -> np.ndarray:

@@ -1,14 +1,15 @@
 """`glocdiff bench depth`: how well the depth network sees in each look, and which part of the
 held-out look costs it the most.
 
-The same poses (spread along each procedural-test episode's true shortest path, facing along
-it) are rendered in the plain look, the randomised look, the held-out look, and the held-out
-look with one of its parts switched off at a time. For each: the depth network's error against
-the renderer's depth (AbsRel over the pixels 0.1-10 m away; AbsRel over those nearer than 2 m,
-where the furniture that stops the robot is; the share within 25%), and how far its latent,
-the policy's depth feature, moves from the plain look's on the same pose (relative L2). A part
-whose removal brings the held-out row back toward the training looks is the one the training
-data lacks. Deterministic for a seed; no navigation is run. Last line: JSON."""
+The same poses (spread along each procedural-test or validation episode's true shortest path,
+facing along it) are rendered in the plain look, the randomised look, the held-out look, and
+the held-out look with one of its parts switched off at a time. For each: the depth network's
+error against the renderer's depth (AbsRel over the pixels 0.1-10 m away; AbsRel over those
+nearer than 2 m, where the furniture that stops the robot is; the share within 25%), and how
+far its latent, the policy's depth feature, moves from the plain look's on the same pose
+(relative L2). A part whose removal brings the held-out row back toward the training looks is
+the one the training data lacks. Deterministic for a seed; no navigation is run. Last line:
+JSON."""
 from __future__ import annotations
 
 import argparse
@@ -139,7 +140,9 @@ def _free(sim, pose) -> bool:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="glocdiff bench depth", description=__doc__)
-    ap.add_argument("--scenes", type=int, default=10, help="procedural-test worlds, from the first")
+    ap.add_argument("--split", default="procedural-test", choices=["procedural-test", "validation"],
+                    help="whose worlds (validation: to choose a depth network without looking at the test split)")
+    ap.add_argument("--scenes", type=int, default=10, help="the split's worlds, from the first")
     ap.add_argument("--episodes", type=int, default=10, help="episodes a world (the benchmark's)")
     ap.add_argument("--poses", type=int, default=6, help="poses along each episode's shortest path")
     ap.add_argument("--depth-model", default="models/depth_rgb.safetensors")
@@ -171,7 +174,7 @@ def main(argv=None) -> int:
         print(f"bench depth: {path} takes a depth image, not RGB; name an RGB depth network", file=sys.stderr)
         return 2
     net = load_module(DepthNet(in_channels=3, feature_dim=int(meta.get("feature_dim", 256))), path).eval()
-    first = SPLITS["procedural-test"].first_seed
+    first = SPLITS[args.split].first_seed
     worlds = [scene_world(first + k, args.episodes) for k in range(args.scenes)]
     scaled = args.exposure_target > 0
     print(f"{'look':50s} {'frames':>6s} {'AbsRel':>7s} {'<2 m':>7s} {'d<1.25':>7s} {'latent':>7s}"
@@ -184,5 +187,5 @@ def main(argv=None) -> int:
                  if scaled else ""), flush=True)
 
     rows = measure(worlds, args.poses, net, seed=args.seed, progress=show, exposure_target=args.exposure_target)
-    print(json.dumps({"depth_model": path, "scenes": args.scenes, "rows": rows}))
+    print(json.dumps({"depth_model": path, "split": args.split, "scenes": args.scenes, "rows": rows}))
     return 0

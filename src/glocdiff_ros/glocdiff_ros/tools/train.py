@@ -15,6 +15,10 @@ Stages (each skipped when its output exists; --force redoes it):
             -> data/train/chunk_plain_*.npz (made once); features; the policy retrained on all
             samples. A round is done when data/train/dagger_round_<k>.json exists (resumable
             per round)
+  invariance (not in the default stages) the depth encoder fine-tuned so that a pose in any
+            draw of the randomised look gives the latent its plain frame gives, the policy
+            unchanged (tools/invariance.py) -> models/depth_rgb.safetensors, the pre-trained
+            one kept as models/depth_rgb_pretrained.safetensors
 The defaults are the shipped model's recipe: randomised looks, one on-policy round with a
 plain-look share. --look plain (no rounds unless asked) is the model shipped before it.
 Seeded; uses CUDA when present; under torchrun each rank trains on its own batches (DDP).
@@ -493,6 +497,9 @@ def parse_args(argv=None) -> argparse.Namespace:
                          "worlds' expert episodes in the plain look (data/train/chunk_plain_*.npz), so that the "
                          "plain look is one more variation (default: 40 where there are rounds on "
                          "randomised-look data, else 0)")
+    ap.add_argument("--invariance-worlds", type=int, default=120,
+                    help="invariance stage: training worlds whose poses are rendered in the plain and randomised looks")
+    ap.add_argument("--invariance-iters", type=int, default=1500, help="invariance stage: fine-tuning iterations")
     ap.add_argument("--force", action="store_true")
     ap.add_argument("--ray", nargs="?", const="local", default=None, metavar="ADDRESS",
                     help="the data stage's worlds as Ray tasks (glocdiff dataset --ray)")
@@ -566,6 +573,10 @@ def main(argv=None) -> int:
     if "dagger" in stages and args.dagger_rounds > 0 and not args.ablation:
         for k in range(1, args.dagger_rounds + 1):
             dagger_round(args, k, out, depth_w)
+    if "invariance" in stages and not args.ablation:
+        from glocdiff_ros.tools.invariance import run_stage
+
+        run_stage(models, args.invariance_worlds, os.cpu_count() or 2, args.invariance_iters, args.seed)
     print(f"train: done in {time.time() - t_all:.0f} s")
     return 0
 
