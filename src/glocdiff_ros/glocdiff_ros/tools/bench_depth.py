@@ -161,7 +161,7 @@ def main(argv=None) -> int:
     from glocdiff_ros.benchmark.splits import SPLITS
     from glocdiff_ros.core.model.depth import DepthNet
     from glocdiff_ros.core.policy import resolve_model_path
-    from glocdiff_ros.core.weights import load_module, read_metadata
+    from glocdiff_ros.core.weights import read_metadata
 
     torch.set_num_threads(1)
     path = resolve_model_path(args.depth_model)
@@ -173,7 +173,7 @@ def main(argv=None) -> int:
     if int(meta.get("in_channels", 3)) != 3:
         print(f"bench depth: {path} takes a depth image, not RGB; name an RGB depth network", file=sys.stderr)
         return 2
-    net = load_module(DepthNet(in_channels=3, feature_dim=int(meta.get("feature_dim", 256))), path).eval()
+    net = DepthNet.load(path)
     first = SPLITS[args.split].first_seed
     worlds = [scene_world(first + k, args.episodes) for k in range(args.scenes)]
     scaled = args.exposure_target > 0

@@ -45,7 +45,6 @@ def main(argv=None) -> int:
     from glocdiff_ros.core.model.depth import DepthNet
     from glocdiff_ros.core.policy import resolve_model_path
     from glocdiff_ros.core.settings import CameraNodeConfig, OdometryNodeConfig, node_config
-    from glocdiff_ros.core.weights import load_module, read_metadata
     from glocdiff_ros.ros.conversions import msg_to_image
 
     reader = BagReader(args.bag)
@@ -70,9 +69,7 @@ def main(argv=None) -> int:
     stamps = sorted(s for s in images if s in plans) or sorted(images)
     picks = [stamps[int(i)] for i in np.linspace(0, len(stamps) - 1, min(args.frames, len(stamps)))]
     path = resolve_model_path(args.depth_model)
-    meta = read_metadata(path)
-    net = load_module(DepthNet(in_channels=int(meta.get("in_channels", 3)),
-                               feature_dim=int(meta.get("feature_dim", 256))), path).eval()
+    net = DepthNet.load(path)
     camera = node_config("camera_node", CameraNodeConfig)
     mount = node_config("odometry_node", OdometryNodeConfig).camera_xyz
     rows = []

@@ -65,16 +65,15 @@ def _pairs_worker(args):
     return render_pairs(*args)
 
 
-def render_dataset(worlds: int, first_seed: int = TRAIN_FIRST_SEED, workers: int = 2, **kw) -> dict:
+def render_dataset(worlds: int, first_seed: int = TRAIN_FIRST_SEED, workers: int = 2, episodes: int = 4,
+                   per_episode: int = 6, draws: int = 6) -> dict:
     """render_pairs over `worlds` training worlds, in `workers` processes -> the arrays joined,
-    "index" pointing into the joined "plain"."""
+    "index" pointing into the joined "plain". The same for any number of workers."""
     import multiprocessing as mp
 
     from tqdm import tqdm
 
-    jobs = [(s, kw.get("episodes", 4), kw.get("per_episode", 6), kw.get("draws", 6))
-            for s in range(first_seed, first_seed + worlds)]
-    parts = []
+    jobs = [(s, episodes, per_episode, draws) for s in range(first_seed, first_seed + worlds)]
     if workers > 1:
         with mp.get_context("spawn").Pool(workers) as pool:
             parts = list(tqdm(pool.imap(_pairs_worker, jobs), total=len(jobs), desc="look pairs", unit="world"))
@@ -94,7 +93,7 @@ def latent_loss(z: "torch.Tensor", target: "torch.Tensor") -> "torch.Tensor":
     return ((z - target) ** 2).sum(1).div(target.pow(2).sum(1).clamp_min(1e-6)).mean()
 
 
-def fine_tune(teacher_path, out_path, pairs: dict, iters: int = 1500, batch: int = 64, lr: float = 3e-4,
+def fine_tune(teacher_path, out_path, pairs: dict, iters: int = 1200, batch: int = 64, lr: float = 3e-4,
               weight: float = 1.0, seed: int = 0, log_every: int = 50) -> dict:
     """The encoder of `teacher_path` fine-tuned on `pairs` (render_dataset) -> out_path; the
     decoder is the teacher's, frozen. A quarter of each batch is plain frames (their target is
@@ -105,12 +104,12 @@ def fine_tune(teacher_path, out_path, pairs: dict, iters: int = 1500, batch: int
     from tqdm import tqdm
 
     from glocdiff_ros.core.model.depth import MAX_DEPTH, MIN_DEPTH, DepthNet
-    from glocdiff_ros.core.weights import load_module, read_metadata, save_module
+    from glocdiff_ros.core.weights import read_metadata, save_module
 
     torch.manual_seed(seed)
     rng = np.random.default_rng(seed)
     meta = read_metadata(teacher_path)
-    teacher = load_module(DepthNet(in_channels=3, feature_dim=int(meta.get("feature_dim", 256))), teacher_path).eval()
+    teacher = DepthNet.load(teacher_path)
     student = copy.deepcopy(teacher)
     for p in list(student.from_latent.parameters()) + list(student.decoder.parameters()):
         p.requires_grad_(False)
@@ -158,7 +157,7 @@ def fine_tune(teacher_path, out_path, pairs: dict, iters: int = 1500, batch: int
     return final
 
 
-def run_stage(models, worlds: int = 120, workers: int = 2, iters: int = 1500, seed: int = 0) -> dict:
+def run_stage(models, worlds: int = 120, workers: int = 2, iters: int = 1200, seed: int = 0) -> dict:
     """The stage in `glocdiff train`: models/depth_rgb.safetensors (the policy's encoder) is
     kept as depth_rgb_pretrained.safetensors and replaced by its look-invariant fine-tune.
     Skipped when depth_rgb.safetensors already is one."""

@@ -499,7 +499,7 @@ def parse_args(argv=None) -> argparse.Namespace:
                          "randomised-look data, else 0)")
     ap.add_argument("--invariance-worlds", type=int, default=120,
                     help="invariance stage: training worlds whose poses are rendered in the plain and randomised looks")
-    ap.add_argument("--invariance-iters", type=int, default=1500, help="invariance stage: fine-tuning iterations")
+    ap.add_argument("--invariance-iters", type=int, default=1200, help="invariance stage: fine-tuning iterations")
     ap.add_argument("--force", action="store_true")
     ap.add_argument("--ray", nargs="?", const="local", default=None, metavar="ADDRESS",
                     help="the data stage's worlds as Ray tasks (glocdiff dataset --ray)")

@@ -71,6 +71,16 @@ class DepthNet(nn.Module):
     def predict_depth(self, x: torch.Tensor) -> torch.Tensor:
         return self.depth_from_latent(self.encode(x))
 
+    @classmethod
+    def load(cls, path) -> "DepthNet":
+        """The network a weights file holds, built from its metadata (in_channels,
+        feature_dim), in eval mode."""
+        from glocdiff_ros.core.weights import load_module, read_metadata
+
+        meta = read_metadata(path)
+        net = cls(in_channels=int(meta.get("in_channels", 3)), feature_dim=int(meta.get("feature_dim", 256)))
+        return load_module(net, path).eval()
+
     def loss(self, x: torch.Tensor, depth: torch.Tensor) -> torch.Tensor:
         """L1 on log depth over valid pixels. depth: (B, 1, H, W) metres (inf = too far)."""
         target = torch.log(torch.nan_to_num(depth, posinf=MAX_DEPTH).clamp(MIN_DEPTH, MAX_DEPTH))
