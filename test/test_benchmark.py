@@ -39,7 +39,8 @@ def ablations(tmp_path_factory):
         shutil.copy(folder / "glocdiff_dr.safetensors", folder / f"{name}.safetensors")
     for name in ("rgb_encoder", "depth_dr"):
         save_module(DepthNet(), folder / f"{name}.safetensors", None, {"in_channels": 3, "feature_dim": 256})
-    shutil.copy(folder / "depth_dr.safetensors", folder / "depth_dr_long.safetensors")
+    for name in ("depth_dr_long", "depth_inv"):
+        shutil.copy(folder / "depth_dr.safetensors", folder / f"{name}.safetensors")
     return folder
 
 

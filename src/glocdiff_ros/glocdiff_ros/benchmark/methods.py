@@ -162,8 +162,9 @@ HINTS = {
         "as depth_rgb.safetensors; then copy M's glocdiff.safetensors to glocdiff_dr_plainmix.safetensors in "
         "{ablations}"),
     "depth_inv.safetensors": (
+        "cp models/randomized/depth_invariant.safetensors to depth_inv.safetensors in {ablations}; it was made so: "
         "a folder M holding copies of models/glocdiff.safetensors and models/depth_rgb.safetensors; glocdiff train "
-        "--models M --stages invariance; then copy M's depth_rgb.safetensors to depth_inv.safetensors in {ablations}"),
+        "--models M --stages invariance; then M's depth_rgb.safetensors"),
     "glocdiff_dr_r2.safetensors": (
         "a folder D of links to the shipped model's data (glocdiff_dr_plainmix.safetensors' hint) with "
         "data/train_randomized's dagger_round_1.json plus \"plain_worlds\": 40; M holding models/glocdiff.safetensors "
