@@ -109,14 +109,16 @@ def test_twist_keys_tell_nans_and_signs_apart():
 def test_a_short_fuzz_of_the_running_graph_kills_nothing_and_the_goal_is_still_reached(tmp_path):
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     # up to 3 tries of 60 s (sim) each at a goal 5 m away: a missed try is the policy's, three are the fuzz's
-    proc = subprocess.run([sys.executable, "-m", "glocdiff_ros", "fuzz", "--seconds", "6", "--goal-timeout", "60",
+    # 1200 malformed messages (at 500/s about 2.5 s; a loaded 2-core machine sends a few hundred a second)
+    proc = subprocess.run([sys.executable, "-m", "glocdiff_ros", "fuzz", "--messages", "1200", "--seconds", "30",
+                           "--goal-timeout", "60",
                            "--attempts", "3", "--log", str(tmp_path / "graph.log")],
                           capture_output=True, text=True, timeout=540, env=env)
     last = proc.stdout.strip().splitlines()[-1] if proc.stdout.strip() else ""
     assert last.startswith("{"), proc.stdout[-3000:] + proc.stderr[-3000:]
     out = json.loads(last)
     assert out["node_deaths"] == 0 and out["tracebacks"] == 0, (out, (tmp_path / "graph.log").read_text()[-4000:])
-    assert out["topics"] >= 12 and out["messages"] > 1000
+    assert out["topics"] >= 12 and out["messages"] == 1200, out
     assert out["speeds_inside_limits"] and out["max_linear"] <= 0.5 and out["max_angular"] <= 1.5
     assert out["restarted"] and out["goal_reached_after"], proc.stdout[-2000:] + (tmp_path / "graph.log").read_text()[-3000:]
     assert proc.returncode == 0

@@ -21,7 +21,7 @@ REPLAYED = ("/glocdiff/image", "/localization/pose", "/glocdiff/path_guidance", 
 
 def _start_graph(g, folder, episode, skip=(), localization="ground_truth", extra=None, start=None):
     ep_start = start or __import__("glocdiff_ros.sim.world", fromlist=["World"]).World.load(folder).episodes[episode].start
-    overrides = {"sim_agv_node": {"world_dir": str(folder), "episode": episode, "real_time_factor": 1.5,
+    overrides = {"sim_agv_node": {"world_dir": str(folder), "episode": episode, "real_time_factor": 1.0,
                                   "start": [float(v) for v in ep_start]},
                  "planner_node": {"yaml_filename": str(folder / "floorplan.yaml")},
                  "localization_node": {"mode": localization, "initial_pose": [float(v) for v in ep_start]},

@@ -5,6 +5,9 @@ import sys
 import time
 
 mode = sys.argv[1]
+# as a ROS node does (rclpy installs its own handler): Ctrl-C interrupts it even when it was
+# started from a shell that ignores SIGINT (a background job's children inherit SIG_IGN)
+signal.signal(signal.SIGINT, signal.default_int_handler)
 print(f"sleeper {mode} up", flush=True)
 if mode == "exit":
     time.sleep(float(sys.argv[3]) if len(sys.argv) > 3 else 0.3)

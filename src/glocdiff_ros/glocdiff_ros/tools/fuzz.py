@@ -100,6 +100,9 @@ def _node_states(diagnostics: dict) -> str:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="glocdiff fuzz", description=__doc__)
     ap.add_argument("--seconds", type=float, default=30.0, help="how long to fuzz (wall seconds)")
+    ap.add_argument("--messages", type=int, default=0,
+                    help="stop once this many malformed messages are sent (--seconds stays the cap); 0: no count, "
+                         "fuzz for --seconds. A count makes a run the same size on a slow machine as on a fast one")
     ap.add_argument("--rate", type=float, default=500.0, help="malformed messages a second, over all topics")
     ap.add_argument("--pool", type=int, default=40, help="messages made per topic before the attack, sent in turn")
     ap.add_argument("--seed", type=int, default=0)
@@ -214,11 +217,12 @@ def main(argv=None) -> int:
             pool = {t: [fuzzer.message(p.msg_type) for _ in range(args.pool)] for t, p in pubs.items()}
             with lock:
                 sent_twists.update(twist_key(m) for m in pool.get("/cmd_vel", []))
-            print(f"fuzzing {len(pubs)} topics and {len(clients)} services for {args.seconds:.0f} s: "
+            size = f"{args.messages} messages (at most {args.seconds:.0f} s)" if args.messages else f"{args.seconds:.0f} s"
+            print(f"fuzzing {len(pubs)} topics and {len(clients)} services for {size}: "
                   + ", ".join(sorted(pubs) + sorted(clients)), flush=True)
             t0, period, k = time.monotonic(), 1.0 / args.rate, 0
             order = sorted(pubs)
-            while time.monotonic() - t0 < args.seconds:
+            while time.monotonic() - t0 < args.seconds and not (args.messages and k >= args.messages):
                 topic = order[k % len(order)]
                 pubs[topic].publish(pool[topic][(k // len(order)) % len(pool[topic])])
                 counts[topic] += 1
