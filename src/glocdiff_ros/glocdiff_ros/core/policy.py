@@ -115,10 +115,7 @@ class Policy:
         mc = meta.get("config") or {}
         mc = {k: tuple(v) if isinstance(v, list) else v for k, v in mc.items()}
         net = load_module(GlocDiffNet(ModelConfig(**mc)), cfg.model_path)
-        dmeta = read_metadata(cfg.depth_path)
-        depth = load_module(DepthNet(in_channels=int(dmeta.get("in_channels", 3)),
-                                     feature_dim=int(dmeta.get("feature_dim", 256))), cfg.depth_path)
-        return cls(net, depth, cfg, from_files=True)
+        return cls(net, DepthNet.load(cfg.depth_path), cfg, from_files=True)
 
     def _load_onnx(self):
         from glocdiff_ros.core.onnx_backend import OnnxNetworks

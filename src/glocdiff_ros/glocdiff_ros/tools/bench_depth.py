@@ -97,7 +97,7 @@ def measure(worlds, per_episode: int, net, configs=CONFIGS, seed: int = 0, progr
     for world in worlds:
         rng = np.random.default_rng([seed, world.seed])
         sim = AgvSim(world)
-        poses.append([[p for p in path_poses(world, ep, per_episode, rng) if _free(sim, p)]
+        poses.append([[p for p in path_poses(world, ep, per_episode, rng) if fits(sim, p)]
                       for ep in world.episodes])
         sim.close()
     rows, reference = [], None
@@ -129,7 +129,7 @@ def measure(worlds, per_episode: int, net, configs=CONFIGS, seed: int = 0, progr
     return rows
 
 
-def _free(sim, pose) -> bool:
+def fits(sim, pose) -> bool:
     """The robot fits there (a path point near a corner can touch with the chassis turned)."""
     try:
         sim.reset(pose)

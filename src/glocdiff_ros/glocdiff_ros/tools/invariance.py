@@ -19,11 +19,11 @@ from glocdiff_ros.tools.dataset import TRAIN_FIRST_SEED, chunk_world
 def training_poses(world, per_episode: int, rng) -> list:
     """Free poses along each of the world's episodes' true shortest paths, facing along them."""
     from glocdiff_ros.sim.agv import AgvSim
-    from glocdiff_ros.tools.bench_depth import _free, path_poses
+    from glocdiff_ros.tools.bench_depth import fits, path_poses
 
     sim = AgvSim(world)
     try:
-        return [p for ep in world.episodes for p in path_poses(world, ep, per_episode, rng) if _free(sim, p)]
+        return [p for ep in world.episodes for p in path_poses(world, ep, per_episode, rng) if fits(sim, p)]
     finally:
         sim.close()
 
