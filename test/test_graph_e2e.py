@@ -21,7 +21,9 @@ REPLAYED = ("/glocdiff/image", "/localization/pose", "/glocdiff/path_guidance", 
 
 def _start_graph(g, folder, episode, skip=(), localization="ground_truth", extra=None, start=None):
     ep_start = start or __import__("glocdiff_ros.sim.world", fromlist=["World"]).World.load(folder).episodes[episode].start
-    overrides = {"sim_agv_node": {"world_dir": str(folder), "episode": episode, "real_time_factor": 1.0,
+    # the simulator at half real time: on 2 busy cores at 1.0 the pose fell 0.5-0.7 s (sim) behind
+    # the image and the policy held; behaviour in sim time is the same, the nodes get twice the CPU
+    overrides = {"sim_agv_node": {"world_dir": str(folder), "episode": episode, "real_time_factor": 0.5,
                                   "start": [float(v) for v in ep_start]},
                  "planner_node": {"yaml_filename": str(folder / "floorplan.yaml")},
                  "localization_node": {"mode": localization, "initial_pose": [float(v) for v in ep_start]},
