@@ -478,10 +478,19 @@ def test_a_planner_that_never_answers_ends_the_goal_and_the_next_goal_is_taken(r
     ep = world.episodes[0]
     nav = _goal_graph(ros_graph, folder, ep, helper, planner_timeout=2.0)
     ros_graph.wait_for_message(WaypointPlan, "/glocdiff/waypoints", timeout=30)
-    from glocdiff_msgs.srv import SetGoal
-    client = ros_graph.node.create_client(SetGoal, "/planner/set_goal")
-    assert client.wait_for_service(timeout_sec=30), "planner_node never offered /planner/set_goal"
-    time.sleep(1.0)                                       # the navigator has found it too: frozen, not absent
+    from geometry_msgs.msg import PoseStamped
+
+    from glocdiff_ros.ros.qos import LATCHED
+    # a first goal the planner answers (the navigator publishes the goal it planned to) proves the
+    # navigator has found the service: frozen after that, the planner is silent, not absent
+    planned = ros_graph.collect(PoseStamped, "/glocdiff/goal", qos=LATCHED)
+    assert nav.go_to_pose(*ep.goal)
+    deadline = time.monotonic() + 30.0
+    while not planned and time.monotonic() < deadline and not nav.is_task_complete(0.0):
+        time.sleep(0.05)
+    assert planned, f"the first goal was never planned: {nav.get_result() if nav.is_task_complete(0.0) else 'no answer'}"
+    nav.cancel_task()
+    assert _result(nav, 30).error_code == NavigateToGoal.Result.CANCELED
     planner = ros_graph.graph.procs["planner_node"]
     os.killpg(planner.pid, signal.SIGSTOP)
     try:
