@@ -10,6 +10,8 @@ sim_agv_node:
     episode: 0               # start pose from this episode of the world
     start: [.nan, .nan, 0.0] # or an explicit start (x, y, yaw), map frame
     real_time_factor: 1.0    # sim seconds per wall second; 0 = as fast as possible
+    pace_pose_lag: 0.0       # s; > 0: the clock waits while /localization/pose lags it by more than this
+                             # (a test bench on a slow machine; a real robot's clock cannot wait)
     cmd_timeout: 0.3         # s of sim time without /cmd_vel before the robot stops (a base watchdog)
     use_twist_stamped: false
     camera_rate: 10.0        # Hz, sim time

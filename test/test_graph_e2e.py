@@ -21,9 +21,11 @@ REPLAYED = ("/glocdiff/image", "/localization/pose", "/glocdiff/path_guidance", 
 
 def _start_graph(g, folder, episode, skip=(), localization="ground_truth", extra=None, start=None):
     ep_start = start or __import__("glocdiff_ros.sim.world", fromlist=["World"]).World.load(folder).episodes[episode].start
-    # the simulator at half real time: on 2 busy cores at 1.0 the pose fell 0.5-0.7 s (sim) behind
-    # the image and the policy held; behaviour in sim time is the same, the nodes get twice the CPU
+    # the simulator at half real time, its clock waiting for a pose more than 0.2 s behind: on 2
+    # busy cores at 1.0 the pose fell 0.5-0.7 s (sim) behind the image and the policy held;
+    # behaviour in sim time is the same, the nodes get the CPU they need
     overrides = {"sim_agv_node": {"world_dir": str(folder), "episode": episode, "real_time_factor": 0.5,
+                                  "pace_pose_lag": 0.2,
                                   "start": [float(v) for v in ep_start]},
                  "planner_node": {"yaml_filename": str(folder / "floorplan.yaml")},
                  "localization_node": {"mode": localization, "initial_pose": [float(v) for v in ep_start]},

@@ -35,7 +35,7 @@ def test_the_graph_and_the_fast_evaluator_agree_on_a_short_episode(tmp_path):
     fast = run_episode(world, world.episodes[0], make_method("glocdiff", world, cfg, str(ROOT / "models"), "runs"),
                        AgvSim(world), cfg, rng=np.random.default_rng(0))
     folder = world.save(tmp_path / "world")
-    graph = GraphSceneRunner(real_time_factor=1.0).episode(world, folder, 0, METHODS["glocdiff"],
+    graph = GraphSceneRunner(real_time_factor=1.0, overrides={"sim_agv_node": {"pace_pose_lag": 0.2}}).episode(world, folder, 0, METHODS["glocdiff"],
                                                            str(ROOT / "models"), "runs", cfg)
     for r in (fast, graph):
         assert r.success and r.collisions == 0, r

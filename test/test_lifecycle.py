@@ -156,8 +156,10 @@ def _graph_with_respawn(tmp_path, folder, start):
             entry.update(respawn=True, respawn_delay=0.5)
     path = tmp_path / "graph.yaml"
     path.write_text(yaml.safe_dump(graph))
-    # half real time: on 2 busy cores at 1.0 the pose fell behind the image and the policy held
+    # half real time, the clock waiting for a lagging pose: on 2 busy cores at 1.0 the pose fell
+    # behind the image and the policy held
     sets = {"sim_agv_node.world_dir": folder, "sim_agv_node.start": list(start), "sim_agv_node.real_time_factor": 0.5,
+            "sim_agv_node.pace_pose_lag": 0.2,
             "planner_node.yaml_filename": folder / "floorplan.yaml", "localization_node.mode": "ground_truth",
             "policy_node.model_path": ROOT / "models" / "glocdiff.safetensors",
             "policy_node.depth_path": ROOT / "models" / "depth_rgb.safetensors"}

@@ -136,3 +136,22 @@ def test_a_blocked_move_says_where_it_touched():
     hit = next(r for r in res if r.new_collision)
     assert -math.pi / 2 - 0.6 < hit.bearing < -0.2
     assert all(math.isnan(r.bearing) for r in res if not r.collided)
+
+
+def test_the_pose_lag_pacer_holds_only_while_a_live_pose_lags():
+    from glocdiff_ros.core.errors import GlocDiffError
+    from glocdiff_ros.sim.pacing import PoseLagPacer
+
+    off = PoseLagPacer(0.0)
+    off.on_pose(0.0, wall=0.0)
+    assert not off.holds(10.0, wall=0.1)
+    p = PoseLagPacer(0.25, gone_after=2.0)
+    assert not p.holds(5.0, wall=0.0)                       # no pose yet: free
+    p.on_pose(1.0, wall=10.0)
+    assert not p.holds(1.2, wall=10.1) and p.holds(1.3, wall=10.1)
+    p.on_pose(float("nan"), wall=10.5)                      # a NaN stamp is no news
+    assert p.holds(1.3, wall=11.9) and not p.holds(1.3, wall=12.1)   # gone after 2 s: free
+    p.on_pose(0.5, wall=12.2)                               # an older stamp does not move it back
+    assert p.stamp == 1.0 and p.holds(1.3, wall=12.3)
+    with pytest.raises(GlocDiffError, match="pace_pose_lag"):
+        PoseLagPacer(-1.0)

@@ -3,6 +3,7 @@ stops when commands stop, collision events, episode reset."""
 import math
 import time
 
+import numpy as np
 import pytest
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
@@ -27,9 +28,11 @@ def sim(ros_graph, tmp_path):
     return ros_graph
 
 
-def _span(msgs):
+def _period(msgs):
+    """The median step between stamps: the publishing rate in sim time, which a loaded test
+    process that misses a message now and then (a full subscriber queue) does not change."""
     stamps = [stamp_to_sec(m.header.stamp) for m in msgs]
-    return stamps[-1] - stamps[0], len(stamps)
+    return float(np.median(np.diff(stamps))), len(stamps)
 
 
 def test_every_topic_is_published_at_its_rate_in_sim_time(sim):
@@ -41,9 +44,9 @@ def test_every_topic_is_published_at_its_rate_in_sim_time(sim):
     while time.monotonic() < deadline and min(len(v) for v in got.values()) < 25:
         time.sleep(0.05)
     for topic, (_, rate) in topics.items():
-        span, n = _span(got[topic])
+        period, n = _period(got[topic])
         assert n >= 25, topic
-        assert (n - 1) / span == pytest.approx(rate, rel=0.05), topic
+        assert 1.0 / period == pytest.approx(rate, rel=0.05), topic
     assert len(clocks) > 10
     rgb = msg_to_image(got["/camera/image_raw"][-1], "rgb8")
     depth = msg_to_image(got["/camera/depth/image_raw"][-1], "32FC1")
@@ -156,3 +159,40 @@ def test_the_looks_and_the_depth_cameras_faults_reach_the_topics(ros_graph, tmp_
     assert frame.shape == (96, 96, 3) and d.shape == (96, 96)
     assert frame[..., 0].mean() > frame[..., 2].mean()      # the held-out look's warm light
     assert np.isnan(d).mean() > 0.02                        # holes where the sensor has no return
+
+
+def test_a_paced_clock_waits_for_a_lagging_pose_and_runs_free_once_localization_is_gone(ros_graph, tmp_path):
+    from geometry_msgs.msg import PoseWithCovarianceStamped
+
+    from glocdiff_ros.ros.conversions import sec_to_stamp
+
+    world = generate_world(2, WorldConfig(size=(8.0, 10.0)))
+    folder = world.save(tmp_path / "world")
+    ros_graph.start("sim_agv_node", executable="sim_agv_node",
+                    parameters={"world_dir": str(folder), "real_time_factor": 2.0, "pace_pose_lag": 0.3})
+    clocks = ros_graph.collect(Clock, "/clock")
+    poses = ros_graph.node.create_publisher(PoseWithCovarianceStamped, "/localization/pose", 10)
+    deadline = time.monotonic() + 20
+    while time.monotonic() < deadline and not (clocks and poses.get_subscription_count() > 0):
+        time.sleep(0.05)
+    now = stamp_to_sec(clocks[-1].clock)
+    stuck = PoseWithCovarianceStamped()
+    stuck.header.frame_id = "map"
+    stuck.header.stamp = sec_to_stamp(now)           # a localization stuck at this instant
+    timer = ros_graph.node.create_timer(0.05, lambda: poses.publish(stuck))
+    time.sleep(1.0)                                  # 2 s of sim time, were the clock not waiting
+    held = stamp_to_sec(clocks[-1].clock)
+    time.sleep(1.0)
+    assert stamp_to_sec(clocks[-1].clock) - held < 0.05, "the clock ran on past a lagging pose"
+    assert now <= held <= now + 1.0, (now, held)
+    ros_graph.node.destroy_timer(timer)              # localization gone: after 2 s the clock runs on
+    time.sleep(3.5)
+    assert stamp_to_sec(clocks[-1].clock) > held + 1.0
+
+
+def test_a_negative_pace_bound_is_refused_by_name(ros_graph, tmp_path):
+    world = generate_world(2, WorldConfig(size=(8.0, 10.0)))
+    folder = world.save(tmp_path / "world")
+    code, out = ros_graph.run_to_exit("sim_agv_node", executable="sim_agv_node",
+                                      parameters={"world_dir": str(folder), "pace_pose_lag": -1.0})
+    assert code == 2 and "pace_pose_lag" in out and "Traceback" not in out

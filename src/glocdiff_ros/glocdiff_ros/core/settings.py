@@ -159,6 +159,7 @@ class SimNodeConfig:
     episode: int = 0
     start: tuple = (float("nan"), float("nan"), 0.0)
     real_time_factor: float = 1.0      # sim seconds per wall second; 0 = as fast as possible
+    pace_pose_lag: float = 0.0         # s; > 0: hold the clock while /localization/pose lags it by more (benches only)
     cmd_timeout: float = 0.3          # s without /cmd_vel before the base stops (a killed controller: zero in time)
     use_twist_stamped: bool = False
     camera_rate: float = 10.0          # Hz, sim time

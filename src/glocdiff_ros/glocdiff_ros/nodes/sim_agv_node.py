@@ -3,7 +3,8 @@
 Steps the simulator at its fixed physics step, paced by `real_time_factor` (0: as fast as
 the CPU goes), publishes /clock, camera RGB and depth, /scan, /wheel/odom, ground truth and
 collision events at their rates in sim time, and obeys /cmd_vel until it goes quiet for
-`cmd_timeout` seconds of sim time.
+`cmd_timeout` seconds of sim time. On a test bench, `pace_pose_lag` > 0 makes the clock wait
+for a lagging /localization/pose (sim.pacing).
 """
 from __future__ import annotations
 
@@ -12,7 +13,7 @@ import threading
 import time
 
 import numpy as np
-from geometry_msgs.msg import Twist, TwistStamped
+from geometry_msgs.msg import PoseWithCovarianceStamped, Twist, TwistStamped
 from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Image, LaserScan
@@ -21,10 +22,11 @@ from glocdiff_msgs.msg import CollisionEvent
 from glocdiff_msgs.srv import LoadEpisode
 from glocdiff_ros.core.errors import GlocDiffError
 from glocdiff_ros.core.settings import SimNodeConfig
-from glocdiff_ros.ros.conversions import image_to_msg, pose_to_xyyaw, sec_to_stamp, xyyaw_to_pose
+from glocdiff_ros.ros.conversions import image_to_msg, pose_to_xyyaw, sec_to_stamp, stamp_to_sec, xyyaw_to_pose
 from glocdiff_ros.ros.node import Diagnostics, GuardedNode, declare_config, run_node
 from glocdiff_ros.sim.agv import AgvSim, SimConfig
 from glocdiff_ros.sim.depth_camera import DepthCameraConfig, depth_camera
+from glocdiff_ros.sim.pacing import PoseLagPacer
 from glocdiff_ros.sim.world import World, load_world
 
 
@@ -39,6 +41,7 @@ class SimAgvNode(GuardedNode):
         episode = int(c.episode)
         start = [float(v) for v in c.start]
         self.rtf, self.cmd_timeout = float(c.real_time_factor), float(c.cmd_timeout)
+        self.pacer = PoseLagPacer(float(c.pace_pose_lag))
         self.use_twist_stamped = bool(c.use_twist_stamped)
         rates = {k: float(getattr(c, f"{k}_rate")) for k in ("camera", "scan", "odom", "clock")}
         self.publish_depth = bool(c.publish_depth)
@@ -71,6 +74,8 @@ class SimAgvNode(GuardedNode):
         cmd_type = TwistStamped if self.use_twist_stamped else Twist
         self.create_subscription(cmd_type, "/cmd_vel", self._on_cmd, 10)
         self.create_service(LoadEpisode, "/sim/load_episode", self._on_load)
+        if self.pacer.max_lag > 0:
+            self.create_subscription(PoseWithCovarianceStamped, "/localization/pose", self._on_pose, 10)
         self.diag = Diagnostics(self)
         self._running = True
         self._thread = threading.Thread(target=self._loop, name="sim_loop", daemon=True)
@@ -101,6 +106,9 @@ class SimAgvNode(GuardedNode):
             return
         with self._lock:
             self.cmd, self.cmd_time = (v, w), self.t_base + self.sim.time
+
+    def _on_pose(self, msg):
+        self.pacer.on_pose(stamp_to_sec(msg.header.stamp), time.monotonic())
 
     def _on_load(self, req: LoadEpisode.Request, resp: LoadEpisode.Response):
         try:
@@ -147,6 +155,10 @@ class SimAgvNode(GuardedNode):
     def _loop(self):
         wall0, sim0 = time.monotonic(), self.t_base + self.sim.time
         while self._running:
+            if self.pacer.holds(self.t_base + self.sim.time, time.monotonic()):
+                time.sleep(0.002)
+                wall0, sim0 = time.monotonic(), self.t_base + self.sim.time   # no catching up after a hold
+                continue
             with self._lock:
                 while self._retired:
                     self._retired.pop().close()
