@@ -41,6 +41,9 @@ def ablations(tmp_path_factory):
         save_module(DepthNet(), folder / f"{name}.safetensors", None, {"in_channels": 3, "feature_dim": 256})
     for name in ("depth_dr_long", "depth_inv"):
         shutil.copy(folder / "depth_dr.safetensors", folder / f"{name}.safetensors")
+    save_module(DepthNet(in_channels=1), folder / "depth_autoencoder.safetensors", None,
+                {"in_channels": 1, "feature_dim": 256})
+    save_module(GlocDiffNet(ModelConfig()), folder / "glocdiff_rgbd.safetensors", ModelConfig(), {"depth_input": "depth"})
     return folder
 
 

@@ -71,6 +71,13 @@ class GlocDiffMethod(Method):
         self.schedule = ContextSchedule(cfg.frame_spacing)
         policy.set_floorplan(world.floorplan, key=world.name)
         self.latencies = []
+        # an RGB-D model reads the depth camera's image, as sim_agv_node depth_faults gives it
+        self.depth_camera = None
+        if policy.reads_depth:
+            from glocdiff_ros.core.settings import node_config
+            from glocdiff_ros.sim.depth_camera import DepthCameraConfig
+
+            self.depth_camera = node_config("sim_agv_node", DepthCameraConfig, prefix="depth.")
 
     def reset(self, sim, goal):
         self.goal = goal
@@ -79,12 +86,18 @@ class GlocDiffMethod(Method):
         self.schedule.reset()
         self._plan = self._pending = None
         self.guidance_map, self.guidance_t = None, -math.inf   # the last guidance made, map frame
+        self.depth_rng = np.random.default_rng(0)               # the depth camera's faults, per episode
 
     def on_frame(self, sim, pose, t):
         if not self.schedule.admit(t):
             return
         rgb, depth = sim.render()
-        self.policy.push_frame(rgb, depth if self.oracle_depth else None, pose=pose)
+        if self.depth_camera is not None:
+            from glocdiff_ros.sim.depth_camera import depth_camera
+
+            self.policy.push_frame(None, depth_camera(depth, self.depth_rng, self.depth_camera), pose=pose)
+        else:
+            self.policy.push_frame(rgb, depth if self.oracle_depth else None, pose=pose)
         if self._pending is not None and t < self._pending[2] - 1e-9:
             return                            # a prediction is under way (EvalConfig.policy_latency)
         try:

@@ -44,6 +44,10 @@ METHODS = {
     "glocdiff_memory": MethodSpec("glocdiff", "GlocDiff, clearance over 5 frames (GT)", obstacle_memory=5),
     "glocdiff_contact": MethodSpec("glocdiff", "GlocDiff, clearance over 5 frames + contacts (GT)", obstacle_memory=5,
                                    contacts=True),
+    # the RGB-D model, not shipped: its depth cue reads the depth camera (holes, range limits,
+    # noise), not RGB; weights from --ablations (glocdiff train --input depth --models <ablations>)
+    "glocdiff_rgbd": MethodSpec("glocdiff", "GlocDiff RGB-D (GT)", model="glocdiff_rgbd.safetensors",
+                                depth="depth_autoencoder.safetensors", ablation=True),
     "glocdiff_oracle_depth": MethodSpec("glocdiff", "diagnostic: choice by true depth (GT)", oracle_depth=True),
     "glocdiff_ddim5": MethodSpec("glocdiff", "GlocDiff, 5 DDIM steps (GT)", diffusion_steps=5),
     "glocdiff_first": MethodSpec("glocdiff", "GlocDiff, first sample (GT)", selection="first"),
@@ -147,6 +151,8 @@ HINTS = {
        for name, ablation in (("glocdiff_rgb", "rgb-encoder"), ("rgb_encoder", "rgb-encoder"),
                               ("glocdiff_nopath", "no-path"), ("glocdiff_noperturb", "no-perturbation"),
                               ("glocdiff_locnoise", "localization-noise"))},
+    "glocdiff_rgbd.safetensors": "glocdiff train --input depth --models {ablations}",
+    "depth_autoencoder.safetensors": "glocdiff train --input depth --models {ablations}",
     "glocdiff_dr.safetensors": _DR,
     "depth_dr.safetensors": "cp models/depth_rgb.safetensors (the shipped depth network) to depth_dr.safetensors in {ablations}",
     "glocdiff_dr_dagger.safetensors": ("cp models/randomized/glocdiff_dagger.safetensors (made by glocdiff train "

@@ -1,6 +1,7 @@
 """The deployed GlocDiff policy (paper Fig. 2), shared by policy_node and the evaluator.
 
     push_frame(rgb)                      depth cue: per-frame depth feature into the context
+    push_image(frame)                    the same for the frame the model reads (an RGB-D model: depth)
     step(pose, goal, guidance)           C_l from context + floor plan + pose/goal, C_g = guidance,
                                          K denoised waypoint sets, the one chosen by clearance
 
@@ -77,6 +78,8 @@ class Policy:
         torch.set_num_threads(cfg.threads)
         self.net = net.eval()
         self.depth = depth.eval()
+        # an RGB-D model's depth cue reads the depth camera (a depth autoencoder, in_channels 1)
+        self.reads_depth = int(getattr(depth, "in_channels", 3)) == 1
         self.model_config: ModelConfig = net.config
         self.context = collections.deque(maxlen=self.model_config.context)
         self.context_stamps = collections.deque(maxlen=self.model_config.context)   # what each frame was stamped
@@ -115,7 +118,14 @@ class Policy:
         mc = meta.get("config") or {}
         mc = {k: tuple(v) if isinstance(v, list) else v for k, v in mc.items()}
         net = load_module(GlocDiffNet(ModelConfig(**mc)), cfg.model_path)
-        return cls(net, DepthNet.load(cfg.depth_path), cfg, from_files=True)
+        depth = DepthNet.load(cfg.depth_path)
+        trained_on = meta.get("depth_input", "rgb")     # what the depth cue read when the policy was trained
+        reads = "depth" if depth.in_channels == 1 else "rgb"
+        if trained_on != reads:
+            raise GlocDiffError(f"policy: {cfg.model_path} was trained on depth features of {trained_on} "
+                                f"frames, but {cfg.depth_path} reads {reads}: give the depth network it was trained "
+                                "with (RGB: depth_rgb.safetensors; RGB-D: depth_autoencoder.safetensors)")
+        return cls(net, depth, cfg, from_files=True)
 
     def _load_onnx(self):
         from glocdiff_ros.core.onnx_backend import OnnxNetworks
@@ -168,18 +178,45 @@ class Policy:
         self.last_depth = None
         self._last_input = None
 
-    def push_frame(self, rgb: np.ndarray, depth: np.ndarray | None = None, pose=None, stamp=None):
+    @property
+    def input_encoding(self) -> str:
+        """What push_image takes, as a sensor_msgs/Image encoding: rgb8 frames, or for an RGB-D
+        model 32FC1 depth (metres)."""
+        return "32FC1" if self.reads_depth else "rgb8"
+
+    def push_image(self, image: np.ndarray, pose=None, stamp=None):
+        """The frame the model reads (input_encoding): RGB, or the depth image of an RGB-D model."""
+        if self.reads_depth:
+            return self.push_frame(None, image, pose=pose, stamp=stamp)
+        return self.push_frame(image, pose=pose, stamp=stamp)
+
+    def push_frame(self, rgb: np.ndarray | None, depth: np.ndarray | None = None, pose=None, stamp=None):
         """Add a camera frame (H, W, 3) uint8 RGB at the model's size. Its depth feature goes
-        into the context queue; its depth (given in RGB-D mode, else predicted by the decoder
-        when a step chooses by clearance: not for frames no step uses) is kept for clearance.
+        into the context queue; its depth (predicted by the decoder when a step chooses by
+        clearance: not for frames no step uses; or given, the benchmark's true-depth diagnostic)
+        is kept for clearance. An RGB-D model (reads_depth) encodes the depth image instead,
+        (H, W) float32 metres as a depth camera gives it (NaN no return, -inf too near, +inf too
+        far), which it then needs and rgb it does not; its clearance is the depth it decodes
+        (the holes filled).
         pose (x, y, yaw, map frame, at the frame's stamp): with obstacle_memory, the frame's
         obstacles are remembered there, so that clearance still avoids what a turn took out of view.
         stamp: anything naming the frame (policy_node: its header stamp), kept in
         context_stamps beside it, so that a plan can say which frames it was made from."""
         size = self.config.image_size
-        if rgb.shape != (size, size, 3) or rgb.dtype != np.uint8:
-            raise GlocDiffError(f"policy: image must be ({size}, {size}, 3) uint8, got {rgb.shape} {rgb.dtype}")
-        x = torch.from_numpy(np.ascontiguousarray(rgb)).permute(2, 0, 1)[None].float().div(255)
+        if self.reads_depth:
+            if depth is None:
+                raise GlocDiffError("policy: this RGB-D model reads the depth image: push_frame needs depth")
+            depth = np.asarray(depth)
+            if depth.shape != (size, size) or depth.dtype != np.float32:
+                raise GlocDiffError(f"policy: depth image must be ({size}, {size}) float32 metres, got "
+                                    f"{depth.shape} {depth.dtype}")
+            x = torch.from_numpy(np.ascontiguousarray(depth))[None, None]
+            depth = None                      # clearance from the decoded depth, not the raw one
+        else:
+            if rgb is None or rgb.shape != (size, size, 3) or rgb.dtype != np.uint8:
+                got = "none" if rgb is None else f"{rgb.shape} {rgb.dtype}"
+                raise GlocDiffError(f"policy: image must be ({size}, {size}, 3) uint8, got {got}")
+            x = torch.from_numpy(np.ascontiguousarray(rgb)).permute(2, 0, 1)[None].float().div(255)
         with torch.no_grad():
             z = torch.from_numpy(self.onnx.encode(x.numpy())) if self.onnx else self.depth.encode(x)
         if not self.context:

@@ -84,6 +84,6 @@ def remake_plan(policy, record: PlanRecord, inputs, seed: int):
     is rebuilt from the recorded frames (the policy's own is replaced)."""
     frames, pose, guidance = inputs
     policy.reset()
-    for s, rgb in zip(record.context, frames):
-        policy.push_frame(rgb, stamp=s)
+    for s, frame in zip(record.context, frames):
+        policy.push_image(frame, stamp=s)
     return policy.step(pose, record.goal, guidance, seed=stamp_seed(seed, *record.stamp))

@@ -79,7 +79,9 @@ class PolicyNode(GuardedNode):
         self.create_subscription(OccupancyGrid, "/floorplan", self._on_floorplan, LATCHED, frames=(nc.map_frame,))
         # deep queues: a busy executor (2 cores, inference beside it) must not lose a frame or
         # a pose that a plan depends on
-        self.create_subscription(Image, "/glocdiff/image", self._on_image, 100)
+        # an RGB-D model (its depth network reads depth) takes camera_node's aligned depth instead
+        self.image_topic = "/glocdiff/image_depth" if self.policy.reads_depth else "/glocdiff/image"
+        self.create_subscription(Image, self.image_topic, self._on_image, 100)
         self.create_subscription(PoseWithCovarianceStamped, "/localization/pose", self._on_pose, 200,
                                  frames=(nc.map_frame,))
         self.create_subscription(PathGuidance, "/glocdiff/path_guidance", self._on_guidance, 200)
@@ -93,7 +95,7 @@ class PolicyNode(GuardedNode):
                                         daemon=True)
         self._worker.start()
         mode = f"replaying the plans on {nc.replay_plans_topic}" if self.replay else "live"
-        self.get_logger().info(f"policy {self.config.model_path}: K={self.config.num_samples}, "
+        self.get_logger().info(f"policy {self.config.model_path} on {self.image_topic}: K={self.config.num_samples}, "
                                f"selection {self.config.selection}, frame spacing {self.config.frame_spacing} s, {mode}, "
                                f"backend {self.policy.backend}")
         if self.policy.backend_note:
@@ -108,7 +110,7 @@ class PolicyNode(GuardedNode):
     def _on_image(self, msg):
         with self._cv:
             if self.replay:
-                self.store.add_image(_key(msg.header.stamp), msg_to_image(msg, "rgb8"))
+                self.store.add_image(_key(msg.header.stamp), msg_to_image(msg, self.policy.input_encoding))
             else:
                 if len(self.images) == self.images.maxlen:
                     self.get_logger().warn("image queue full: dropping the oldest frame", throttle_duration_sec=2.0)
@@ -181,7 +183,7 @@ class PolicyNode(GuardedNode):
                     continue                             # between context frames
                 try:
                     # every context frame enters the context, whatever else is missing
-                    self.policy.push_frame(msg_to_image(image, "rgb8"), stamp=image.header.stamp)
+                    self.policy.push_image(msg_to_image(image, self.policy.input_encoding), stamp=image.header.stamp)
                     if not self.schedule.predict_on(stamp_to_sec(m.header.stamp) for m in batch[n + 1:]):
                         continue                         # behind: predict on the newest context frame only
                     fp_key = self._predict(image, t_img, goal, floorplan, fp_key)

@@ -133,19 +133,25 @@ def assemble_chunk(world, episodes: list, look: str) -> dict:
     return out
 
 
-def onpolicy_chunk_path(out_dir, seed: int, round_: int) -> Path:
-    return Path(out_dir) / f"chunk_r{round_}_{seed:07d}.npz"
+# an on-policy round's chunks are the policy's own: chunk_r<k>_ the RGB model's, chunk_r<k>d_ the RGB-D model's
+ONPOLICY_TAGS = {"glocdiff": "", "glocdiff_rgbd": "d"}
+
+
+def onpolicy_chunk_path(out_dir, seed: int, round_: int, method: str = "glocdiff") -> Path:
+    return Path(out_dir) / f"chunk_r{round_}{ONPOLICY_TAGS[method]}_{seed:07d}.npz"
 
 
 def build_onpolicy_chunk(seed: int, out_dir: str, round_: int, episodes: int, models: str,
-                         look: str = "randomized", style_mix: bool = True, size=None) -> tuple[int, int, int]:
-    """The policy in `models` driving world `seed`'s episodes, every visited state labelled by
-    the expert (sim/onpolicy.py) -> out_dir/chunk_r<round>_<seed>.npz, skipped when there ->
-    (seed, frames or -1 when skipped, goals the policy reached)."""
+                         look: str = "randomized", style_mix: bool = True, size=None,
+                         method: str = "glocdiff") -> tuple[int, int, int]:
+    """The policy in `models` (method: the benchmark's row, glocdiff or glocdiff_rgbd) driving
+    world `seed`'s episodes, every visited state labelled by the expert (sim/onpolicy.py) ->
+    out_dir/chunk_r<round>[d]_<seed>.npz, skipped when there -> (seed, frames or -1 when
+    skipped, goals the policy reached)."""
     import dataclasses
     import os
 
-    path = onpolicy_chunk_path(out_dir, seed, round_)
+    path = onpolicy_chunk_path(out_dir, seed, round_, method)
     if path.exists():
         return seed, -1, 0
     os.environ.setdefault("MUJOCO_GL", "egl")
@@ -162,8 +168,8 @@ def build_onpolicy_chunk(seed: int, out_dir: str, round_: int, episodes: int, mo
     world = chunk_world(seed, episodes, style_mix, size)
     cfg = EvalConfig.from_params()
     sim = AgvSim(world, dataclasses.replace(node_config("sim_agv_node", SimConfig), look=look))
-    method = make_method("glocdiff", world, cfg, models, "runs/ablations")
-    driven = onpolicy_episodes(world, sim, method, cfg, node_config("controller_node", ControllerConfig), seed)
+    policy = make_method(method, world, cfg, models, models)   # the weights being trained, wherever they are
+    driven = onpolicy_episodes(world, sim, policy, cfg, node_config("controller_node", ControllerConfig), seed)
     sim.close()
     out = assemble_chunk(world, [arrays for arrays, _ in driven], look)
     out["round"] = np.int16(round_)

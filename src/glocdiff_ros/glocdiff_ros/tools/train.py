@@ -19,6 +19,11 @@ Stages (each skipped when its output exists; --force redoes it):
             draw of the randomised look gives the latent its plain frame gives, the policy
             unchanged (tools/invariance.py) -> models/depth_rgb.safetensors, the pre-trained
             one kept as models/depth_rgb_pretrained.safetensors
+--input depth trains the RGB-D model the same way from the same data: its depth cue a
+denoising autoencoder from the depth camera's image (sim.depth_camera's faults on each frame's
+true depth) -> models/depth_autoencoder.safetensors, its features data/train/dfeat_*.npy, its
+policy -> models/glocdiff_rgbd.safetensors, its on-policy rounds chunk_r<k>d_*.npz and
+dagger_round_<k>d.json (no plain-look share, no invariance stage: depth has no look).
 The defaults are the shipped model's recipe: randomised looks, one on-policy round with a
 plain-look share. --look plain (no rounds unless asked) is the model shipped before it.
 Seeded; uses CUDA when present; under torchrun each rank trains on its own batches (DDP).
@@ -30,7 +35,9 @@ import argparse
 import json
 import math
 import os
+import re
 import time
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -46,8 +53,15 @@ def _device():
     return torch.device("cpu")
 
 
-def _chunks(data_dir):
+def _chunks(data_dir, prefix="feat_"):
+    """The chunks a model with these features learns from: the expert's, and its own on-policy
+    rounds' (an RGB-D model's features, DEPTH_FEATURES: chunk_r<k>d_; its depth does not change
+    with the look, so not the plain-look share either)."""
     files = sorted(Path(data_dir).glob("chunk_*.npz"))
+    if prefix == DEPTH_FEATURES:
+        files = [f for f in files if not re.match(r"chunk_(r\d+_|plain_)", f.name)]
+    else:
+        files = [f for f in files if not re.match(r"chunk_r\d+d_", f.name)]
     if not files:
         raise SystemExit(f"train: no chunks in {data_dir}; run the data stage (glocdiff dataset)")
     return files
@@ -70,12 +84,27 @@ PERTURBATIONS = ("none", "paper", "localization")
 LOCALIZATION_BOUND = 1.0
 LOCALIZATION_SHARE = 0.5
 REPLANS_PER_FRAME = 3
+# --input depth (the RGB-D model): its depth cue, its features and its policy, beside the RGB ones
+DEPTH_FEATURES = "dfeat_"
+RGBD_DEPTH_NAME, RGBD_POLICY_NAME = "depth_autoencoder.safetensors", "glocdiff_rgbd.safetensors"
+
+
+def camera_depth(depth: np.ndarray, rng) -> np.ndarray:
+    """Frames' true depth (N, H, W) -> what a depth camera gives (sim.depth_camera, the simulator's
+    depth.* settings): the RGB-D model learns from and reads this, never the true depth."""
+    from glocdiff_ros.core.settings import node_config
+    from glocdiff_ros.sim.depth_camera import DepthCameraConfig, depth_camera
+
+    cfg = node_config("sim_agv_node", DepthCameraConfig, prefix="depth.")
+    return np.stack([depth_camera(d, rng, cfg) for d in np.asarray(depth, np.float32)])
 
 
 # -- depth --------------------------------------------------------------------------------
-def train_depth(data_dir, out, iters, batch, seed, log_every=50, target="depth"):
+def train_depth(data_dir, out, iters, batch, seed, log_every=50, target="depth", source="rgb"):
     """target 'depth': the depth module. 'image': the same network, same budget, taught to
-    reconstruct the frame's grey level instead (the w/o-depth ablation's RGB encoder)."""
+    reconstruct the frame's grey level instead (the w/o-depth ablation's RGB encoder).
+    source 'depth': the RGB-D model's depth cue, a denoising autoencoder from the depth
+    camera's image (camera_depth: holes, range limits, quantisation, noise) to the true depth."""
     import torch
     from tqdm import tqdm
 
@@ -86,7 +115,7 @@ def train_depth(data_dir, out, iters, batch, seed, log_every=50, target="depth")
     rng = np.random.default_rng(seed)
     files = _chunks(data_dir)
     dev = _device()
-    net = DepthNet().to(dev)
+    net = DepthNet(in_channels=1 if source == "depth" else 3).to(dev)
     opt = torch.optim.AdamW(net.parameters(), lr=1e-3, weight_decay=1e-4)
     sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=1e-3, total_steps=iters, pct_start=0.05)
     pool_rgb, pool_depth = None, None
@@ -102,8 +131,13 @@ def train_depth(data_dir, out, iters, batch, seed, log_every=50, target="depth")
                     rgbs.append(d["rgb"][sel])
                     depths.append(d["depth"][sel].astype(np.float32))
             pool_rgb, pool_depth = np.concatenate(rgbs), np.concatenate(depths)
+            if source == "depth":        # the input: the depth camera's image of each frame
+                pool_rgb = camera_depth(pool_depth, rng)
         j = rng.integers(0, len(pool_rgb), batch)
-        x = torch.from_numpy(pool_rgb[j]).permute(0, 3, 1, 2).float().div(255).to(dev)
+        if source == "depth":
+            x = torch.from_numpy(pool_rgb[j][:, None]).to(dev)
+        else:
+            x = torch.from_numpy(pool_rgb[j]).permute(0, 3, 1, 2).float().div(255).to(dev)
         flip = rng.random() < 0.5   # horizontal flip: the target flips with it
         if target == "image":       # grey level + 0.5 as a positive "depth": the same log-L1 loss
             x = x.flip(-1) if flip else x
@@ -120,7 +154,7 @@ def train_depth(data_dir, out, iters, batch, seed, log_every=50, target="depth")
         losses.append(float(loss))
         if it % log_every == 0:
             bar.set_postfix(loss=f"{np.mean(losses[-log_every:]):.4f}")
-    save_module(net.cpu(), out, None, {"kind": "DepthNet", "in_channels": 3, "feature_dim": net.feature_dim,
+    save_module(net.cpu(), out, None, {"kind": "DepthNet", "in_channels": net.in_channels, "feature_dim": net.feature_dim,
                                        "target": target, "final_loss": float(np.mean(losses[-200:])),
                                        "iters": iters})
     return float(np.mean(losses[-200:]))
@@ -134,17 +168,22 @@ def compute_features(data_dir, depth_weights, batch=256, prefix="feat_"):
     from glocdiff_ros.core.weights import load_module
 
     dev = _device()
-    net = load_module(DepthNet(), depth_weights).to(dev).eval()
-    for f in tqdm(_chunks(data_dir), desc="features", unit="chunk"):
+    net = DepthNet.load(depth_weights).to(dev)
+    for f in tqdm(_chunks(data_dir, prefix), desc="features", unit="chunk"):
         out = f.with_name(f.name.replace("chunk_", prefix).replace(".npz", ".npy"))
         if out.exists():
             continue
         with np.load(f) as d:
-            rgb = d["rgb"]
+            # an RGB-D model's features: of the depth camera's image, seeded by the chunk's name
+            frames = (camera_depth(d["depth"], np.random.default_rng(zlib.crc32(f.name.encode())))
+                      if net.in_channels == 1 else d["rgb"])
         feats = []
         with torch.no_grad():
-            for i in range(0, len(rgb), batch):
-                x = torch.from_numpy(rgb[i:i + batch]).permute(0, 3, 1, 2).float().div(255).to(dev)
+            for i in range(0, len(frames), batch):
+                if net.in_channels == 1:
+                    x = torch.from_numpy(frames[i:i + batch][:, None]).to(dev)
+                else:
+                    x = torch.from_numpy(frames[i:i + batch]).permute(0, 3, 1, 2).float().div(255).to(dev)
                 feats.append(net.encode(x).cpu().numpy().astype(np.float16))
         np.save(out, np.concatenate(feats))
 
@@ -213,7 +252,7 @@ class SampleBank:
         feats, ctx, pose, goal, guid, wps, cid, fps, meta = [], [], [], [], [], [], [], [], []
         offsets, replanned = [], []
         offset = 0
-        for c, f in enumerate(_chunks(data_dir)):
+        for c, f in enumerate(_chunks(data_dir, prefix)):
             ff = f.with_name(f.name.replace("chunk_", prefix).replace(".npz", ".npy"))
             with np.load(f) as d:
                 n = len(d["pose"])
@@ -377,7 +416,8 @@ def train_policy(data_dir, out, iters, batch, seed, lr=3e-4, epochs=20, alpha=0.
         save_module(ema.cpu(), out, cfg, {"kind": "GlocDiffNet", "iters": iters, "batch": batch * world,
                                           "samples": bank.n, "final_loss": final, "seed": seed,
                                           "perturbation": perturbation, "path": use_path,
-                                          "features": features, "train_seconds": elapsed})
+                                          "features": features, "train_seconds": elapsed,
+                                          "depth_input": "depth" if features == DEPTH_FEATURES else "rgb"})
     if world > 1:
         torch.distributed.destroy_process_group()
     return final
@@ -412,7 +452,7 @@ def _load_opt(opt, path, meta):
     opt.load_state_dict({"state": state, "param_groups": meta["param_groups"]})
 
 
-def dagger_round(args, k: int, weights: Path, depth_w: Path):
+def dagger_round(args, k: int, weights: Path, depth_w: Path, features: str = "feat_"):
     """Round k: rollouts of the current weights in the first --dagger-worlds training worlds
     (chunks skipped when there), the plain-look share (--plain-worlds, made once), their
     features, the policy retrained on every chunk (its own checkpoints, so an interrupted round
@@ -423,7 +463,8 @@ def dagger_round(args, k: int, weights: Path, depth_w: Path):
 
     from glocdiff_ros.tools.dataset import TRAIN_FIRST_SEED, build_onpolicy_chunk
 
-    marker = Path(args.data) / f"dagger_round_{k}.json"
+    method = "glocdiff_rgbd" if features == DEPTH_FEATURES else "glocdiff"
+    marker = Path(args.data) / f"dagger_round_{k}{'d' if method == 'glocdiff_rgbd' else ''}.json"
     if marker.exists():
         done_with = json.loads(marker.read_text()).get("plain_worlds", 0)
         if done_with != args.plain_worlds:
@@ -436,7 +477,7 @@ def dagger_round(args, k: int, weights: Path, depth_w: Path):
     frames = reached = 0
     with mp.get_context("spawn").Pool(os.cpu_count() or 2) as pool:
         jobs = [pool.apply_async(build_onpolicy_chunk, (s, args.data, k, args.dagger_episodes, str(weights.parent),
-                                                        args.look)) for s in seeds]
+                                                        args.look), {"method": method}) for s in seeds]
         for job in tqdm(jobs, desc=f"dagger round {k}", unit="world"):
             _, n, r = job.get()
             frames += max(n, 0)
@@ -447,11 +488,11 @@ def dagger_round(args, k: int, weights: Path, depth_w: Path):
         from glocdiff_ros.tools.dataset import build_plain_share
 
         plain = build_plain_share(args.data, args.plain_worlds, os.cpu_count() or 2)
-    compute_features(args.data, depth_w)
+    compute_features(args.data, depth_w, prefix=features)
     t = time.time()
     loss = train_policy(args.data, weights, args.iters, args.batch, args.seed + k, args.lr,
                         ckpt_dir=f"{args.ckpt_dir}_dagger{k}", ckpt_every=args.ckpt_every,
-                        perturbation=args.perturbation)
+                        perturbation=args.perturbation, features=features)
     marker.write_text(json.dumps({"round": k, "worlds": len(seeds), "episodes": args.dagger_episodes,
                                   "new_frames": frames,
                                   "plain_worlds": args.plain_worlds, "plain_look_frames": plain,
@@ -471,6 +512,10 @@ def parse_args(argv=None) -> argparse.Namespace:
     ap.add_argument("--look", choices=["randomized", "plain"], default="randomized",
                     help="the data stage's camera look (glocdiff dataset --look); the shipped weights were "
                          "trained on randomized (and a plain share, --plain-worlds)")
+    ap.add_argument("--input", choices=["rgb", "depth"], default="rgb",
+                    help="what the depth cue reads: rgb (the shipped RGB model) or depth, the RGB-D model: a "
+                         f"depth autoencoder on the depth camera's image -> models/{RGBD_DEPTH_NAME} and "
+                         f"models/{RGBD_POLICY_NAME}, from the same data")
     ap.add_argument("--depth-iters", type=int, default=1200)
     ap.add_argument("--depth-batch", type=int, default=48)
     ap.add_argument("--iters", type=int, default=6000)
@@ -485,7 +530,8 @@ def parse_args(argv=None) -> argparse.Namespace:
                     help="train one of the benchmark's ablations into <ablation-dir>/glocdiff_<name>.safetensors "
                          "(same data, iterations and seed as the shipped model)")
     ap.add_argument("--ablation-dir", default="runs/ablations", help="where ablation weights go (not shipped)")
-    ap.add_argument("--out-name", default="glocdiff.safetensors")
+    ap.add_argument("--out-name", default=None, help="the policy's file name (default glocdiff.safetensors; "
+                                                      f"--input depth: {RGBD_POLICY_NAME})")
     ap.add_argument("--stages", default="data,depth,features,policy,dagger")
     ap.add_argument("--dagger-rounds", type=int, default=None,
                     help="rounds of on-policy data and retraining (default: 1; with --look plain or an "
@@ -508,8 +554,15 @@ def parse_args(argv=None) -> argparse.Namespace:
         args.dagger_rounds = 0 if args.look == "plain" or args.ablation else 1
     if args.dagger_rounds < 0:
         ap.error(f"--dagger-rounds must be 0 or more, got {args.dagger_rounds}")
-    if args.plain_worlds is None:
-        args.plain_worlds = 40 if args.dagger_rounds > 0 and args.look == "randomized" and not args.ablation else 0
+    if args.input == "depth" and args.ablation:
+        ap.error("--ablation trains a variant of the RGB model: leave out --input depth")
+    if args.out_name is None:
+        args.out_name = RGBD_POLICY_NAME if args.input == "depth" else "glocdiff.safetensors"
+    if args.plain_worlds is None:   # the plain-look share is for the camera's look: depth has none
+        args.plain_worlds = (40 if args.dagger_rounds > 0 and args.look == "randomized" and not args.ablation
+                             and args.input == "rgb" else 0)
+    if args.plain_worlds > 0 and args.input == "depth":
+        ap.error("--plain-worlds: a plain-look share teaches the RGB model a look; an RGB-D model's depth has none")
     if args.plain_worlds < 0 or (args.plain_worlds > 0 and (args.dagger_rounds < 1 or args.look != "randomized"
                                                              or args.ablation)):
         ap.error(f"--plain-worlds {args.plain_worlds}: a plain-look share is added to randomised-look data "
@@ -537,6 +590,10 @@ def main(argv=None) -> int:
         stages = args.stages.split(",")
     models = Path(args.models)
     depth_w = models / "depth_rgb.safetensors"
+    source = "rgb"
+    if args.input == "depth":
+        depth_w, features, source = models / RGBD_DEPTH_NAME, DEPTH_FEATURES, "depth"
+        args.ckpt_dir = f"{args.ckpt_dir}_rgbd"
     t_all = time.time()
     if "data" in stages:
         from glocdiff_ros.tools.dataset import main as dataset_main
@@ -546,8 +603,8 @@ def main(argv=None) -> int:
                      + (["--ray", args.ray] if args.ray else []))
     if "depth" in stages and (args.force or not depth_w.exists()):
         t = time.time()
-        loss = train_depth(args.data, depth_w, args.depth_iters, args.depth_batch, args.seed)
-        print(f"train: depth module L1(log depth) {loss:.4f} in {time.time() - t:.0f} s -> {depth_w}")
+        loss = train_depth(args.data, depth_w, args.depth_iters, args.depth_batch, args.seed, source=source)
+        print(f"train: depth module ({source} in) L1(log depth) {loss:.4f} in {time.time() - t:.0f} s -> {depth_w}")
     if args.ablation and ABLATIONS[args.ablation].get("rgb_encoder"):
         rgb_w = Path(args.ablation_dir) / "rgb_encoder.safetensors"
         rgb_w.parent.mkdir(parents=True, exist_ok=True)
@@ -557,7 +614,7 @@ def main(argv=None) -> int:
             print(f"train: RGB encoder L1(log grey) {loss:.4f} in {time.time() - t:.0f} s -> {rgb_w}")
         compute_features(args.data, rgb_w, prefix="rgbfeat_")
     elif "features" in stages:
-        compute_features(args.data, depth_w)
+        compute_features(args.data, depth_w, prefix=features)
     if args.perturbation == "localization" and "policy" in stages:
         t = time.time()
         replan_chunks(args.data, REPLANS_PER_FRAME, LOCALIZATION_BOUND, args.seed)
@@ -572,8 +629,8 @@ def main(argv=None) -> int:
         print(f"train: policy loss {loss:.4f} in {time.time() - t:.0f} s -> {out}")
     if "dagger" in stages and args.dagger_rounds > 0 and not args.ablation:
         for k in range(1, args.dagger_rounds + 1):
-            dagger_round(args, k, out, depth_w)
-    if "invariance" in stages and not args.ablation:
+            dagger_round(args, k, out, depth_w, features)
+    if "invariance" in stages and not args.ablation and args.input == "rgb":
         from glocdiff_ros.tools.invariance import run_stage
 
         run_stage(models, args.invariance_worlds, os.cpu_count() or 2, args.invariance_iters, args.seed)

@@ -4,7 +4,9 @@ It stands in for Marigold (whose weights cannot be fetched here). The encoder's 
 the per-frame depth feature d_t of the paper; the decoder exists to make that latent carry
 depth (it is trained to reconstruct the depth image from the latent alone) and to give the
 policy a depth estimate for choosing among samples by clearance. Frozen during policy
-training. in_channels=1 makes the same network a depth autoencoder: the RGB-D mode.
+training. in_channels=1 makes the same network a denoising depth autoencoder, the RGB-D
+model's depth cue: it reads a depth camera's image (metres; NaN where there is no return,
+-inf too near, +inf too far, as REP 118 has it) and is taught to give the true depth back.
 
 Stronger depth models plug in through the same interface (see MODEL_CARD.md):
     feature_dim: int
@@ -37,7 +39,8 @@ class DepthNet(nn.Module):
         super().__init__()
         self.in_channels, self.feature_dim, self.image_size = in_channels, feature_dim, image_size
         w = width
-        self.encoder = nn.Sequential(_block(in_channels, w), _block(w, 2 * w), _block(2 * w, 3 * w),
+        # a depth input enters as two planes: log depth (0 in a hole) and the hole mask
+        self.encoder = nn.Sequential(_block(2 if in_channels == 1 else in_channels, w), _block(w, 2 * w), _block(2 * w, 3 * w),
                                      _block(3 * w, 4 * w))           # 96 -> 48 -> 24 -> 12 -> 6
         self.grid = image_size // 16
         self.to_latent = nn.Linear(4 * w * self.grid * self.grid, feature_dim)
@@ -48,9 +51,11 @@ class DepthNet(nn.Module):
         self.width = w
 
     def _prep(self, x):
-        if self.in_channels == 1:  # depth input (metres) -> normalised log depth
-            x = torch.log(x.clamp(MIN_DEPTH, MAX_DEPTH))
-            return (x - 0.5) / 1.0
+        if self.in_channels == 1:  # depth (metres) -> normalised log depth and where it has holes
+            hole = torch.isnan(x)
+            d = torch.where(hole, torch.ones_like(x), x).clamp(MIN_DEPTH, MAX_DEPTH)   # -inf near, +inf far
+            logd = torch.where(hole, torch.zeros_like(x), torch.log(d) - 0.5)
+            return torch.cat([logd, hole.to(x.dtype)], dim=1)
         return x * 2.0 - 1.0
 
     def encode(self, x: torch.Tensor) -> torch.Tensor:
