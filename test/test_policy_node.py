@@ -220,3 +220,46 @@ def test_a_recovery_turn_keeps_the_context_and_a_new_goal_starts_a_fresh_one(ros
     assert _stamps(restarted[expected[3]].context_stamps) == [round(T0 + 0.7, 3)] * 5   # the goal was sent again
     for t in expected[:3]:
         assert np.array_equal(msg_to_points(restarted[t].samples), msg_to_points(turned[t].samples))
+
+
+def test_an_rgbd_model_plans_on_the_aligned_depth_topic(ros_graph, tmp_path):
+    """Weights whose depth network reads depth: the node takes /glocdiff/image_depth (32FC1,
+    holes NaN) as its frames, one plan per context frame, and no RGB frame is needed."""
+    import torch
+
+    from glocdiff_ros.core.model.depth import DepthNet
+    from glocdiff_ros.core.model.glocdiff import GlocDiffNet, ModelConfig
+    from glocdiff_ros.core.weights import save_module
+
+    torch.manual_seed(0)     # untrained weights: what is checked is the wiring, not the skill
+    save_module(DepthNet(in_channels=1), tmp_path / "depth.safetensors", None, {"in_channels": 1, "feature_dim": 256})
+    save_module(GlocDiffNet(ModelConfig()), tmp_path / "policy.safetensors", ModelConfig(), {"depth_input": "depth"})
+    ros_graph.start("policy_rgbd", executable="policy_node", timeout=60,
+                    parameters={**PARAMS, "require_navigating": False, "model_path": str(tmp_path / "policy.safetensors"),
+                                "depth_path": str(tmp_path / "depth.safetensors")})
+    pubs = _publishers(ros_graph)
+    pubs["image"] = ros_graph.node.create_publisher(Image, "/glocdiff/image_depth", 100)
+    plans = ros_graph.collect(WaypointPlan, "/glocdiff/waypoints", qos=50)
+    _wait_subscribed(pubs)
+    poses, guidance, images = _stream()
+    rng = np.random.default_rng(0)
+    for k, (p, g) in enumerate(zip(poses, guidance)):
+        pubs["pose"].publish(p)
+        pubs["guidance"].publish(g)
+        if k % 5 == 0:
+            depth = rng.uniform(0.3, 5.0, (96, 96)).astype(np.float32)
+            depth[rng.random((96, 96)) < 0.05] = np.nan
+            time.sleep(0.02)
+            pubs["image"].publish(image_to_msg(depth, "32FC1", p.header.stamp, "camera_link"))
+            deadline = time.monotonic() + 5
+            n = len(plans)
+            while time.monotonic() < deadline and len(plans) == n and k % 10 == 0:
+                time.sleep(0.01)
+            time.sleep(0.05)
+    time.sleep(1.0)
+    out = ros_graph.output("policy_rgbd")
+    ros_graph.stop("policy_rgbd")
+    assert "/glocdiff/image_depth" in out
+    got = sorted(round(stamp_to_sec(p.header.stamp), 3) for p in plans)
+    assert got == [round(T0 + 0.1 * k, 3) for k in range(12)][::2], got
+    assert all(np.isfinite(msg_to_points(p.waypoints)).all() for p in plans)
