@@ -75,10 +75,11 @@ def _wait_subscribed(pubs):
     time.sleep(0.5)                      # the latched floor plan and goal reach the node
 
 
-def _drive(pubs, plans, status=()):
-    """As a robot produces them: status, pose, guidance, then the frame; each context frame's
-    step is let finish (a robot whose policy keeps up)."""
+def _drive(pubs, plans, status=(), frames=None):
+    """As a robot produces them: status, pose, guidance, then the frame (frames: others in the
+    stream's images' place); each context frame's step is let finish (a robot whose policy keeps up)."""
     poses, guidance, images = _stream()
+    images = images if frames is None else frames(images)
     status = list(status)
     for k, (p, g) in enumerate(zip(poses, guidance)):
         t = stamp_to_sec(p.header.stamp)
@@ -241,22 +242,17 @@ def test_an_rgbd_model_plans_on_the_aligned_depth_topic(ros_graph, tmp_path):
     pubs["image"] = ros_graph.node.create_publisher(Image, "/glocdiff/image_depth", 100)
     plans = ros_graph.collect(WaypointPlan, "/glocdiff/waypoints", qos=50)
     _wait_subscribed(pubs)
-    poses, guidance, images = _stream()
     rng = np.random.default_rng(0)
-    for k, (p, g) in enumerate(zip(poses, guidance)):
-        pubs["pose"].publish(p)
-        pubs["guidance"].publish(g)
-        if k % 5 == 0:
+
+    def depth_frames(images):
+        out = []
+        for im in images:
             depth = rng.uniform(0.3, 5.0, (96, 96)).astype(np.float32)
             depth[rng.random((96, 96)) < 0.05] = np.nan
-            time.sleep(0.02)
-            pubs["image"].publish(image_to_msg(depth, "32FC1", p.header.stamp, "camera_link"))
-            deadline = time.monotonic() + 5
-            n = len(plans)
-            while time.monotonic() < deadline and len(plans) == n and k % 10 == 0:
-                time.sleep(0.01)
-            time.sleep(0.05)
-    time.sleep(1.0)
+            out.append(image_to_msg(depth, "32FC1", im.header.stamp, "camera_link"))
+        return out
+
+    _drive(pubs, plans, frames=depth_frames)
     out = ros_graph.output("policy_rgbd")
     ros_graph.stop("policy_rgbd")
     assert "/glocdiff/image_depth" in out
