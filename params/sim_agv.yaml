@@ -38,7 +38,7 @@ sim_agv_node:
     odom_angular_noise: 0.02
     odom_angular_bias: 0.0
     seed: 0
-    # what the camera sees (sim.looks): plain (flat colours, the shipped model's training look),
+    # what the camera sees (sim.looks): plain (flat colours: the benchmark record's look),
     # randomized (textures, lights, shadows, camera faults: training data), held_out (benchmark only)
     look: plain
     look_seed: 0
