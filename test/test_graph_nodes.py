@@ -416,8 +416,13 @@ def test_a_goal_ends_with_pipeline_not_ready_when_the_policy_dies(ros_graph, wor
     ep = world.episodes[0]
     nav = _goal_graph(ros_graph, folder, ep, helper)
     # the stand-in policy's process can take seconds to start on a loaded machine: a publisher the
-    # navigator never saw alive is not counted as lost, so it must be heard before the kill
+    # navigator never saw alive is not counted as lost, so the navigator must have heard it (its
+    # log says so; this test process hearing it is not enough) before the kill
     ros_graph.wait_for_message(WaypointPlan, "/glocdiff/waypoints", timeout=30)
+    deadline = time.monotonic() + 30
+    while "policy_node heard" not in ros_graph.output("navigator_node") and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert "policy_node heard" in ros_graph.output("navigator_node"), "the navigator never heard the stand-in policy"
     assert nav.go_to_pose(*ep.goal)
     time.sleep(1.0)
     assert not nav.is_task_complete(0.0)                  # navigating while the policy lives

@@ -73,6 +73,7 @@ class NavigatorNode(GuardedNode):
         self.create_subscription(CollisionEvent, collision_topic, self._on_collision, 10)
         self.create_subscription(PoseStamped, "/goal_pose", self._on_goal_pose, 10)
         self.policy_lost = None      # why, once policy_node stopped showing it is alive
+        self._policy_heard = False   # policy_node's plans (or liveliness) heard at least once
         self.policy_lost_since = None   # steady seconds
         self.policy = PublisherLiveness(publisher_ids(self, "/glocdiff/waypoints"))
         check_lease("navigator_node", "policy_lease", c.policy_lease)
@@ -118,6 +119,9 @@ class NavigatorNode(GuardedNode):
         self._policy_change(self.policy.poll())
 
     def _policy_change(self, change):
+        if self.policy.seen and not self._policy_heard:   # once: when a goal may count on it
+            self._policy_heard = True
+            self.get_logger().info("policy_node heard on /glocdiff/waypoints")
         if change == "lost":
             self.policy_lost = f"policy_node lost: /glocdiff/waypoints' publisher not alive for {self.config.policy_lease} s"
             self.policy_lost_since = self._steady.now().nanoseconds * 1e-9
