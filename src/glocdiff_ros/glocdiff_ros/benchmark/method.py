@@ -12,6 +12,8 @@ from glocdiff_ros.core.geometry import world_to_agent
 from glocdiff_ros.core.guidance import GuidanceConfig, guidance_points, path_guidance
 from glocdiff_ros.core.loop import ContextSchedule
 from glocdiff_ros.core.planner import FloorPlanPlanner, MarkedPlanner, PlannerConfig
+from glocdiff_ros.core.settings import node_config
+from glocdiff_ros.sim.depth_camera import DepthCameraConfig, depth_camera
 
 
 class Method:
@@ -74,9 +76,6 @@ class GlocDiffMethod(Method):
         # an RGB-D model reads the depth camera's image, as sim_agv_node depth_faults gives it
         self.depth_camera = None
         if policy.reads_depth:
-            from glocdiff_ros.core.settings import node_config
-            from glocdiff_ros.sim.depth_camera import DepthCameraConfig
-
             self.depth_camera = node_config("sim_agv_node", DepthCameraConfig, prefix="depth.")
 
     def reset(self, sim, goal):
@@ -93,8 +92,6 @@ class GlocDiffMethod(Method):
             return
         rgb, depth = sim.render()
         if self.depth_camera is not None:
-            from glocdiff_ros.sim.depth_camera import depth_camera
-
             self.policy.push_frame(None, depth_camera(depth, self.depth_rng, self.depth_camera), pose=pose)
         else:
             self.policy.push_frame(rgb, depth if self.oracle_depth else None, pose=pose)
