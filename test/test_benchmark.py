@@ -44,6 +44,7 @@ def ablations(tmp_path_factory):
     save_module(DepthNet(in_channels=1), folder / "depth_autoencoder.safetensors", None,
                 {"in_channels": 1, "feature_dim": 256})
     save_module(GlocDiffNet(ModelConfig()), folder / "glocdiff_rgbd.safetensors", ModelConfig(), {"depth_input": "depth"})
+    shutil.copy(folder / "glocdiff_rgbd.safetensors", folder / "glocdiff_rgbd_r0.safetensors")
     return folder
 
 

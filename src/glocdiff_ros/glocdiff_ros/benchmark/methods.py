@@ -48,6 +48,10 @@ METHODS = {
     # noise), not RGB; weights from --ablations (glocdiff train --input depth --models <ablations>)
     "glocdiff_rgbd": MethodSpec("glocdiff", "GlocDiff RGB-D (GT)", model="glocdiff_rgbd.safetensors",
                                 depth="depth_autoencoder.safetensors", ablation=True),
+    # the same before its on-policy round (glocdiff train --input depth --dagger-rounds 0)
+    "glocdiff_rgbd_r0": MethodSpec("glocdiff", "GlocDiff RGB-D, no on-policy round (GT)",
+                                   model="glocdiff_rgbd_r0.safetensors", depth="depth_autoencoder.safetensors",
+                                   ablation=True),
     "glocdiff_oracle_depth": MethodSpec("glocdiff", "diagnostic: choice by true depth (GT)", oracle_depth=True),
     "glocdiff_ddim5": MethodSpec("glocdiff", "GlocDiff, 5 DDIM steps (GT)", diffusion_steps=5),
     "glocdiff_first": MethodSpec("glocdiff", "GlocDiff, first sample (GT)", selection="first"),
@@ -153,6 +157,8 @@ HINTS = {
                               ("glocdiff_locnoise", "localization-noise"))},
     "glocdiff_rgbd.safetensors": "glocdiff train --input depth --models {ablations}",
     "depth_autoencoder.safetensors": "glocdiff train --input depth --models {ablations}",
+    "glocdiff_rgbd_r0.safetensors": ("glocdiff train --input depth --dagger-rounds 0 --models D, then copy "
+                                     "D/glocdiff_rgbd.safetensors to glocdiff_rgbd_r0.safetensors in {ablations}"),
     "glocdiff_dr.safetensors": _DR,
     "depth_dr.safetensors": "cp models/depth_rgb.safetensors (the shipped depth network) to depth_dr.safetensors in {ablations}",
     "glocdiff_dr_dagger.safetensors": ("cp models/randomized/glocdiff_dagger.safetensors (made by glocdiff train "
