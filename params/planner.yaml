@@ -31,6 +31,9 @@ planner_node:
     cache_goals: 4
     window_replan_cells: 250000   # after a new mark, larger maps re-plan in a window around the robot
     replan_window: 3.0       # m, that window's half width (it doubles, then the whole map, when it cannot show the path)
+    detour_factor: 0.0       # a marked route this many times the floor plan's (and detour_min longer) drops the seen
+                             # marks, then the bumps' depth: marks on both sides of a narrow gap can close it (0: never)
+    detour_min: 10.0         # m
     # GuidanceConfig
     guidance.horizon: 32
     guidance.spacing: 0.045

@@ -222,6 +222,35 @@ def test_deep_marks_that_close_the_only_door_are_re_marked_as_felt():
     assert deep.depth == 0.5 and deep.marked_cells == 0
 
 
+def test_marks_that_make_a_long_detour_give_way_until_a_gap_is_felt_blocked():
+    """detour_factor: a deep bump that closes the short gap sends the path the long way round;
+    with the rule, the bumps are re-marked as felt and the path takes the gap again, and once
+    bumps felt all across the gap close it, the long way stands."""
+    from glocdiff_ros.core.planner import MarkedPlanner
+
+    occ = np.zeros((30, 40), dtype=bool)
+    occ[0, :] = occ[-1, :] = occ[:, 0] = occ[:, -1] = True
+    occ[:, 20] = True
+    occ[10:20, 20] = False                             # the gap, y 1.0-2.0 m
+    occ[26:29, 20] = False                             # a far way round, y 2.6-2.9 m
+    plan = FloorPlan(np.where(occ, 100, 0).astype(np.int8), 0.1, (0.0, 0.0, 0.0))
+    start, goal = (1.0, 1.5), (3.0, 1.5)
+    routes = {}
+    for factor in (0.0, 1.5):
+        cfg = PlannerConfig(robot_radius=0.12, wall_cost=0.0, detour_factor=factor, detour_min=1.0)
+        planner = MarkedPlanner(plan, cfg, contact_depth=0.3)
+        planner.mark_contact((1.7, 1.5, 0.0), 0.0)
+        routes[factor] = planner.plan(start, goal)
+    assert routes[0.0].path[:, 1].max() > 2.5 and routes[0.0].length > 3.4     # the far way
+    assert routes[1.5].path[:, 1].max() < 2.0 and routes[1.5].length < 2.5     # the gap, beside the felt arc
+    assert planner.depth == 0.0 and planner.marked_cells > 0
+    for y in np.arange(1.05, 2.0, 0.1):                # then felt all across the gap
+        planner.mark_contact((1.7, y, 0.0), 0.0)
+    blocked = planner.plan(start, goal)
+    assert blocked.path[:, 1].max() > 2.5              # the far way, though long
+    assert planner.marked_cells > 0
+
+
 def test_contacts_that_cut_the_goal_off_are_forgotten():
     from glocdiff_ros.core.planner import MarkedPlanner
 

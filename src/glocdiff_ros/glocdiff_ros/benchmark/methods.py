@@ -27,6 +27,7 @@ class MethodSpec:
     backup_distance: float | None = None   # m a wedged robot backs out before its turn (None: navigator_node's)
     seen_marks: bool | None = None  # the predicted depth marked on the plan too (None: planner_node's seen_marks)
     look: str | None = None         # what the camera sees (sim.looks; None: sim_agv_node's look)
+    detour_factor: float | None = None   # PlannerConfig.detour_factor (None: planner_node's)
 
 
 METHODS = {
@@ -44,6 +45,9 @@ METHODS = {
     "glocdiff_memory": MethodSpec("glocdiff", "GlocDiff, clearance over 5 frames (GT)", obstacle_memory=5),
     "glocdiff_contact": MethodSpec("glocdiff", "GlocDiff, clearance over 5 frames + contacts (GT)", obstacle_memory=5,
                                    contacts=True),
+    # a marked route over twice the floor plan's (and 10 m longer) drops the least certain marks
+    # (planner_node detour_factor: 2.0): marks on both sides of a narrow gap can close it
+    "glocdiff_detour": MethodSpec("glocdiff", "GlocDiff, marks dropped on a long detour (GT)", detour_factor=2.0),
     # the RGB-D model, not shipped: its depth cue reads the depth camera (holes, range limits,
     # noise), not RGB; weights from --ablations (glocdiff train --input depth --models <ablations>)
     "glocdiff_rgbd": MethodSpec("glocdiff", "GlocDiff RGB-D (GT)", model="glocdiff_rgbd.safetensors",
@@ -210,6 +214,8 @@ def make_method(name, world, cfg, models, ablations, params_dir=None):
     spec = METHODS[name]
     planner_params = read_params("planner_node", params_dir)
     planner = config_from(PlannerConfig, planner_params)
+    if spec.detour_factor is not None:
+        planner = dataclasses.replace(planner, detour_factor=spec.detour_factor)
     guidance = config_from(GuidanceConfig, planner_params, "guidance.")
     if spec.kind == "loc_astar":
         return LocAStar(world, guidance, planner)

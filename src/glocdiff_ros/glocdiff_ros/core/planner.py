@@ -42,6 +42,11 @@ class PlannerConfig:
     # around the robot (core.replanning; the same path, in milliseconds); smaller ones re-plan whole
     window_replan_cells: int = 250000
     replan_window: float = 3.0        # m
+    # MarkedPlanner: a marked route this many times the floor plan's, and detour_min m longer,
+    # is taken for marks that closed a passable gap (seen depth and deep bumps on both sides of
+    # a narrow one): the seen marks are dropped, then the bumps re-marked as felt (0: never)
+    detour_factor: float = 0.0
+    detour_min: float = 10.0          # m
 
 
 @dataclasses.dataclass
@@ -199,7 +204,9 @@ class MarkedPlanner:
     beside), and when those still cut it off, all marks are cleared and the plan is the floor
     plan's (Nav2's clear-costmap recovery). With `seen`, what the camera's depth shows ahead
     is marked too (`mark_seen`: core.costmap.SeenObstacles, cleared when seen free again, and
-    the first to go when the marks cut the way off)."""
+    the first to go when the marks cut the way off). With `detour_factor`, a marked route that
+    long against the floor plan's is treated the same way: marks on both sides of a narrow gap
+    close a way the robot fits through, and the detour they make can outlast the episode."""
 
     def __init__(self, floorplan: FloorPlan, config: PlannerConfig | None = None, grid=None,
                  contact_depth: float = 0.0, seen: SeenObstacleConfig | None = None):
@@ -261,7 +268,10 @@ class MarkedPlanner:
 
     def plan(self, start_xy, goal_xy) -> PlanResult:
         try:
-            return self._marked().plan(start_xy, goal_xy)
+            result = self._marked().plan(start_xy, goal_xy)
+            if self.planner is self.base or not self._too_long(result, start_xy, goal_xy):
+                return result
+            return self._shorter(result, start_xy, goal_xy)
         except PlanningError:
             if self.planner is self.base:
                 raise
@@ -273,16 +283,43 @@ class MarkedPlanner:
                 if self.planner is self.base:
                     raise
         if self.depth > 0.0 and self._contacts and not self._sensed:
-            self.depth = 0.0          # until the next reset: bumps here are marked as felt
-            self.grid.reset()
-            for pose, bearing in self._contacts:
-                self.grid.add_points(contact_points(bearing, self.config.robot_radius), pose)
+            self._felt_only()
             try:
                 return self._marked().plan(start_xy, goal_xy)
             except PlanningError:
                 pass
         result = self.base.plan(start_xy, goal_xy)   # a bad start (not the marks) raises here, marks kept
         self.reset()
+        return result
+
+    def _felt_only(self):
+        """Until the next reset, bumps are marked as felt: the arcs, no depth beyond."""
+        self.depth = 0.0
+        self.grid.reset()
+        for pose, bearing in self._contacts:
+            self.grid.add_points(contact_points(bearing, self.config.robot_radius), pose)
+
+    def _too_long(self, result: PlanResult, start_xy, goal_xy) -> bool:
+        """Whether the marked route is so much longer than the floor plan's that the marks may
+        have closed a passable gap (PlannerConfig.detour_factor, detour_min)."""
+        c = self.config
+        if c.detour_factor <= 0.0 or self._sensed or result.length <= c.detour_min:
+            return False
+        free = self.base.plan(start_xy, goal_xy).length
+        return result.length > c.detour_factor * free and result.length - free > c.detour_min
+
+    def _shorter(self, result: PlanResult, start_xy, goal_xy) -> PlanResult:
+        """A detour: the least certain marks go, as when the way is cut off (the seen ones,
+        then the bumps' depth), until the route is no detour; what the marks felt stays, so a
+        gap that is really blocked closes again after a bump or two."""
+        if self.seen is not None and self.seen.marked.any():
+            self.seen.reset()
+            result = self._marked().plan(start_xy, goal_xy)   # fewer marks: no new way is cut off
+            if self.planner is self.base or not self._too_long(result, start_xy, goal_xy):
+                return result
+        if self.depth > 0.0 and self._contacts:
+            self._felt_only()
+            result = self._marked().plan(start_xy, goal_xy)
         return result
 
     def _versions(self):
