@@ -159,6 +159,16 @@ def test_contacts_close_a_door_and_the_path_takes_the_other_one():
         planner.mark_contact((1.0, math.nan, 0.0), 0.0)
 
 
+def gap_and_far_way():
+    """4 m x 3 m, a wall at x = 2 m with a 1 m gap (y 1.0-2.0 m) and a far way round (y 2.6-2.9 m)."""
+    occ = np.zeros((30, 40), dtype=bool)
+    occ[0, :] = occ[-1, :] = occ[:, 0] = occ[:, -1] = True
+    occ[:, 20] = True
+    occ[10:20, 20] = False
+    occ[26:29, 20] = False
+    return FloorPlan(np.where(occ, 100, 0).astype(np.int8), 0.1, (0.0, 0.0, 0.0))
+
+
 def test_a_deep_contact_mark_stands_for_an_obstacle_beyond_the_touched_arc():
     from glocdiff_ros.core.costmap import contact_points
     from glocdiff_ros.core.planner import MarkedPlanner
@@ -176,12 +186,7 @@ def test_a_deep_contact_mark_stands_for_an_obstacle_beyond_the_touched_arc():
             MarkedPlanner(open_plan(40, 10), contact_depth=bad)
     # a 1 m wide gap between two walls, bumped once in its middle: a thin mark leaves room on
     # either side, a 0.3 m deep one closes it and the path goes the long way round
-    occ = np.zeros((30, 40), dtype=bool)
-    occ[0, :] = occ[-1, :] = occ[:, 0] = occ[:, -1] = True
-    occ[:, 20] = True
-    occ[10:20, 20] = False                             # the gap, y 1.0-2.0 m
-    occ[26:29, 20] = False                             # a far way round, y 2.6-2.9 m
-    plan = FloorPlan(np.where(occ, 100, 0).astype(np.int8), 0.1, (0.0, 0.0, 0.0))
+    plan = gap_and_far_way()
     cfg = PlannerConfig(robot_radius=0.12, wall_cost=0.0)
     start, goal = (1.0, 1.5), (3.0, 1.5)
     highest = {}
@@ -228,12 +233,7 @@ def test_marks_that_make_a_long_detour_give_way_until_a_gap_is_felt_blocked():
     bumps felt all across the gap close it, the long way stands."""
     from glocdiff_ros.core.planner import MarkedPlanner
 
-    occ = np.zeros((30, 40), dtype=bool)
-    occ[0, :] = occ[-1, :] = occ[:, 0] = occ[:, -1] = True
-    occ[:, 20] = True
-    occ[10:20, 20] = False                             # the gap, y 1.0-2.0 m
-    occ[26:29, 20] = False                             # a far way round, y 2.6-2.9 m
-    plan = FloorPlan(np.where(occ, 100, 0).astype(np.int8), 0.1, (0.0, 0.0, 0.0))
+    plan = gap_and_far_way()
     start, goal = (1.0, 1.5), (3.0, 1.5)
     routes = {}
     for factor in (0.0, 1.5):
