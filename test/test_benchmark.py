@@ -106,7 +106,7 @@ def test_missing_ablation_weights_say_how_to_make_them(tmp_path):
     with pytest.raises(SystemExit, match=r"glocdiff_dr_plainmix.safetensors is missing.*cp models/glocdiff.safetensors"):
         methods.weights_for(methods.METHODS["glocdiff_dr_plainmix"], str(ROOT / "models"), str(tmp_path))
     (tmp_path / "glocdiff_dr_plainmix.safetensors").write_bytes(b"")      # its depth network is depth_dr's
-    with pytest.raises(SystemExit, match=r"depth_dr.safetensors is missing.*cp models/depth_rgb.safetensors"):
+    with pytest.raises(SystemExit, match=r"depth_dr.safetensors is missing.*git show 052b4a7:models/depth_rgb.safetensors"):
         methods.weights_for(methods.METHODS["glocdiff_dr_plainmix"], str(ROOT / "models"), str(tmp_path))
 
 

@@ -1,5 +1,7 @@
 """The look-invariance stage: pairs of one pose in the plain and randomised looks, and the
 encoder fine-tune that maps them to one latent."""
+from pathlib import Path
+
 import numpy as np
 import pytest
 import torch
@@ -75,3 +77,22 @@ def test_the_stage_is_skipped_when_the_encoder_already_is_invariant(tmp_path):
                 {"kind": "DepthNet", "in_channels": 3, "feature_dim": 256, "invariance": {"iters": 1}})
     assert run_stage(tmp_path, worlds=1) == {}
     assert not (tmp_path / "depth_rgb_pretrained.safetensors").exists()
+
+
+def test_the_shipped_recipe_ends_with_the_stage_and_features_come_from_the_pre_trained_encoder(tmp_path, monkeypatch):
+    from glocdiff_ros.tools import train
+
+    assert train.parse_args([]).stages.split(",")[-1] == "invariance"
+    for other in (["--look", "plain"], ["--input", "depth"], ["--ablation", "no-path"]):
+        assert "invariance" not in train.parse_args(other).stages, other
+    # after the stage, depth_rgb is the invariant encoder; the policy's features stay the
+    # pre-trained one's (the encoder the policy was trained on)
+    used = []
+    monkeypatch.setattr(train, "compute_features", lambda data, weights, prefix="feat_", **_: used.append(Path(weights)))
+    for name in ("depth_rgb.safetensors", "depth_rgb_pretrained.safetensors"):
+        save_module(DepthNet(), tmp_path / name, None, {"kind": "DepthNet", "in_channels": 3, "feature_dim": 256})
+    assert train.main(["--stages", "features", "--models", str(tmp_path), "--data", str(tmp_path / "data")]) == 0
+    assert used == [tmp_path / "depth_rgb_pretrained.safetensors"]
+    (tmp_path / "depth_rgb_pretrained.safetensors").unlink()
+    assert train.main(["--stages", "features", "--models", str(tmp_path), "--data", str(tmp_path / "data")]) == 0
+    assert used[-1] == tmp_path / "depth_rgb.safetensors"

@@ -28,6 +28,8 @@ class MethodSpec:
     seen_marks: bool | None = None  # the predicted depth marked on the plan too (None: planner_node's seen_marks)
     look: str | None = None         # what the camera sees (sim.looks; None: sim_agv_node's look)
     detour_factor: float | None = None   # PlannerConfig.detour_factor (None: planner_node's)
+    safety_margin: float | None = None   # PolicyConfig.safety_margin (None: policy_node's)
+    num_samples: int | None = None       # PolicyConfig.num_samples, K (None: policy_node's)
 
 
 METHODS = {
@@ -134,21 +136,29 @@ METHODS = {
     # model (glocdiff train --dagger-rounds 2 on the shipped model's data)
     "glocdiff_dr_r2": MethodSpec("glocdiff", "GlocDiff, randomised + plain looks + two on-policy rounds (GT)",
                                  model="glocdiff_dr_r2.safetensors", depth="depth_dr.safetensors", ablation=True),
-    # a candidate: the shipped policy with its depth encoder made look-invariant (glocdiff train
-    # --stages invariance on a copy of models/), in the plain and the held-out look
+    # the policy of 2026-12-21 with its depth encoder made look-invariant (glocdiff train --stages
+    # invariance): shipped since 2026-12-22, its weights read from the ablations folder, in the
+    # plain and the held-out look
     "glocdiff_inv": MethodSpec("glocdiff", "GlocDiff, look-invariant depth encoder (GT)",
                                model="glocdiff_dr_plainmix.safetensors", depth="depth_inv.safetensors", ablation=True),
     "glocdiff_inv_held_out": MethodSpec("glocdiff", "GlocDiff, look-invariant depth encoder, held-out look (GT)",
                                         model="glocdiff_dr_plainmix.safetensors", depth="depth_inv.safetensors",
                                         ablation=True, look="held_out"),
+    # the same choosing among its samples with more room (0.10 m beyond the radius), or among 16
+    "glocdiff_inv_margin10": MethodSpec("glocdiff", "GlocDiff, look-invariant depth encoder, 0.10 m margin (GT)",
+                                        model="glocdiff_dr_plainmix.safetensors", depth="depth_inv.safetensors",
+                                        ablation=True, safety_margin=0.10),
+    "glocdiff_inv_k16": MethodSpec("glocdiff", "GlocDiff, look-invariant depth encoder, K = 16 (GT)",
+                                   model="glocdiff_dr_plainmix.safetensors", depth="depth_inv.safetensors",
+                                   ablation=True, num_samples=16),
 }
 # the paper's pipeline (no contact marks) for the ablations too: the marks narrow their gaps
 for _name in ("glocdiff_nodepth", "glocdiff_noperturb", "glocdiff_noise05", "glocdiff_noperturb_noise05"):
     METHODS[f"{_name}_nocontacts"] = dataclasses.replace(METHODS[_name], contact_map=False,
                                                          label=METHODS[_name].label + ", w/o contact marks")
 _DR = ("glocdiff train --look randomized --data data/train_randomized --models runs/randomized --dagger-rounds 0, "
-       "then copy its "
-       "glocdiff.safetensors and depth_rgb.safetensors to glocdiff_dr.safetensors and depth_dr.safetensors in {ablations}")
+       "then copy its glocdiff.safetensors to glocdiff_dr.safetensors in {ablations} (the file made so: git show "
+       "052b4a7:models/randomized/glocdiff.safetensors)")
 _LONGDEPTH = ("glocdiff train --data D --models runs/randomized_depth3600 --stages depth,features,policy "
               "--depth-iters 3600, D a folder of data/train_randomized's chunk_*.npz without its feat_*.npy; "
               "then copy its glocdiff.safetensors and depth_rgb.safetensors to glocdiff_dr_longdepth.safetensors "
@@ -164,10 +174,11 @@ HINTS = {
     "glocdiff_rgbd_r0.safetensors": ("glocdiff train --input depth --dagger-rounds 0 --models D, then copy "
                                      "D/glocdiff_rgbd.safetensors to glocdiff_rgbd_r0.safetensors in {ablations}"),
     "glocdiff_dr.safetensors": _DR,
-    "depth_dr.safetensors": "cp models/depth_rgb.safetensors (the shipped depth network) to depth_dr.safetensors in {ablations}",
-    "glocdiff_dr_dagger.safetensors": ("cp models/randomized/glocdiff_dagger.safetensors (made by glocdiff train "
-                                       "--data data/train_randomized --models runs/randomized --dagger-rounds 1 --plain-worlds 0) to "
-                                       "glocdiff_dr_dagger.safetensors in {ablations}"),
+    "depth_dr.safetensors": ("git show 052b4a7:models/depth_rgb.safetensors > {ablations}/depth_dr.safetensors (the "
+                             "depth network shipped until 2026-12-22, before its look-invariant fine-tune)"),
+    "glocdiff_dr_dagger.safetensors": ("git show 052b4a7:models/randomized/glocdiff_dagger.safetensors > "
+                                       "{ablations}/glocdiff_dr_dagger.safetensors (made by glocdiff train --data "
+                                       "data/train_randomized --models runs/randomized --dagger-rounds 1 --plain-worlds 0)"),
     "glocdiff_dr_longdepth.safetensors": _LONGDEPTH,
     "depth_dr_long.safetensors": _LONGDEPTH,
     "glocdiff_dr_plainmix.safetensors": (
@@ -178,9 +189,10 @@ HINTS = {
         "as depth_rgb.safetensors; then copy M's glocdiff.safetensors to glocdiff_dr_plainmix.safetensors in "
         "{ablations}"),
     "depth_inv.safetensors": (
-        "cp models/randomized/depth_invariant.safetensors to depth_inv.safetensors in {ablations}; it was made so: "
-        "a folder M holding copies of models/glocdiff.safetensors and models/depth_rgb.safetensors; glocdiff train "
-        "--models M --stages invariance; then M's depth_rgb.safetensors"),
+        "cp models/depth_rgb.safetensors (the shipped, look-invariant encoder) to depth_inv.safetensors in {ablations}; "
+        "it was made so: "
+        "a folder M holding models/glocdiff.safetensors and depth_dr.safetensors as depth_rgb.safetensors; glocdiff "
+        "train --models M --stages invariance; then M's depth_rgb.safetensors"),
     "glocdiff_dr_r2.safetensors": (
         "a folder D of links to the shipped model's data (glocdiff_dr_plainmix.safetensors' hint) with "
         "data/train_randomized's dagger_round_1.json plus \"plain_worlds\": 40; M holding models/glocdiff.safetensors "
@@ -228,6 +240,10 @@ def make_method(name, world, cfg, models, ablations, params_dir=None):
     pc = dataclasses.replace(base, model_path=model, depth_path=depth, threads=1, selection=spec.selection, backend="torch",
                              jit=spec.kind == "glocdiff", obstacle_memory=spec.obstacle_memory,
                              diffusion_steps=spec.diffusion_steps)
+    if spec.safety_margin is not None:
+        pc = dataclasses.replace(pc, safety_margin=spec.safety_margin)
+    if spec.num_samples is not None:
+        pc = dataclasses.replace(pc, num_samples=spec.num_samples)
     # rows on the same weights and settings share one; weights rewritten in place (a training
     # round) are loaded again
     key = tuple(sorted(dataclasses.asdict(pc).items())) + tuple(os.stat(f).st_mtime_ns for f in (model, depth))

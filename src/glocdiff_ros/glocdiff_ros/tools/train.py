@@ -15,17 +15,18 @@ Stages (each skipped when its output exists; --force redoes it):
             -> data/train/chunk_plain_*.npz (made once); features; the policy retrained on all
             samples. A round is done when data/train/dagger_round_<k>.json exists (resumable
             per round)
-  invariance (not in the default stages) the depth encoder fine-tuned so that a pose in any
-            draw of the randomised look gives the latent its plain frame gives, the policy
-            unchanged (tools/invariance.py) -> models/depth_rgb.safetensors, the pre-trained
-            one kept as models/depth_rgb_pretrained.safetensors
+  invariance the depth encoder fine-tuned so that a pose in any draw of the randomised look
+            gives the latent its plain frame gives, the policy unchanged (tools/invariance.py)
+            -> models/depth_rgb.safetensors, the pre-trained one kept as
+            models/depth_rgb_pretrained.safetensors (the policy's features are the pre-trained
+            encoder's; the policy is not retrained on the invariant one's)
 --input depth trains the RGB-D model the same way from the same data: its depth cue a
 denoising autoencoder from the depth camera's image (sim.depth_camera's faults on each frame's
 true depth) -> models/depth_autoencoder.safetensors, its features data/train/dfeat_*.npy, its
 policy -> models/glocdiff_rgbd.safetensors, its on-policy rounds chunk_r<k>d_*.npz and
 dagger_round_<k>d.json (no plain-look share, no invariance stage: depth has no look).
 The defaults are the shipped model's recipe: randomised looks, one on-policy round with a
-plain-look share. --look plain (no rounds unless asked) is the model shipped before it.
+plain-look share, then the look-invariant encoder. --look plain (no rounds unless asked) is the model shipped before it.
 Seeded; uses CUDA when present; under torchrun each rank trains on its own batches (DDP).
 Checkpoints every --ckpt-every iterations (safetensors + JSON), resumed automatically.
 """
@@ -532,7 +533,9 @@ def parse_args(argv=None) -> argparse.Namespace:
     ap.add_argument("--ablation-dir", default="runs/ablations", help="where ablation weights go (not shipped)")
     ap.add_argument("--out-name", default=None, help="the policy's file name (default glocdiff.safetensors; "
                                                       f"--input depth: {RGBD_POLICY_NAME})")
-    ap.add_argument("--stages", default="data,depth,features,policy,dagger")
+    ap.add_argument("--stages", default=None,
+                    help="comma-separated (default: data,depth,features,policy,dagger, then invariance for "
+                         "the RGB model on randomised looks)")
     ap.add_argument("--dagger-rounds", type=int, default=None,
                     help="rounds of on-policy data and retraining (default: 1; with --look plain or an "
                          "ablation: 0)")
@@ -552,6 +555,9 @@ def parse_args(argv=None) -> argparse.Namespace:
     args = ap.parse_args(argv)
     if args.dagger_rounds is None:      # the shipped recipe; the plain-look model and the ablations had none
         args.dagger_rounds = 0 if args.look == "plain" or args.ablation else 1
+    if args.stages is None:
+        args.stages = "data,depth,features,policy,dagger" + (
+            ",invariance" if args.look == "randomized" and args.input == "rgb" and not args.ablation else "")
     if args.dagger_rounds < 0:
         ap.error(f"--dagger-rounds must be 0 or more, got {args.dagger_rounds}")
     if args.input == "depth" and args.ablation:
@@ -591,8 +597,14 @@ def main(argv=None) -> int:
     models = Path(args.models)
     depth_w = models / "depth_rgb.safetensors"
     source = "rgb"
+    # the policy learns from the pre-trained encoder's features; once the invariance stage has
+    # replaced depth_rgb.safetensors, the pre-trained one it kept gives them
+    feature_w = models / "depth_rgb_pretrained.safetensors"
+    if not feature_w.exists():
+        feature_w = depth_w
     if args.input == "depth":
         depth_w, features, source = models / RGBD_DEPTH_NAME, DEPTH_FEATURES, "depth"
+        feature_w = depth_w
         args.ckpt_dir = f"{args.ckpt_dir}_rgbd"
     t_all = time.time()
     if "data" in stages:
@@ -605,6 +617,9 @@ def main(argv=None) -> int:
         t = time.time()
         loss = train_depth(args.data, depth_w, args.depth_iters, args.depth_batch, args.seed, source=source)
         print(f"train: depth module ({source} in) L1(log depth) {loss:.4f} in {time.time() - t:.0f} s -> {depth_w}")
+        if feature_w != depth_w:      # a pre-trained encoder kept from before this one is stale
+            feature_w.unlink()
+            feature_w = depth_w
     if args.ablation and ABLATIONS[args.ablation].get("rgb_encoder"):
         rgb_w = Path(args.ablation_dir) / "rgb_encoder.safetensors"
         rgb_w.parent.mkdir(parents=True, exist_ok=True)
@@ -614,7 +629,7 @@ def main(argv=None) -> int:
             print(f"train: RGB encoder L1(log grey) {loss:.4f} in {time.time() - t:.0f} s -> {rgb_w}")
         compute_features(args.data, rgb_w, prefix="rgbfeat_")
     elif "features" in stages:
-        compute_features(args.data, depth_w, prefix=features)
+        compute_features(args.data, feature_w, prefix=features)
     if args.perturbation == "localization" and "policy" in stages:
         t = time.time()
         replan_chunks(args.data, REPLANS_PER_FRAME, LOCALIZATION_BOUND, args.seed)
@@ -629,7 +644,7 @@ def main(argv=None) -> int:
         print(f"train: policy loss {loss:.4f} in {time.time() - t:.0f} s -> {out}")
     if "dagger" in stages and args.dagger_rounds > 0 and not args.ablation:
         for k in range(1, args.dagger_rounds + 1):
-            dagger_round(args, k, out, depth_w, features)
+            dagger_round(args, k, out, feature_w, features)
     if "invariance" in stages and not args.ablation and args.input == "rgb":
         from glocdiff_ros.tools.invariance import run_stage
 
