@@ -239,11 +239,9 @@ def make_method(name, world, cfg, models, ablations, params_dir=None):
     # give the same waypoints to 1e-5 m (test_onnx.py)
     pc = dataclasses.replace(base, model_path=model, depth_path=depth, threads=1, selection=spec.selection, backend="torch",
                              jit=spec.kind == "glocdiff", obstacle_memory=spec.obstacle_memory,
-                             diffusion_steps=spec.diffusion_steps)
-    if spec.safety_margin is not None:
-        pc = dataclasses.replace(pc, safety_margin=spec.safety_margin)
-    if spec.num_samples is not None:
-        pc = dataclasses.replace(pc, num_samples=spec.num_samples)
+                             diffusion_steps=spec.diffusion_steps,
+                             safety_margin=base.safety_margin if spec.safety_margin is None else spec.safety_margin,
+                             num_samples=base.num_samples if spec.num_samples is None else spec.num_samples)
     # rows on the same weights and settings share one; weights rewritten in place (a training
     # round) are loaded again
     key = tuple(sorted(dataclasses.asdict(pc).items())) + tuple(os.stat(f).st_mtime_ns for f in (model, depth))
