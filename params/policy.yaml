@@ -2,8 +2,8 @@
 policy_node:
   ros__parameters:
     model_path: models/glocdiff.safetensors
-    depth_path: models/depth_rgb.safetensors   # a depth-reading pair (glocdiff train --input depth:
-                                               # glocdiff_rgbd + depth_autoencoder) plans on /glocdiff/image_depth
+    depth_path: models/depth_rgb.safetensors   # the RGB-D model: models/glocdiff_rgbd + depth_autoencoder,
+                                               # planning on /glocdiff/image_depth (camera_node.depth_topic)
     num_samples: 8              # K
     selection: clearance        # clearance | first
     safety_margin: 0.05         # m beyond robot_radius a chosen sample keeps from seen obstacles

@@ -137,3 +137,29 @@ def test_a_1d_convolution_exported_as_2d_computes_the_same(make):
     swapped = for_export(nn.Sequential(conv, nn.Mish()))
     assert type(swapped[0]) is Conv1dAs2d and type(swapped[1]).__name__ == "ExpMish"
     assert torch.allclose(swapped(x), nn.Mish()(conv(x)), atol=1e-5)
+
+
+def test_the_rgbd_model_exports_and_gives_the_torch_waypoints_on_a_depth_image(tmp_path, export):
+    model, depth = MODELS / "glocdiff_rgbd.safetensors", MODELS / "depth_autoencoder.safetensors"
+    proc = subprocess.run([sys.executable, "-m", "glocdiff_ros", "export", "onnx", "--out", str(tmp_path),
+                           "--model", str(model), "--depth", str(depth)],
+                          cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    world = generate_world(5, WorldConfig(size=(8.0, 9.0)))
+    ep = world.episodes[0]
+    guidance = np.cumsum(np.tile([[0.045, 0.01]], (32, 1)), axis=0)
+    image = np.random.default_rng(3).uniform(0.3, 5.0, (96, 96)).astype(np.float32)
+    image[:12] = np.nan                                                  # the depth camera's holes
+    steps = []
+    for backend in ("torch", "onnxruntime"):
+        policy = Policy.load(PolicyConfig(model_path=str(model), depth_path=str(depth), backend=backend,
+                                          onnx_dir=str(tmp_path)))
+        assert policy.reads_depth
+        policy.set_floorplan(world.floorplan, key=world.name)
+        for _ in range(5):
+            policy.push_image(image)
+        steps.append(policy.step(ep.start, ep.goal, guidance, seed=11))
+    assert np.abs(steps[0].samples - steps[1].samples).max() < 1e-4 and steps[0].index == steps[1].index
+    with pytest.raises(GlocDiffError, match="image_channels=3, the policy runs image_channels=1"):
+        Policy.load(PolicyConfig(model_path=str(model), depth_path=str(depth), backend="onnxruntime",
+                                 onnx_dir=str(export)))           # the RGB model's export

@@ -66,9 +66,34 @@ def _policy(models, model="glocdiff_rgbd.safetensors", depth="depth_autoencoder.
 
 
 def test_the_rgbd_model_loads_and_its_waypoints_follow_its_depth_image(tiny):
-    from test_policy import corridor
+    _depth_image_reaches_the_waypoints(tiny[1])
+
+
+def test_the_shipped_rgbd_model_loads_and_its_waypoints_follow_its_depth_image():
+    from glocdiff_ros.core.settings import project_root
+
+    _depth_image_reaches_the_waypoints(project_root() / "models")
+
+
+def test_a_depth_reading_pair_runs_the_simulated_depth_camera_into_the_policy(tiny):
+    from glocdiff_ros.tools.bringup import MODEL_FILES, weights_overrides
 
     _, models = tiny
+    rgbd = weights_overrides(*(models / name for name in MODEL_FILES["rgbd"]))
+    assert rgbd["policy_node"]["depth_path"].endswith("depth_autoencoder.safetensors")
+    assert rgbd["sim_agv_node"]["depth_faults"] is True
+    assert rgbd["camera_node"]["depth_topic"] == "/camera/depth/image_raw"
+    from glocdiff_ros.core.settings import project_root
+
+    rgb = weights_overrides(*(project_root() / "models" / name for name in MODEL_FILES["rgb"]))
+    assert set(rgb) == {"policy_node"}                               # the RGB model reads the colour frames only
+    with pytest.raises(GlocDiffError, match="not found"):
+        weights_overrides(models / "glocdiff_rgbd.safetensors", models / "missing.safetensors")
+
+
+def _depth_image_reaches_the_waypoints(models):
+    from test_policy import corridor
+
     policy = _policy(models)
     assert policy.reads_depth and policy.input_encoding == "32FC1"
     world = corridor()
@@ -118,3 +143,22 @@ def test_train_refuses_an_rgbd_ablation_and_a_plain_look_share():
             parse_args(argv)
     args = parse_args(["--input", "depth"])
     assert args.out_name == "glocdiff_rgbd.safetensors" and args.plain_worlds == 0 and args.dagger_rounds == 1
+
+
+def test_the_shipped_weights_fit_in_50_mb_and_are_safetensors_only():
+    from glocdiff_ros.core.settings import project_root
+
+    models = project_root() / "models"
+    weights = sorted(models.glob("*.safetensors"))
+    assert {w.name for w in weights} >= {"glocdiff.safetensors", "depth_rgb.safetensors",
+                                         "glocdiff_rgbd.safetensors", "depth_autoencoder.safetensors"}
+    assert sum(w.stat().st_size for w in weights) <= 50_000_000
+    assert not [p for p in models.rglob("*") if p.suffix in {".pt", ".pth", ".ckpt", ".pkl", ".bin"}]
+
+
+def test_the_demo_names_the_missing_rgbd_file_and_how_to_make_it(tmp_path, capsys):
+    from glocdiff_ros.tools.demo import main
+
+    assert main(["--model", "rgbd", "--models", str(tmp_path), "--out", str(tmp_path / "out")]) == 2
+    out = capsys.readouterr().out
+    assert "glocdiff_rgbd.safetensors is missing" in out and "glocdiff train --input depth" in out

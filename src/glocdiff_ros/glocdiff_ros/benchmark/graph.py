@@ -69,17 +69,17 @@ class GraphSceneRunner:
         from glocdiff_msgs.msg import WaypointPlan
         from glocdiff_ros.navigator_client import GlocDiffNavigator
         from glocdiff_ros.ros.conversions import pose_msg_xyyaw
-        from glocdiff_ros.tools.bringup import GraphError, graph_session, load_graph, node_names, wait_for_graph
+        from glocdiff_ros.tools.bringup import (GraphError, graph_session, load_graph, merge_overrides, node_names,
+                                               wait_for_graph, weights_overrides)
 
         ep = world.episodes[index]
         model, depth = weights_for(spec, models, ablations)
-        overrides = {
+        overrides = merge_overrides(weights_overrides(model, depth), {
             "sim_agv_node": {"world_dir": str(Path(folder).resolve()), "episode": index,
                              "real_time_factor": self.rtf},
             "planner_node": {"yaml_filename": str((Path(folder) / "floorplan.yaml").resolve())},
             "localization_node": {"mode": GRAPH_POSES[spec.pose], "initial_pose": [float(v) for v in ep.start]},
-            "policy_node": {"model_path": str(Path(model).resolve()), "depth_path": str(Path(depth).resolve()),
-                            "selection": spec.selection}}
+            "policy_node": {"selection": spec.selection}})
         if spec.look is not None:
             overrides["sim_agv_node"]["look"] = spec.look
         if spec.backup_distance is not None:

@@ -50,10 +50,10 @@ METHODS = {
     # a marked route over twice the floor plan's (and 10 m longer) drops the least certain marks
     # (planner_node detour_factor: 2.0): marks on both sides of a narrow gap can close it
     "glocdiff_detour": MethodSpec("glocdiff", "GlocDiff, marks dropped on a long detour (GT)", detour_factor=2.0),
-    # the RGB-D model, not shipped: its depth cue reads the depth camera (holes, range limits,
-    # noise), not RGB; weights from --ablations (glocdiff train --input depth --models <ablations>)
+    # the shipped RGB-D model: its depth cue reads the depth camera (holes, range limits, noise),
+    # not RGB (glocdiff train --input depth)
     "glocdiff_rgbd": MethodSpec("glocdiff", "GlocDiff RGB-D (GT)", model="glocdiff_rgbd.safetensors",
-                                depth="depth_autoencoder.safetensors", ablation=True),
+                                depth="depth_autoencoder.safetensors"),
     # the same before its on-policy round (glocdiff train --input depth --dagger-rounds 0)
     "glocdiff_rgbd_r0": MethodSpec("glocdiff", "GlocDiff RGB-D, no on-policy round (GT)",
                                    model="glocdiff_rgbd_r0.safetensors", depth="depth_autoencoder.safetensors",
@@ -169,8 +169,8 @@ HINTS = {
        for name, ablation in (("glocdiff_rgb", "rgb-encoder"), ("rgb_encoder", "rgb-encoder"),
                               ("glocdiff_nopath", "no-path"), ("glocdiff_noperturb", "no-perturbation"),
                               ("glocdiff_locnoise", "localization-noise"))},
-    "glocdiff_rgbd.safetensors": "glocdiff train --input depth --models {ablations}",
-    "depth_autoencoder.safetensors": "glocdiff train --input depth --models {ablations}",
+    "glocdiff_rgbd.safetensors": "glocdiff train --input depth",
+    "depth_autoencoder.safetensors": "glocdiff train --input depth (--models {ablations} for the ablations folder)",
     "glocdiff_rgbd_r0.safetensors": ("glocdiff train --input depth --dagger-rounds 0 --models D, then copy "
                                      "D/glocdiff_rgbd.safetensors to glocdiff_rgbd_r0.safetensors in {ablations}"),
     "glocdiff_dr.safetensors": _DR,

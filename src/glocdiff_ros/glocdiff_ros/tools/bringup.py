@@ -538,6 +538,34 @@ def wait_for_graph(graph: ProcessGraph, node, names, timeout: float = 120.0):
         time.sleep(0.2)
 
 
+# the shipped weights in models/: policy file, depth cue
+MODEL_FILES = {"rgb": ("glocdiff.safetensors", "depth_rgb.safetensors"),
+               "rgbd": ("glocdiff_rgbd.safetensors", "depth_autoencoder.safetensors")}
+
+
+def weights_overrides(model_path, depth_path) -> dict:
+    """{node: {param: value}} that run policy_node on these weights. A depth cue that reads a
+    depth image (the RGB-D model) also needs the simulator's depth as a real depth camera gives
+    it (holes, range limits, noise) and camera_node passing it through to /glocdiff/image_depth."""
+    from glocdiff_ros.core.weights import read_metadata
+
+    out = {"policy_node": {"model_path": str(Path(model_path).resolve()),
+                           "depth_path": str(Path(depth_path).resolve())}}
+    if int(read_metadata(depth_path).get("in_channels", 3)) == 1:
+        out["sim_agv_node"] = {"publish_depth": True, "depth_faults": True}
+        out["camera_node"] = {"depth_topic": "/camera/depth/image_raw"}
+    return out
+
+
+def merge_overrides(*layers: dict) -> dict:
+    """{node: {param: value}} layers, later ones winning param by param."""
+    out: dict = {}
+    for layer in layers:
+        for node, values in (layer or {}).items():
+            out.setdefault(node, {}).update(values)
+    return out
+
+
 def sim_episode_graph(world, out_dir, episode, models="models", overrides=None, one_process: bool = False):
     """params/sim_bringup.yaml on `world` (saved to out_dir), its `episode` loaded, the
     shipped weights from `models`, ground-truth localization (what the benchmarks and the
@@ -547,14 +575,12 @@ def sim_episode_graph(world, out_dir, episode, models="models", overrides=None, 
     root = project_root()
     folder = world.save(Path(out_dir))
     models = Path(models).resolve()
-    graph = {
+    graph = merge_overrides({
         "sim_agv_node": {"world_dir": str(folder), "episode": int(episode), "real_time_factor": 1.0},
         "planner_node": {"yaml_filename": str(folder / "floorplan.yaml")},
         "localization_node": {"mode": "ground_truth"},
         "policy_node": {"model_path": str(models / "glocdiff.safetensors"),
-                        "depth_path": str(models / "depth_rgb.safetensors")}}
-    for node, values in (overrides or {}).items():
-        graph.setdefault(node, {}).update(values)
+                        "depth_path": str(models / "depth_rgb.safetensors")}}, overrides)
     return load_graph(root / "params" / "sim_bringup.yaml", overrides=graph, one_process=one_process)
 
 

@@ -46,6 +46,9 @@ def main(argv=None) -> int:
                     "floor-plan path furniture blocks: the case the policy is for)")
     ap.add_argument("--graph", default=str(root / "params" / "sim_bringup.yaml"))
     ap.add_argument("--models", default=str(root / "models"))
+    ap.add_argument("--model", choices=["rgb", "rgbd"], default="rgb",
+                    help="rgb: the shipped RGB model (default); rgbd: the RGB-D model, its depth cue reading "
+                    "the simulated depth camera (holes, range limits, noise) through camera_node.depth_topic")
     ap.add_argument("--localization", choices=["odom", "ground_truth"], default="odom",
                     help="odom: KISS-ICP on the simulated LiDAR (default); ground_truth: the simulator's pose")
     ap.add_argument("--out", default=str(root / "out" / "demo"), help="folder for the world and the PNG")
@@ -60,11 +63,14 @@ def main(argv=None) -> int:
     from glocdiff_ros.ros.conversions import pose_msg_xyyaw
     from glocdiff_ros.sim.topdown import DRIVEN_PATH, draw_world
     from glocdiff_ros.sim.world import WorldConfig, generate_world
-    from glocdiff_ros.tools.bringup import GraphError, graph_session, load_graph, node_names, wait_for_graph
+    from glocdiff_ros.tools.bringup import (MODEL_FILES, GraphError, graph_session, load_graph, merge_overrides,
+                                           node_names, wait_for_graph, weights_overrides)
 
-    for name in ("glocdiff.safetensors", "depth_rgb.safetensors"):
-        if not (Path(args.models) / name).is_file():
-            print(f"demo: {Path(args.models) / name} is missing; `glocdiff train` makes it", flush=True)
+    models = Path(args.models).resolve()
+    for name in MODEL_FILES[args.model]:
+        if not (models / name).is_file():
+            how = "glocdiff train --input depth" if args.model == "rgbd" else "glocdiff train"
+            print(f"demo: {models / name} is missing; `{how}` makes it", flush=True)
             return 2
     out = Path(args.out)
     world = generate_world(args.seed, WorldConfig(style="apartment", size=(8.0, 14.0)))
@@ -77,13 +83,11 @@ def main(argv=None) -> int:
           f"goal ({ep.goal[0]:.2f}, {ep.goal[1]:.2f}), shortest {ep.geodesic:.2f} m, floor-plan path "
           f"{'blocked by furniture' if ep.blocked else 'clear'}", flush=True)
 
-    models = Path(args.models).resolve()
-    specs = load_graph(args.graph, overrides={
+    model, depth = (models / name for name in MODEL_FILES[args.model])
+    specs = load_graph(args.graph, overrides=merge_overrides(weights_overrides(model, depth), {
         "sim_agv_node": {"world_dir": str(folder.resolve()), "episode": args.episode, "real_time_factor": args.rtf},
         "planner_node": {"yaml_filename": str((folder / "floorplan.yaml").resolve())},
-        "localization_node": {"mode": args.localization, "initial_pose": [float(v) for v in ep.start]},
-        "policy_node": {"model_path": str(models / "glocdiff.safetensors"),
-                        "depth_path": str(models / "depth_rgb.safetensors")}})
+        "localization_node": {"mode": args.localization, "initial_pose": [float(v) for v in ep.start]}}))
     code = 1
     with graph_session("glocdiff_demo", use_sim_time=True) as (graph, node):
         trace, lock = [], threading.Lock()
@@ -98,7 +102,8 @@ def main(argv=None) -> int:
             for spec in specs:
                 graph.start(spec)
             if not args.no_bag:
-                graph.start(recorder_spec(out / "bag"))
+                depth_topics = ("/camera/depth/image_raw", "/glocdiff/image_depth") if args.model == "rgbd" else ()
+                graph.start(recorder_spec(out / "bag", RECORDED_TOPICS + depth_topics))
             wait_for_graph(graph, node, node_names(specs))
             if not nav.wait_for_server(60):
                 raise GraphError("navigator_node offers no navigate_to_goal action")
