@@ -51,6 +51,32 @@ def test_plain_look_is_the_untextured_world(world):
     assert look.camera(rgb, 0.5, 1.5, 48.0) is rgb
 
 
+def test_the_plain_floor_grid_changes_no_pixel(world, monkeypatch):
+    """The plain look's floor is drawn on a coarse grid because its light is directional: the
+    frames match the fine grid's, so the shipped models see what they were trained on."""
+    from glocdiff_ros.sim import mjcf
+
+    def frames():
+        sim = AgvSim(world, SimConfig())
+        try:
+            out = []
+            for ep in world.episodes:
+                sim.reset(ep.start)
+                for _ in range(5):
+                    sim.step(0.3, 0.3)
+                    out.append(sim.render()[0].astype(int))
+            return np.stack(out)
+        finally:
+            sim.close()
+
+    assert mjcf.FLOOR_GRID["plain"] > 0.1
+    coarse = frames()
+    monkeypatch.setattr(mjcf, "FLOOR_GRID", {**mjcf.FLOOR_GRID, "plain": 0.1})
+    fine = frames()
+    assert coarse.mean() > 20.0
+    assert np.abs(coarse - fine).max() <= 2 and np.abs(coarse - fine).mean() < 0.05
+
+
 def test_switching_off_scene_parts(world):
     sim = AgvSim(world, SimConfig(look="randomized", look_off="textures,lights,shadows,extrinsics"))
     m = sim.model

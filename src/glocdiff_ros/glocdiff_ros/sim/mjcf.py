@@ -8,6 +8,15 @@ from glocdiff_ros.sim.looks import FLOOR_TEXTURE, FURNITURE_MATERIALS, LIGHTS, T
 
 WALL_HEIGHT = 2.5
 ROBOT_BODY_HEIGHT = 0.35
+# The floor plane's render grid (m): the renderer lights per vertex and draws the plane as a
+# grid of this spacing, every pass (shadow passes too). Under the plain look's directional light
+# the grid changes no pixel, so it is coarse; under the textured looks' ceiling spotlights 0.25 m
+# moves a pixel by 0.2 grey levels on average (99th percentile 4 of 255, under the camera's own
+# noise) where 0.1 m cost a third of the frame time.
+FLOOR_GRID = {"plain": 1.0, "textured": 0.25}
+# The shadow map's side (texels). A 96x96 camera cannot tell 256 from 512 (0.002 grey levels
+# apart on average, against 1.9 for shadows on or off), and the shadow pass takes 2 ms less.
+SHADOW_MAP = 256
 
 
 def _surface(textured: bool, kind: str, i: int, rgba) -> str:
@@ -62,7 +71,7 @@ def world_xml(world, robot_radius: float, camera, lidar_height: float, look: str
                            f'<material name="{kind}{k}" texture="{kind}{k}" texuniform="true" texrepeat="1 1"/>']
         lights = [f'<light name="ceiling{k}" pos="{cx:.2f} {cy:.2f} 2.3" dir="0 0 -1" diffuse="0.3 0.3 0.3" '
                   f'castshadow="{"true" if k == 0 else "false"}"/>' for k in range(LIGHTS)]
-        shadowsize = 512
+        shadowsize = SHADOW_MAP
     else:
         assets = [f'<texture name="floor" type="2d" builtin="checker" rgb1="{_rgb(f1)}" rgb2="{_rgb(f2)}" '
                   f'width="64" height="64"/>',
@@ -87,7 +96,7 @@ def world_xml(world, robot_radius: float, camera, lidar_height: float, look: str
   </default>
   <worldbody>
     {chr(10).join('    ' + li for li in lights).strip()}
-    <geom name="floor" type="plane" pos="{cx:.3f} {cy:.3f} 0" size="{half:.2f} {half:.2f} 0.1" material="floor"
+    <geom name="floor" type="plane" pos="{cx:.3f} {cy:.3f} 0" size="{half:.2f} {half:.2f} {FLOOR_GRID['textured' if textured else 'plain']}" material="floor"
           contype="0" conaffinity="0" group="0"/>
     <geom name="ceiling" type="box" pos="{cx:.3f} {cy:.3f} {WALL_HEIGHT + 0.01:.3f}" size="{half:.2f} {half:.2f} 0.01"
           rgba="0.92 0.92 0.9 1" contype="0" conaffinity="0" group="0"/>
