@@ -48,19 +48,23 @@ if [ ! -f install/setup.bash ] || [ "$(cat install/.glocdiff-src 2>/dev/null)" !
   rm -f log_colcon.txt
   echo "$src_hash" > install/.glocdiff-src
 fi
-# 3. The shipped policy as ONNX files (models/onnx), which policy_node runs with ONNX Runtime
-# (params/policy.yaml backend auto). Redone when the weights, the exporter or the policy's
-# settings change (about a minute).
-onnx_hash=$(hash_of models/glocdiff.safetensors models/depth_rgb.safetensors \
-  src/glocdiff_ros/glocdiff_ros/core/model/onnx_export.py params/policy.yaml <(echo "$req_hash"))
-if [ "$(cat models/onnx/.glocdiff-export 2>/dev/null)" != "$onnx_hash" ]; then
-  echo "setup: glocdiff export onnx (about a minute)"
+# 3. The shipped models as ONNX files, which policy_node runs with ONNX Runtime (params/policy.yaml
+# backend auto): the RGB model in models/onnx, the RGB-D model in models/onnx/rgbd. Each is redone
+# when its weights, the exporter or the policy's settings change (about a minute each).
+export_onnx() {  # <out folder> <policy weights> <depth weights>
+  local out=$1 model=$2 depth=$3 h
+  h=$(hash_of "$model" "$depth" src/glocdiff_ros/glocdiff_ros/core/model/onnx_export.py params/policy.yaml \
+    <(echo "$req_hash"))
+  [ "$(cat "$out/.glocdiff-export" 2>/dev/null)" = "$h" ] && return 0
+  echo "setup: glocdiff export onnx --out $out (about a minute)"
   # shellcheck disable=SC1091
-  (source "$root/env.sh" && python -m glocdiff_ros export onnx --out models/onnx >log_export.txt 2>&1) \
-    || { tail -20 log_export.txt; echo "setup: ONNX export failed (full log: log_export.txt)" >&2; exit 1; }
+  (source "$root/env.sh" && python -m glocdiff_ros export onnx --model "$model" --depth "$depth" --out "$out" \
+    >log_export.txt 2>&1) || { tail -20 log_export.txt; echo "setup: ONNX export failed (full log: log_export.txt)" >&2; exit 1; }
   rm -f log_export.txt
-  echo "$onnx_hash" > models/onnx/.glocdiff-export
-fi
+  echo "$h" > "$out/.glocdiff-export"
+}
+export_onnx models/onnx models/glocdiff.safetensors models/depth_rgb.safetensors
+export_onnx models/onnx/rgbd models/glocdiff_rgbd.safetensors models/depth_autoencoder.safetensors
 
 # 4. `glocdiff` on PATH: the package's console script, linked into .venv/bin so that
 # timeout, xargs, subprocess and a Dockerfile's CMD can call it once env.sh is sourced.

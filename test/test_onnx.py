@@ -163,3 +163,18 @@ def test_the_rgbd_model_exports_and_gives_the_torch_waypoints_on_a_depth_image(t
     with pytest.raises(GlocDiffError, match="image_channels=3, the policy runs image_channels=1"):
         Policy.load(PolicyConfig(model_path=str(model), depth_path=str(depth), backend="onnxruntime",
                                  onnx_dir=str(export)))           # the RGB model's export
+
+
+@pytest.mark.parametrize("pair", ["rgb", "rgbd"])
+def test_setup_exports_each_shipped_pair_where_its_graph_overrides_look(pair):
+    """scripts/setup.sh exports both shipped models; the overrides that run a pair in the graph
+    (demo, eval --graph) name its own export, which backend auto then runs."""
+    from glocdiff_ros.tools.bringup import MODEL_FILES, weights_overrides
+
+    model, depth = (MODELS / name for name in MODEL_FILES[pair])
+    params = weights_overrides(model, depth)["policy_node"]
+    assert Path(params["onnx_dir"]) == MODELS / ("onnx" if pair == "rgb" else "onnx/rgbd")
+    assert (Path(params["onnx_dir"]) / ".glocdiff-export").is_file(), "run scripts/setup.sh"
+    policy = Policy.load(PolicyConfig(model_path=str(model), depth_path=str(depth), backend="auto",
+                                      onnx_dir=params["onnx_dir"]))
+    assert policy.backend == "onnxruntime"

@@ -83,6 +83,7 @@ def test_a_depth_reading_pair_runs_the_simulated_depth_camera_into_the_policy(ti
     assert rgbd["policy_node"]["depth_path"].endswith("depth_autoencoder.safetensors")
     assert rgbd["sim_agv_node"]["depth_faults"] is True
     assert rgbd["camera_node"]["depth_topic"] == "/camera/depth/image_raw"
+    assert rgbd["policy_node"]["onnx_dir"] == str(models.resolve() / "onnx" / "rgbd")
     from glocdiff_ros.core.settings import project_root
 
     rgb = weights_overrides(*(project_root() / "models" / name for name in MODEL_FILES["rgb"]))

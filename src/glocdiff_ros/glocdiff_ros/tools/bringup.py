@@ -541,16 +541,23 @@ def wait_for_graph(graph: ProcessGraph, node, names, timeout: float = 120.0):
 # the shipped weights in models/: policy file, depth cue
 MODEL_FILES = {"rgb": ("glocdiff.safetensors", "depth_rgb.safetensors"),
                "rgbd": ("glocdiff_rgbd.safetensors", "depth_autoencoder.safetensors")}
+# where scripts/setup.sh exports each shipped pair for ONNX Runtime, beside its weights
+ONNX_DIRS = {"rgb": "onnx", "rgbd": "onnx/rgbd"}
 
 
 def weights_overrides(model_path, depth_path) -> dict:
     """{node: {param: value}} that run policy_node on these weights. A depth cue that reads a
     depth image (the RGB-D model) also needs the simulator's depth as a real depth camera gives
-    it (holes, range limits, noise) and camera_node passing it through to /glocdiff/image_depth."""
+    it (holes, range limits, noise) and camera_node passing it through to /glocdiff/image_depth.
+    A shipped pair also gets its own ONNX export's folder (backend auto checks that it is of
+    these weights, else runs torch)."""
     from glocdiff_ros.core.weights import read_metadata
 
-    out = {"policy_node": {"model_path": str(Path(model_path).resolve()),
-                           "depth_path": str(Path(depth_path).resolve())}}
+    model_path, depth_path = Path(model_path).resolve(), Path(depth_path).resolve()
+    out = {"policy_node": {"model_path": str(model_path), "depth_path": str(depth_path)}}
+    for key, names in MODEL_FILES.items():
+        if (model_path.name, depth_path.name) == names:
+            out["policy_node"]["onnx_dir"] = str(model_path.parent / ONNX_DIRS[key])
     if int(read_metadata(depth_path).get("in_channels", 3)) == 1:
         out["sim_agv_node"] = {"publish_depth": True, "depth_faults": True}
         out["camera_node"] = {"depth_topic": "/camera/depth/image_raw"}
