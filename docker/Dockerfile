@@ -36,8 +36,10 @@ RUN pip3 install --break-system-packages --no-cache-dir --index-url https://down
 
 RUN source /opt/ros/jazzy/setup.bash && colcon build --symlink-install --cmake-args -DBUILD_TESTING=OFF \
     && ln -s /ws/install/glocdiff_ros/lib/glocdiff_ros/glocdiff /usr/local/bin/glocdiff
-# the policy as ONNX files, which policy_node runs with ONNX Runtime (backend auto)
-RUN source /opt/ros/jazzy/setup.bash && source install/setup.bash && glocdiff export onnx --out models/onnx
+# the shipped models as ONNX files (RGB in models/onnx, RGB-D in models/onnx/rgbd), which
+# policy_node runs with ONNX Runtime (backend auto)
+RUN source /opt/ros/jazzy/setup.bash && source install/setup.bash && glocdiff export onnx --out models/onnx \
+    && glocdiff export onnx --model models/glocdiff_rgbd.safetensors --depth models/depth_autoencoder.safetensors --out models/onnx/rgbd
 
 ENTRYPOINT ["/entrypoint.sh"]
 CMD ["ros2", "launch", "glocdiff_ros", "glocdiff.launch.py"]
