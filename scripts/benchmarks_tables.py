@@ -10,14 +10,14 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 RECORD = "procedural-test"
+# a marker's old table (none for a new marker) runs to its own end marker, never across another marker
+MARKED = re.compile(r"<!-- table: (\S+) -->\n(?:(?:(?!<!-- table:).)*?<!-- end table -->|)", re.S)
 
 
-def main() -> int:
-    doc = ROOT / "docs" / "BENCHMARKS.md"
-    text = doc.read_text()
-
+def quote_tables(text: str, root: Path) -> tuple[str, int]:
+    """text with every marker's table quoted from root/<folder>/table.md, and how many markers."""
     def fill(m):
-        folder = ROOT / m.group(1)
+        folder = root / m.group(1)
         if not (folder / "table.md").is_file():
             print(f"benchmarks_tables: {folder} has no table.md yet; its marker stays empty")
             return m.group(0)
@@ -26,8 +26,12 @@ def main() -> int:
             table = "\n".join(line for line in table.splitlines() if not line.startswith("Loop v"))
         return f"<!-- table: {m.group(1)} -->\n{table}\n<!-- end table -->"
 
-    # a marker's old table runs to its own end marker, never across another marker
-    new, n = re.subn(r"<!-- table: (\S+) -->\n(?:(?:(?!<!-- table:).)*?\n<!-- end table -->|)", fill, text, flags=re.S)
+    return MARKED.subn(fill, text)
+
+
+def main() -> int:
+    doc = ROOT / "docs" / "BENCHMARKS.md"
+    new, n = quote_tables(doc.read_text(), ROOT)
     doc.write_text(new)
     print(f"benchmarks_tables: {n} tables quoted in {doc}")
     return 0

@@ -92,3 +92,22 @@ def test_every_test_that_reliability_md_names_exists():
     assert len(named) >= 8
     for path, name in named:
         assert f"def {name}(" in (ROOT / "test" / path).read_text(), f"RELIABILITY.md names {path}::{name}"
+
+
+def test_benchmark_tables_fill_a_new_marker_once_and_leave_no_second_end_marker(tmp_path):
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("benchmarks_tables", ROOT / "scripts" / "benchmarks_tables.py")
+    tables = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(tables)
+    for name, row in (("a", "| A | 1 |"), ("b", "| B | 2 |")):
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "table.md").write_text(f"| method | n |\n|---|---|\n{row}\nLoop v2: legend\n")
+    doc = ("<!-- table: a -->\n<!-- end table -->\ntext\n"
+           "<!-- table: b -->\n| old | 0 |\n<!-- end table -->\n")
+    once, n = tables.quote_tables(doc, tmp_path)
+    assert n == 2
+    assert once.count("<!-- end table -->") == 2
+    assert "| A | 1 |" in once and "| B | 2 |" in once and "| old | 0 |" not in once
+    assert "Loop v2" not in once and "\ntext\n" in once
+    assert tables.quote_tables(once, tmp_path)[0] == once
