@@ -34,6 +34,8 @@ planner_node:
     detour_factor: 0.0       # a marked route this many times the floor plan's (and detour_min longer) drops the seen
                              # marks, then the bumps' depth: marks on both sides of a narrow gap can close it (0: never)
     detour_min: 10.0         # m
+    mark_inflation: 0.0      # m; cells this near a mark (bump or seen) are marked too: a gap beside furniture must be
+                             # this much wider than the robot to be planned through (the floor plan's doors keep their width)
     # GuidanceConfig
     guidance.horizon: 32
     guidance.spacing: 0.045

@@ -198,6 +198,28 @@ def test_a_deep_contact_mark_stands_for_an_obstacle_beyond_the_touched_arc():
     assert highest[0.3] > 2.5                          # the far way
 
 
+def test_inflated_marks_close_a_gap_only_a_little_wider_than_the_robot():
+    from glocdiff_ros.core.planner import MarkedPlanner
+
+    # the 1 m gap, an obstacle sensed in it from y 1.0 to 1.7 m: 0.3 m is left beside it, room for
+    # a 0.24 m robot but not for 0.10 m more
+    plan = gap_and_far_way()
+    start, goal = (1.0, 1.5), (3.0, 1.5)
+    sensed = np.array([[0.15, y - 1.5] for y in np.arange(1.0, 1.61, 0.05)])   # agent frame at (1.9, 1.5)
+    highest, marked = {}, {}
+    for inflation in (0.0, 0.1):
+        planner = MarkedPlanner(plan, PlannerConfig(robot_radius=0.12, wall_cost=0.0, mark_inflation=inflation))
+        planner.mark_points(sensed, (1.9, 1.5, 0.0))
+        highest[inflation] = planner.plan(start, goal).path[:, 1].max()
+        marked[inflation] = planner.marked_cells
+    assert highest[0.0] < 2.0                          # through the gap, beside the obstacle
+    assert highest[0.1] > 2.5                          # the far way
+    assert marked[0.0] == marked[0.1] > 0              # the same marks; only the room planned around them grows
+    for bad in (-0.1, 1.0, math.nan):
+        with pytest.raises(PlanningError, match="mark_inflation"):
+            MarkedPlanner(plan, PlannerConfig(mark_inflation=bad))
+
+
 def test_deep_marks_that_close_the_only_door_are_re_marked_as_felt():
     """A bump beside a doorway, marked 0.5 m deep, closes it; the planner keeps the bump as the
     arc it felt (no longer forgetting every mark) and the path passes beside it."""

@@ -78,11 +78,13 @@ def test_a_closed_way_falls_back_to_a_whole_field():
     assert replanner.full_solves == 1                               # the window could not show it
 
 
-def test_marked_planner_replans_large_maps_in_a_window_with_the_same_paths():
+@pytest.mark.parametrize("inflation", [0.0, 0.1])
+def test_marked_planner_replans_large_maps_in_a_window_with_the_same_paths(inflation):
     plan = _maze()
     goal, start = np.array([13.5, 13.5]), np.array([1.0, 1.0])
-    whole = MarkedPlanner(plan, PlannerConfig(window_replan_cells=10 ** 9), contact_depth=0.5)
-    window = MarkedPlanner(plan, PlannerConfig(window_replan_cells=0, replan_window=1.5), contact_depth=0.5)
+    whole = MarkedPlanner(plan, PlannerConfig(window_replan_cells=10 ** 9, mark_inflation=inflation), contact_depth=0.5)
+    window = MarkedPlanner(plan, PlannerConfig(window_replan_cells=0, replan_window=1.5, mark_inflation=inflation),
+                           contact_depth=0.5)
     route = whole.plan(start, goal).path
     window.plan(start, goal)
     for pose, _ in _bumps_along(route, every=30):

@@ -30,6 +30,7 @@ class MethodSpec:
     detour_factor: float | None = None   # PlannerConfig.detour_factor (None: planner_node's)
     safety_margin: float | None = None   # PolicyConfig.safety_margin (None: policy_node's)
     num_samples: int | None = None       # PolicyConfig.num_samples, K (None: policy_node's)
+    mark_inflation: float | None = None  # PlannerConfig.mark_inflation (None: planner_node's)
 
 
 METHODS = {
@@ -151,6 +152,9 @@ METHODS = {
     "glocdiff_inv_k16": MethodSpec("glocdiff", "GlocDiff, look-invariant depth encoder, K = 16 (GT)",
                                    model="glocdiff_dr_plainmix.safetensors", depth="depth_inv.safetensors",
                                    ablation=True, num_samples=16),
+    # the shipped model with its marks (bumps, seen depth) inflated: a gap beside furniture
+    # is planned through only when it is 0.10 m wider than the robot
+    "glocdiff_inflate10": MethodSpec("glocdiff", "GlocDiff, marks inflated 0.10 m (GT)", mark_inflation=0.10),
 }
 # the paper's pipeline (no contact marks) for the ablations too: the marks narrow their gaps
 for _name in ("glocdiff_nodepth", "glocdiff_noperturb", "glocdiff_noise05", "glocdiff_noperturb_noise05"):
@@ -228,6 +232,8 @@ def make_method(name, world, cfg, models, ablations, params_dir=None):
     planner = config_from(PlannerConfig, planner_params)
     if spec.detour_factor is not None:
         planner = dataclasses.replace(planner, detour_factor=spec.detour_factor)
+    if spec.mark_inflation is not None:
+        planner = dataclasses.replace(planner, mark_inflation=spec.mark_inflation)
     guidance = config_from(GuidanceConfig, planner_params, "guidance.")
     if spec.kind == "loc_astar":
         return LocAStar(world, guidance, planner)

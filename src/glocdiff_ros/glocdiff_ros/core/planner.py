@@ -47,6 +47,10 @@ class PlannerConfig:
     # a narrow one): the seen marks are dropped, then the bumps re-marked as felt (0: never)
     detour_factor: float = 0.0
     detour_min: float = 10.0          # m
+    # MarkedPlanner: cells this near a mark (bump or seen) are marked too, so that a gap beside
+    # furniture must be this much wider than the robot before the guidance threads it (Nav2's
+    # inflation, for the marks only: the floor plan's doors keep their width)
+    mark_inflation: float = 0.0       # m
 
 
 @dataclasses.dataclass
@@ -216,6 +220,9 @@ class MarkedPlanner:
         self.config = config or PlannerConfig()
         if not 0.0 <= contact_depth < 5.0:
             raise PlanningError(PlanningError.INVALID_INPUT, f"contact_depth must be in [0, 5) m, got {contact_depth}")
+        if not 0.0 <= self.config.mark_inflation < 1.0:
+            raise PlanningError(PlanningError.INVALID_INPUT,
+                                f"mark_inflation must be in [0, 1) m, got {self.config.mark_inflation}")
         self.contact_depth = contact_depth
         self.base = FloorPlanPlanner(floorplan, self.config)
         reach = max(1.0, self.config.robot_radius + 0.05 + contact_depth)   # a bump's marks all within range
@@ -322,6 +329,23 @@ class MarkedPlanner:
             result = self._marked().plan(start_xy, goal_xy)
         return result
 
+    def _inflation_offsets(self) -> np.ndarray:
+        """(col, row) offsets of the cells within mark_inflation of a cell (itself included)."""
+        r = int(math.floor(self.config.mark_inflation / self.base.floorplan.resolution + 1e-9))
+        d = np.arange(-r, r + 1)
+        dc, dr = np.meshgrid(d, d)
+        inside = dc ** 2 + dr ** 2 <= r * r
+        return np.stack([dc[inside], dr[inside]], axis=1)
+
+    def _inflate(self, marked: np.ndarray) -> np.ndarray:
+        offsets = self._inflation_offsets()
+        if len(offsets) <= 1 or not marked.any():
+            return marked
+        r = int(np.abs(offsets).max())
+        disc = np.zeros((2 * r + 1, 2 * r + 1), np.uint8)
+        disc[offsets[:, 1] + r, offsets[:, 0] + r] = 1
+        return cv2.dilate(marked.astype(np.uint8), disc).astype(bool)
+
     def _versions(self):
         return self.grid.version, (self.seen.version if self.seen is not None else 0)
 
@@ -337,10 +361,11 @@ class MarkedPlanner:
         resets = (self.grid.resets, self.seen.version if self.seen is not None else 0)
         if large and self.planner is not self.base and resets == self._resets:
             # between resets, bumps and sensed points only ever join the marks: add the new ones
-            self.planner.add_obstacles(np.concatenate(self.grid.added[self._added:] or [np.zeros((0, 2), int)]))
+            added = np.concatenate(self.grid.added[self._added:] or [np.zeros((0, 2), int)])
+            self.planner.add_obstacles(inflate_cells(added, self._inflation_offsets()))
             self._added = len(self.grid.added)
             return self.planner
-        marked = self._marks()
+        marked = self._inflate(self._marks())
         self._resets, self._added = resets, len(self.grid.added)
         if not marked.any():
             self.planner = self.base
@@ -354,6 +379,15 @@ class MarkedPlanner:
             self.planner = WindowReplanner(self.base, self.config.replan_window)
             self.planner.add_obstacles(np.argwhere(marked)[:, ::-1])
         return self.planner
+
+
+def inflate_cells(cells, offsets) -> np.ndarray:
+    """Cells (N, 2) with every offset (M, 2) added: (N x M, 2), not deduplicated (callers
+    clip to the map)."""
+    cells = np.asarray(cells, dtype=np.int64).reshape(-1, 2)
+    if len(offsets) <= 1 or len(cells) == 0:
+        return cells
+    return (cells[:, None, :] + np.asarray(offsets, dtype=np.int64)[None, :, :]).reshape(-1, 2)
 
 
 def segment_free(a, b, traversable: np.ndarray, floorplan: FloorPlan) -> bool:
