@@ -14,6 +14,7 @@ planner_node:
     depth_topic: /glocdiff/depth   # policy_node's predicted depth (or a depth camera's: 32FC1, metres)
     # SeenObstacleConfig (with seen_marks)
     seen.min_hits: 2         # frames that show a cell occupied before it is marked
+    seen.clear_after: 1      # frames that show a marked cell free before it is cleared
     seen.max_range: 2.0      # m
     seen.columns: 24         # image columns cast as rays
     seen.min_height: 0.2     # m; lower points are floor

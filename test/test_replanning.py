@@ -128,6 +128,34 @@ def test_what_the_camera_shows_is_marked_and_cleared_when_seen_free():
         seen.update(depth_view(1.0), (np.nan, 0.0, 0.0), **camera)
 
 
+def test_a_mark_seen_free_clears_only_after_clear_after_frames_since_its_last_hit():
+    from glocdiff_ros.core.costmap import SeenObstacleConfig, SeenObstacles
+
+    plan = _maze(200, seed=5)
+    free = np.argwhere(FloorPlanPlanner(plan).clearance > 1.3)
+    x, y = plan.cell_to_world(free[len(free) // 2][::-1])
+    pose = np.array([x, y, 0.0])
+    camera = dict(fov_deg=90.0, height_m=0.45, forward_m=0.1)
+    seen = SeenObstacles(plan, SeenObstacleConfig(min_hits=2, clear_after=3))
+    for _ in range(2):
+        seen.update(depth_view(1.0), pose, **camera)
+    marked = seen.marked.copy()
+    assert marked.any()
+    assert not seen.update(depth_view(None), pose, **camera)      # one free sighting of three
+    assert not seen.update(depth_view(None), pose, **camera)
+    seen.update(depth_view(1.0), pose, **camera)                   # hit again: the count starts over
+    for _ in range(2):
+        seen.update(depth_view(None), pose, **camera)
+    assert (seen.marked == marked).all()
+    assert seen.update(depth_view(None), pose, **camera)          # the third since the last hit
+    assert not seen.marked.any()
+    seen.update(depth_view(1.0), pose, **camera)                   # hit once, not a mark yet:
+    seen.update(depth_view(None), pose, **camera)                  # one free sighting forgets it
+    assert not seen.update(depth_view(1.0), pose, **camera)
+    with pytest.raises(ValueError, match="clear_after"):
+        SeenObstacles(plan, SeenObstacleConfig(clear_after=0))
+
+
 def test_the_guidance_goes_around_what_the_camera_shows():
     from glocdiff_ros.core.costmap import SeenObstacleConfig
 

@@ -31,6 +31,7 @@ class MethodSpec:
     safety_margin: float | None = None   # PolicyConfig.safety_margin (None: policy_node's)
     num_samples: int | None = None       # PolicyConfig.num_samples, K (None: policy_node's)
     mark_inflation: float | None = None  # PlannerConfig.mark_inflation (None: planner_node's)
+    seen_clear_after: int | None = None  # SeenObstacleConfig.clear_after (None: planner_node's seen.clear_after)
 
 
 METHODS = {
@@ -155,6 +156,9 @@ METHODS = {
     # the shipped model with its marks (bumps, seen depth) inflated: a gap beside furniture
     # is planned through only when it is 0.10 m wider than the robot
     "glocdiff_inflate10": MethodSpec("glocdiff", "GlocDiff, marks inflated 0.10 m (GT)", mark_inflation=0.10),
+    # ... with its seen marks cleared only by 3 frames that show them free
+    "glocdiff_clear3": MethodSpec("glocdiff", "GlocDiff, seen marks cleared after 3 free frames (GT)",
+                                  seen_clear_after=3),
 }
 # the paper's pipeline (no contact marks) for the ablations too: the marks narrow their gaps
 for _name in ("glocdiff_nodepth", "glocdiff_noperturb", "glocdiff_noise05", "glocdiff_noperturb_noise05"):
@@ -273,6 +277,8 @@ def make_method(name, world, cfg, models, ablations, params_dir=None):
         from glocdiff_ros.core.costmap import SeenObstacleConfig
 
         seen = config_from(SeenObstacleConfig, planner_params, "seen.")
+        if spec.seen_clear_after is not None:
+            seen = dataclasses.replace(seen, clear_after=spec.seen_clear_after)
     return GlocDiffMethod(world, policy, cfg, guidance, planner, use_path=spec.use_path, contacts=spec.contacts,
                           contact_map=spec.contact_map and node.contact_marks, oracle_depth=spec.oracle_depth,
                           contact_depth=depth_m, seen=seen)

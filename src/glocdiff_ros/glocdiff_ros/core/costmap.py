@@ -135,6 +135,7 @@ def nearest_obstacle_distance(queries: np.ndarray, obstacles: np.ndarray, cell: 
 @dataclasses.dataclass
 class SeenObstacleConfig:
     min_hits: int = 2          # frames that show a cell occupied before it is marked
+    clear_after: int = 1       # frames that show a marked cell free before it is cleared
     max_range: float = 2.0     # m; farther depth is not marked, nor cleared beyond
     columns: int = 24          # image columns cast as rays (free space short of their nearest obstacle)
     min_height: float = 0.2    # m; lower points are floor (predicted depth is noisy there)
@@ -149,16 +150,22 @@ class SeenObstacles:
     """What the camera shows ahead, on a grid over the floor plan, the way a costmap's
     obstacle layer marks and clears: the nearest obstacle in each of `columns` image columns
     is a hit on its cell, and the cells its ray crosses short of it are seen free. A cell hit
-    in min_hits frames is marked; seen free once, it is cleared (depth, predicted or measured,
-    is wrong in places, so a mark is never as sure as a bump). Floor-plan walls are not marks."""
+    in min_hits frames is marked; seen free in clear_after frames since its last hit, it is
+    cleared (depth, predicted or measured, is wrong in places, so a mark is never as sure as a
+    bump; yet one wrong frame that clears a blocked gap sends the guidance back to it). A cell
+    hit too few times to be marked is cleared by one free sighting. Floor-plan walls are not
+    marks."""
 
     def __init__(self, floorplan: FloorPlan, config: SeenObstacleConfig | None = None):
         self.base = floorplan
         self.config = config or SeenObstacleConfig()
-        if not (self.config.min_hits >= 1 and self.config.columns >= 1 and self.config.max_range > 0):
-            raise ValueError(f"seen obstacles: min_hits and columns must be >= 1 and max_range > 0, got {self.config}")
+        if not (self.config.min_hits >= 1 and self.config.clear_after >= 1 and self.config.columns >= 1
+                and self.config.max_range > 0):
+            raise ValueError(f"seen obstacles: min_hits, clear_after and columns must be >= 1 and max_range > 0, "
+                             f"got {self.config}")
         self.walls = floorplan.obstacle_mask(65, True)
         self.hits = np.zeros(floorplan.grid.shape, dtype=np.int16)
+        self.frees = np.zeros(floorplan.grid.shape, dtype=np.int16)   # free sightings since the last hit
         self.version = 0      # bumps when the set of marked cells changes
 
     @property
@@ -169,6 +176,7 @@ class SeenObstacles:
         if self.hits.any():
             self.version += 1
         self.hits[:] = 0
+        self.frees[:] = 0
 
     def update(self, depth: np.ndarray, pose, fov_deg: float, height_m: float, forward_m: float) -> bool:
         """One depth image (metres along the optical axis, level pinhole camera at height_m,
@@ -213,8 +221,13 @@ class SeenObstacles:
         cells = self.base.world_to_cell(agent_to_world(points_agent, pose))
         cells = cells[self.base.in_bounds(cells)]
         cells = cells[~self.walls[cells[:, 1], cells[:, 0]]]
+        cells = np.unique(cells, axis=0)               # one sighting a frame per cell
+        r, c = cells[:, 1], cells[:, 0]
         if clear:
-            self.hits[cells[:, 1], cells[:, 0]] = 0
+            frees = np.minimum(self.frees[r, c] + 1, 1000)
+            gone = (self.hits[r, c] < self.config.min_hits) | (frees >= self.config.clear_after)
+            self.hits[r, c] = np.where(gone, 0, self.hits[r, c])
+            self.frees[r, c] = np.where(gone, 0, frees)
         else:
-            cells = np.unique(cells, axis=0)           # one hit a frame per cell
-            self.hits[cells[:, 1], cells[:, 0]] = np.minimum(self.hits[cells[:, 1], cells[:, 0]] + 1, 1000)
+            self.hits[r, c] = np.minimum(self.hits[r, c] + 1, 1000)
+            self.frees[r, c] = 0
