@@ -56,6 +56,8 @@ METHODS = {
     # not RGB (glocdiff train --input depth)
     "glocdiff_rgbd": MethodSpec("glocdiff", "GlocDiff RGB-D (GT)", model="glocdiff_rgbd.safetensors",
                                 depth="depth_autoencoder.safetensors"),
+    "glocdiff_rgbd_lidar": MethodSpec("glocdiff", "GlocDiff RGB-D (LiDAR odometry)", pose="lidar",
+                                      model="glocdiff_rgbd.safetensors", depth="depth_autoencoder.safetensors"),
     # the same before its on-policy round (glocdiff train --input depth --dagger-rounds 0)
     "glocdiff_rgbd_r0": MethodSpec("glocdiff", "GlocDiff RGB-D, no on-policy round (GT)",
                                    model="glocdiff_rgbd_r0.safetensors", depth="depth_autoencoder.safetensors",
