@@ -225,6 +225,7 @@ class MarkedPlanner:
                                 f"mark_inflation must be in [0, 1) m, got {self.config.mark_inflation}")
         self.contact_depth = contact_depth
         self.base = FloorPlanPlanner(floorplan, self.config)
+        self._offsets = self._inflation_offsets()
         reach = max(1.0, self.config.robot_radius + 0.05 + contact_depth)   # a bump's marks all within range
         self.grid = ObstacleGrid(floorplan, grid or ObstacleGridConfig(min_hits=1, max_range=reach))
         self.seen = SeenObstacles(floorplan, seen) if seen is not None else None
@@ -338,7 +339,7 @@ class MarkedPlanner:
         return np.stack([dc[inside], dr[inside]], axis=1)
 
     def _inflate(self, marked: np.ndarray) -> np.ndarray:
-        offsets = self._inflation_offsets()
+        offsets = self._offsets
         if len(offsets) <= 1 or not marked.any():
             return marked
         r = int(np.abs(offsets).max())
@@ -362,7 +363,7 @@ class MarkedPlanner:
         if large and self.planner is not self.base and resets == self._resets:
             # between resets, bumps and sensed points only ever join the marks: add the new ones
             added = np.concatenate(self.grid.added[self._added:] or [np.zeros((0, 2), int)])
-            self.planner.add_obstacles(inflate_cells(added, self._inflation_offsets()))
+            self.planner.add_obstacles(inflate_cells(added, self._offsets))
             self._added = len(self.grid.added)
             return self.planner
         marked = self._inflate(self._marks())
