@@ -18,6 +18,8 @@ policy_node:
     camera_forward_m: 0.108
     robot_radius: 0.18
     obstacle_memory: 0          # context frames whose seen obstacles clearance also avoids (0: the current depth)
+    map_clearance: false        # the choice also keeps off the walls and marks near the robot (/glocdiff/obstacles:
+                                # planner_node obstacle_radius > 0), not only what the current depth shows
     clearance_cell: 0.01        # m; clearance is exact to a cell of this size
     threads: 2
     jit: true

@@ -282,3 +282,41 @@ def test_contacts_that_cut_the_goal_off_are_forgotten():
     r = planner.plan((0.5, 0.5), (3.5, 0.5))          # no way past them: the floor plan's path
     assert r.length == pytest.approx(3.0, abs=0.05)
     assert planner.marked_cells == 0
+
+
+def test_obstacles_near_a_position_are_the_walls_and_the_marks_within_reach():
+    from glocdiff_ros.core.planner import MarkedPlanner
+
+    plan = gap_and_far_way()
+    planner = MarkedPlanner(plan, PlannerConfig(robot_radius=0.15, wall_cost=0.0))
+    near = planner.obstacles_near((1.0, 1.5), radius=0.5)
+    assert len(near) == 0                             # open floor, 1 m from the wall at x = 2 m
+    near = planner.obstacles_near((1.7, 1.2), radius=0.5)
+    assert len(near) > 0 and np.allclose(near[:, 0], 2.05)   # the wall's cells below the gap, nothing else
+    assert np.all(np.linalg.norm(near - (1.7, 1.2), axis=1) <= 0.5) and near[:, 1].max() < 1.0
+    planner.mark_contact((1.0, 1.5, 0.0), 0.0)        # a bump ahead of a robot in open floor
+    marked = planner.obstacles_near((1.0, 1.5), radius=0.5)
+    assert len(marked) > 0 and np.all(marked[:, 0] > 1.0)
+    assert len(planner.obstacles_near((-9.0, -9.0), radius=0.5)) == 0   # off the map: nothing near
+    with pytest.raises(PlanningError, match="finite"):
+        planner.obstacles_near((math.nan, 1.0))
+
+
+@pytest.mark.parametrize("origin", [(0.0, 0.0, 0.0), (1.0, -2.0, 0.6)])
+def test_the_obstacle_window_sits_where_its_cells_are_on_the_map(origin):
+    from glocdiff_ros.core.planner import MarkedPlanner, obstacle_points
+
+    base = gap_and_far_way()
+    plan = FloorPlan(base.grid, base.resolution, origin)
+    planner = MarkedPlanner(plan, PlannerConfig(robot_radius=0.15, wall_cost=0.0))
+    xy = plan.cell_to_world(np.array([17, 12]))       # beside the wall at column 20
+    window = planner.obstacle_window(xy, radius=0.6)
+    assert window.width == window.height == 13 and window.resolution == plan.resolution
+    everywhere = obstacle_points(FloorPlan(np.where(plan.grid >= 65, 100, 0).astype(np.int8), plan.resolution, origin),
+                                 xy, 0.6)
+    got = obstacle_points(window, xy, 0.6)
+    assert len(got) == len(everywhere) > 0
+    assert np.allclose(np.sort(got, axis=0), np.sort(everywhere, axis=0))
+    assert np.allclose(got, planner.obstacles_near(xy, 0.6))
+    with pytest.raises(PlanningError, match="radius"):
+        planner.obstacle_window(xy, radius=0.0)

@@ -228,3 +228,41 @@ def test_what_the_depth_shows_is_marked_and_cleared_when_seen_free(ros_graph, tm
         time.sleep(0.05)
     assert widest_y(len(plans), depth_view(0.85, cols=(12, 52))) > 2.0   # something in it: the far door
     assert widest_y(len(plans), depth_view(None)) < 1.0                  # seen free again: the near one
+
+
+def test_the_walls_and_marks_near_the_robot_come_with_each_guidance(ros_graph, tmp_path):
+    import time
+
+    import numpy as np
+
+    from glocdiff_msgs.msg import CollisionEvent
+    from glocdiff_ros.core.planner import obstacle_points
+    from glocdiff_ros.ros.conversions import msg_to_floorplan
+
+    pose, _ = _doors(ros_graph, tmp_path, contact_marks=True, obstacle_radius=0.5)
+    windows, guidances = [], []
+    ros_graph.node.create_subscription(OccupancyGrid, "/glocdiff/obstacles", windows.append, 50)
+    ros_graph.node.create_subscription(PathGuidance, "/glocdiff/path_guidance", guidances.append, 50)
+    bump_pub = ros_graph.node.create_publisher(CollisionEvent, "/sim/collision", 10)
+    assert _call(ros_graph, _goal(3.0, 0.6)).accepted
+
+    def near():
+        n = len(windows)
+        deadline = time.monotonic() + 10
+        while len(windows) < n + 3 and time.monotonic() < deadline:
+            pose(1.7, 1.5)                            # 0.3 m from the wall at x = 2 m, between its doors
+            time.sleep(0.1)
+        assert len(windows) >= n + 3, "no /glocdiff/obstacles"
+        return obstacle_points(msg_to_floorplan(windows[-1]), (1.7, 1.5), 0.5)
+
+    walls = near()
+    assert len(walls) > 0 and np.allclose(walls[:, 0], 2.05)   # the wall's cells, nothing else
+    stamps = {(g.header.stamp.sec, g.header.stamp.nanosec) for g in guidances}
+    assert (windows[-1].header.stamp.sec, windows[-1].header.stamp.nanosec) in stamps
+    assert windows[-1].header.frame_id == "map"
+    while bump_pub.get_subscription_count() == 0:
+        time.sleep(0.05)
+    bump_pub.publish(CollisionEvent(count=1, bearing=math.pi))  # touched behind: furniture the plan lacks
+    time.sleep(0.3)
+    marked = near()
+    assert np.any(marked[:, 0] < 1.6) and len(marked) > len(walls)

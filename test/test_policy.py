@@ -175,3 +175,30 @@ def test_a_contact_is_remembered_ahead_of_the_base_and_expires_with_the_frames()
     off = Policy.load(dataclasses.replace(cfg, obstacle_memory=0))
     off.mark_contact(pose)                               # no memory: nothing to remember it in
     assert len(off.memory) == 0
+
+
+def test_map_clearance_keeps_the_choice_off_a_wall_beside_the_camera():
+    import dataclasses
+
+    from glocdiff_ros.core.policy import Policy, PolicyConfig
+
+    cfg = PolicyConfig(model_path=str(MODELS / "glocdiff.safetensors"), depth_path=str(MODELS / "depth_rgb.safetensors"),
+                       jit=False, map_clearance=True)
+    p = Policy.load(cfg)
+    pose = (2.0, 1.0, 0.0)
+    ahead = np.stack([np.arange(1, 33) * 0.045, np.zeros(32)], axis=1)
+    left = np.stack([np.arange(1, 33) * 0.03, np.arange(1, 33) * 0.03], axis=1)
+    samples = np.stack([left, ahead])                    # the first sample turns into a wall on the left
+    wall = np.stack([np.linspace(1.5, 4.0, 60), np.full(60, 1.6)], axis=1)   # map frame, 0.6 m to the left
+    on_map = p.map_clearance(samples, pose, wall)
+    assert on_map.tolist() == [False, True]
+    no_depth = np.full(2, np.inf)                        # the camera shows nothing: without the map, sample 0
+    assert p.choose(no_depth) == 0 and p.choose(no_depth, on_map) == 1
+    # a robot already nearer than the margin (in a doorway) may keep its distance, not gain it
+    close = np.stack([np.linspace(1.5, 4.0, 60), np.full(60, 1.2)], axis=1)  # 0.2 m to the left
+    assert p.map_clearance(samples, pose, close).tolist() == [False, True]
+    assert p.map_clearance(samples, pose, np.zeros((0, 2))) is None
+    off = Policy.load(dataclasses.replace(cfg, map_clearance=False))
+    assert off.map_clearance(samples, pose, wall) is None
+    with pytest.raises(GlocDiffError, match="finite pose"):
+        p.map_clearance(samples, (math.nan, 1.0, 0.0), wall)

@@ -106,7 +106,8 @@ class GlocDiffMethod(Method):
         guidance = world_to_agent(self.guidance_map, pose)
         if not self.use_path:
             guidance = np.zeros_like(guidance)
-        out = self.policy.step(pose, self.goal, guidance)
+        near = self.planner.obstacles_near(pose[:2]) if self.policy.config.map_clearance else None
+        out = self.policy.step(pose, self.goal, guidance, map_obstacles=near)
         self.latencies.append(out.latency)
         if self.planner.seen is not None and self.policy.last_depth is not None:
             self.planner.mark_seen(self.policy.last_depth, pose)      # planner_node: policy_node's /glocdiff/depth

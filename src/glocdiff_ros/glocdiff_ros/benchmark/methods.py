@@ -32,6 +32,7 @@ class MethodSpec:
     num_samples: int | None = None       # PolicyConfig.num_samples, K (None: policy_node's)
     mark_inflation: float | None = None  # PlannerConfig.mark_inflation (None: planner_node's)
     seen_clear_after: int | None = None  # SeenObstacleConfig.clear_after (None: planner_node's seen.clear_after)
+    map_clearance: bool | None = None    # PolicyConfig.map_clearance (None: policy_node's)
 
 
 METHODS = {
@@ -62,6 +63,9 @@ METHODS = {
     "glocdiff_rgbd_r0": MethodSpec("glocdiff", "GlocDiff RGB-D, no on-policy round (GT)",
                                    model="glocdiff_rgbd_r0.safetensors", depth="depth_autoencoder.safetensors",
                                    ablation=True),
+    # the choice among the samples also keeps off the floor plan's walls and the planner's marks
+    # near the robot (policy_node map_clearance), not only what the current depth shows
+    "glocdiff_mapclear": MethodSpec("glocdiff", "GlocDiff, samples kept off walls and marks (GT)", map_clearance=True),
     "glocdiff_oracle_depth": MethodSpec("glocdiff", "diagnostic: choice by true depth (GT)", oracle_depth=True),
     "glocdiff_ddim5": MethodSpec("glocdiff", "GlocDiff, 5 DDIM steps (GT)", diffusion_steps=5),
     "glocdiff_first": MethodSpec("glocdiff", "GlocDiff, first sample (GT)", selection="first"),
@@ -253,7 +257,8 @@ def make_method(name, world, cfg, models, ablations, params_dir=None):
                              jit=spec.kind == "glocdiff", obstacle_memory=spec.obstacle_memory,
                              diffusion_steps=spec.diffusion_steps,
                              safety_margin=base.safety_margin if spec.safety_margin is None else spec.safety_margin,
-                             num_samples=base.num_samples if spec.num_samples is None else spec.num_samples)
+                             num_samples=base.num_samples if spec.num_samples is None else spec.num_samples,
+                             map_clearance=base.map_clearance if spec.map_clearance is None else spec.map_clearance)
     # rows on the same weights and settings share one; weights rewritten in place (a training
     # round) are loaded again
     key = tuple(sorted(dataclasses.asdict(pc).items())) + tuple(os.stat(f).st_mtime_ns for f in (model, depth))

@@ -225,6 +225,7 @@ class MarkedPlanner:
                                 f"mark_inflation must be in [0, 1) m, got {self.config.mark_inflation}")
         self.contact_depth = contact_depth
         self.base = FloorPlanPlanner(floorplan, self.config)
+        self._walls = floorplan.obstacle_mask(self.config.lethal_threshold, self.config.unknown_is_obstacle)
         self._offsets = self._inflation_offsets()
         reach = max(1.0, self.config.robot_radius + 0.05 + contact_depth)   # a bump's marks all within range
         self.grid = ObstacleGrid(floorplan, grid or ObstacleGridConfig(min_hits=1, max_range=reach))
@@ -269,6 +270,32 @@ class MarkedPlanner:
         pose = np.asarray(pose[:3], dtype=float)
         self._contacts.append((pose, float(bearing)))
         self.grid.add_points(contact_points(bearing, self.config.robot_radius, depth=self.depth), pose)
+
+    def obstacle_window(self, xy, radius: float = 2.0) -> FloorPlan:
+        """The square of cells within radius (m) of xy, clipped to the map: 100 where the floor
+        plan or the marks make an obstacle, 0 elsewhere, placed in the map frame (planner_node
+        publishes it for policy_node's map_clearance, and for a view of the marks)."""
+        _finite_point(xy, "position")
+        if not (math.isfinite(radius) and radius > 0):
+            raise PlanningError(PlanningError.INVALID_INPUT, f"window radius must be > 0 m, got {radius}")
+        plan = self.base.floorplan
+        c, r = (int(v) for v in plan.world_to_cell(np.asarray(xy[:2], float)))
+        k = int(math.ceil(radius / plan.resolution))
+        r0, r1 = min(max(0, r - k), plan.height), max(0, min(plan.height, r + k + 1))
+        c0, c1 = min(max(0, c - k), plan.width), max(0, min(plan.width, c + k + 1))
+        r1, c1 = max(r0, r1), max(c0, c1)
+        window = self._walls[r0:r1, c0:c1] | (self.grid.hits[r0:r1, c0:c1] >= self.grid.config.min_hits)
+        if self.seen is not None:
+            window |= self.seen.marked[r0:r1, c0:c1]
+        ox, oy, yaw = (float(v) for v in plan.origin)
+        dx, dy = c0 * plan.resolution, r0 * plan.resolution
+        corner = (ox + math.cos(yaw) * dx - math.sin(yaw) * dy, oy + math.sin(yaw) * dx + math.cos(yaw) * dy, yaw)
+        return FloorPlan(np.where(window, 100, 0).astype(np.int8), plan.resolution, corner)
+
+    def obstacles_near(self, xy, radius: float = 2.0) -> np.ndarray:
+        """(N, 2) map-frame centres of the cells within radius (m) of xy that the floor plan
+        or the marks make obstacles: what the policy's choice keeps off (map_clearance)."""
+        return obstacle_points(self.obstacle_window(xy, radius), xy, radius)
 
     def goal_cell(self, goal_xy):
         """As FloorPlanPlanner.goal_cell, on the floor plan (a goal is never refused for a mark)."""
@@ -467,3 +494,15 @@ def exact_grid_cost(cost_cells: np.ndarray, start_cell, goal_cell, resolution: f
                     dist[(nr, nc)] = nd
                     heapq.heappush(heap, (nd + octile(nr, nc), nd, nr, nc))
     return math.inf
+
+
+def obstacle_points(window: FloorPlan, xy=None, radius: float = math.inf) -> np.ndarray:
+    """(N, 2) map-frame centres of a grid's obstacle cells (value >= 65), those within radius
+    of xy when given: MarkedPlanner.obstacle_window's, or the window planner_node published."""
+    rows, cols = np.nonzero(window.grid >= 65)
+    if len(rows) == 0:
+        return np.zeros((0, 2))
+    centres = window.cell_to_world(np.stack([cols, rows], axis=1))
+    if xy is not None and math.isfinite(radius):
+        centres = centres[np.linalg.norm(centres - np.asarray(xy[:2], float), axis=1) <= radius]
+    return centres

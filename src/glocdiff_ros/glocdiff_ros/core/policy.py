@@ -49,6 +49,10 @@ class PolicyConfig:
     robot_radius: float = 0.18
     obstacle_memory: int = 0          # context frames whose seen obstacles clearance also avoids (map frame,
                                       # needs the frame's pose); 0 = the current depth only, as the paper
+    # the choice also keeps samples off the map's obstacles the step is given (the floor plan's walls
+    # and the planner's marks: what is beside or behind the camera's view): a sample may come no
+    # nearer to them than robot_radius + safety_margin, or than the robot is now when it is nearer
+    map_clearance: bool = False
     threads: int = 2
     jit: bool = True
     seed: int = 0
@@ -260,22 +264,25 @@ class Policy:
             self._last_input = None
 
     # -- the policy step -------------------------------------------------------------------
-    def step(self, pose, goal, guidance: np.ndarray, seed: int | None = None) -> PolicyOutput:
+    def step(self, pose, goal, guidance: np.ndarray, seed: int | None = None,
+             map_obstacles: np.ndarray | None = None) -> PolicyOutput:
         """pose (x, y, yaw) map frame, goal (x, y) map frame, guidance (m, 2) agent frame.
         seed: reseed the sampler first, so that this step's samples depend on its inputs only
         (policy_node passes one derived from the image stamp: a replayed bag reproduces them).
+        map_obstacles: (N, 2) map-frame obstacle points near the robot (with map_clearance).
         Python's garbage collector waits until the step is done (a collection would add its
         time to this step; the step makes no reference cycles worth collecting early)."""
         enabled = gc.isenabled()
         gc.disable()
         try:
-            return self._step(pose, goal, guidance, seed)
+            return self._step(pose, goal, guidance, seed, map_obstacles)
         finally:
             if enabled:
                 gc.enable()
 
     @torch.no_grad()
-    def _step(self, pose, goal, guidance: np.ndarray, seed: int | None = None) -> PolicyOutput:
+    def _step(self, pose, goal, guidance: np.ndarray, seed: int | None = None,
+              map_obstacles: np.ndarray | None = None) -> PolicyOutput:
         t0 = time.perf_counter()
         if self._fp_key is None:
             raise GlocDiffError("policy: set_floorplan() first")
@@ -306,7 +313,7 @@ class Policy:
         self._ensure_depth()
         phases["depth"] = (t3 := time.perf_counter()) - t2
         clearance = self.clearance(samples, pose)
-        index = self.choose(clearance)
+        index = self.choose(clearance, self.map_clearance(samples, pose, map_obstacles))
         phases["choice"] = (t4 := time.perf_counter()) - t3
         return PolicyOutput(samples, samples[index], index, clearance, t4 - t0, phases)
 
@@ -343,15 +350,39 @@ class Policy:
                 x = sched.step(eps, s, x, self.generator)
         return self.net.actions_to_waypoints(x)
 
-    def choose(self, clearance: np.ndarray) -> int:
+    def choose(self, clearance: np.ndarray, on_map: np.ndarray | None = None) -> int:
         """'first': sample 0. 'clearance': the first sample that keeps robot_radius +
         safety_margin from every obstacle seen in the current depth; if none does, the one
         that keeps farthest. (Always taking the farthest sample, as the prototype did with
-        exact depth, follows the noise of predicted depth: measured worse here.)"""
+        exact depth, follows the noise of predicted depth: measured worse here.)
+        on_map (K,) bool, from map_clearance: the choice is made among these samples when
+        any is one."""
         if self.config.selection != "clearance":
             return 0
-        safe = np.nonzero(clearance >= self.config.robot_radius + self.config.safety_margin)[0]
-        return int(safe[0]) if len(safe) else int(np.argmax(clearance))
+        allowed = np.arange(len(clearance))
+        if on_map is not None and on_map.any():
+            allowed = np.nonzero(on_map)[0]
+        c = clearance[allowed]
+        safe = np.nonzero(c >= self.config.robot_radius + self.config.safety_margin)[0]
+        return int(allowed[safe[0]]) if len(safe) else int(allowed[np.argmax(c)])
+
+    def map_clearance(self, samples: np.ndarray, pose, map_obstacles) -> np.ndarray | None:
+        """Per sample, whether it keeps off the map's obstacles (map_clearance): none of its
+        waypoints nearer to them than robot_radius + safety_margin, or than the robot is now
+        (less 2 cm) when it is nearer already (a robot in a doorway may leave it). None: not
+        asked for, or nothing within reach."""
+        if not self.config.map_clearance or map_obstacles is None or len(map_obstacles) == 0:
+            return None
+        if not np.all(np.isfinite(pose)):
+            raise GlocDiffError(f"policy: map clearance needs a finite pose, got {tuple(pose)}")
+        cfg = self.config
+        need = cfg.robot_radius + cfg.safety_margin
+        obs = world_to_agent(np.asarray(map_obstacles, float).reshape(-1, 2), np.asarray(pose, float))
+        reach = max(0.5, 2 * need)
+        pts = np.concatenate([np.zeros((1, 2)), samples.reshape(-1, 2)])
+        d = nearest_obstacle_distance(pts, obs, cfg.clearance_cell, reach)
+        need = min(need, d[0] - 0.02)
+        return d[1:].reshape(len(samples), -1).min(axis=1) >= need
 
     def obstacle_points(self) -> np.ndarray:
         """Obstacles seen in the last depth image, (N, 2) metres in the agent frame."""

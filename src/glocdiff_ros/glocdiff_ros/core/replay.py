@@ -35,6 +35,7 @@ class InputStore:
         self.images: dict = {}           # stamp -> (H, W, 3) uint8
         self.poses: dict = {}            # stamp -> (x, y, yaw)
         self.guidances: dict = {}        # stamp -> (m, 2)
+        self.obstacles: dict = {}        # stamp (the guidance's) -> (N, 2) map-frame points (map_clearance)
         self.max_images, self.max_poses = max_images, max_poses
         self.newest = -np.inf            # the newest image stamp seen (s)
 
@@ -53,6 +54,13 @@ class InputStore:
         self.guidances[stamp] = np.asarray(points, dtype=float)
         while len(self.guidances) > self.max_poses:
             self.guidances.pop(min(self.guidances))
+
+    def add_obstacles(self, stamp: Stamp, points):
+        """planner_node's /glocdiff/obstacles window, as points, stamped as its guidance; a replay
+        without them chooses on the depth alone."""
+        self.obstacles[stamp] = np.asarray(points, dtype=float).reshape(-1, 2)
+        while len(self.obstacles) > self.max_poses:
+            self.obstacles.pop(min(self.obstacles))
 
     def missing(self, record: PlanRecord) -> list[str]:
         """What the store still lacks to remake the plan (empty: everything is here)."""
@@ -79,11 +87,12 @@ def resolve(record: PlanRecord, store: InputStore):
     return [store.images[s] for s in record.context], np.asarray(pose, dtype=float), guidance
 
 
-def remake_plan(policy, record: PlanRecord, inputs, seed: int):
+def remake_plan(policy, record: PlanRecord, inputs, seed: int, map_obstacles=None):
     """The policy's step on a recorded plan's inputs (resolve()) -> PolicyOutput. The context
-    is rebuilt from the recorded frames (the policy's own is replaced)."""
+    is rebuilt from the recorded frames (the policy's own is replaced). map_obstacles: the
+    store's obstacles for the record's guidance stamp (map_clearance), if any."""
     frames, pose, guidance = inputs
     policy.reset()
     for s, frame in zip(record.context, frames):
         policy.push_image(frame, stamp=s)
-    return policy.step(pose, record.goal, guidance, seed=stamp_seed(seed, *record.stamp))
+    return policy.step(pose, record.goal, guidance, seed=stamp_seed(seed, *record.stamp), map_obstacles=map_obstacles)

@@ -73,6 +73,9 @@ class PlannerNodeConfig:
     collision_topic: str = "/sim/collision"
     seen_marks: bool = True            # what depth_topic shows ahead is marked too (seen free: cleared)
     depth_topic: str = "/glocdiff/depth"   # policy_node's predicted depth, or a depth camera's (32FC1, metres)
+    # > 0: with each guidance, the floor plan's walls and the marks within this many metres of the
+    # pose on /glocdiff/obstacles (OccupancyGrid, map frame), for policy_node's map_clearance (0: not published)
+    obstacle_radius: float = 0.0
 
 
 @dataclasses.dataclass

@@ -9,7 +9,9 @@ guidance stamped with the pose it was planned from), or the guidance for every p
 on the plan at the current pose, `contact_depth` deep beyond the touched arc
 (core.planner.MarkedPlanner; cleared for each new goal), so that the guidance goes around what
 the robot bumped into: the camera does not see furniture it touches (too low and too near for
-its view) and the floor plan does not have it.
+its view) and the floor plan does not have it. With `obstacle_radius` > 0, each guidance comes
+with /glocdiff/obstacles: the walls and marks that near the pose (OccupancyGrid, map frame,
+stamped as the guidance), which policy_node's map_clearance keeps its choice off.
 """
 from __future__ import annotations
 
@@ -81,6 +83,12 @@ class PlannerNode(GuardedNode):
         self.map_pub.publish(floorplan_to_msg(self.floorplan, self.get_clock().now().to_msg(), self.frame_id))
         self.plan_pub = self.create_publisher(Path, "/plan", 10)
         self.guidance_pub = self.create_publisher(PathGuidance, "/glocdiff/path_guidance", STREAM)
+        self.obstacle_radius = float(nc.obstacle_radius)
+        if not (self.obstacle_radius >= 0.0 and self.obstacle_radius < 50.0):
+            raise FloorPlanError(f"planner_node: obstacle_radius must be in [0, 50) m, got {self.obstacle_radius}")
+        # the walls and marks near the robot, for policy_node's map_clearance (and a view of the marks)
+        self.obstacles_pub = (self.create_publisher(OccupancyGrid, "/glocdiff/obstacles", STREAM)
+                              if self.obstacle_radius > 0 else None)
         self.create_subscription(PoseWithCovarianceStamped, "/localization/pose", self._on_pose, 10,
                                  frames=(self.frame_id,))
         self.create_subscription(PoseStamped, "/goal_pose", self._on_goal_pose, 10)
@@ -215,6 +223,9 @@ class PlannerNode(GuardedNode):
         try:
             with self._lock:                  # marks change the planner (collision callback)
                 result = self.planner.plan(pose[:2], goal)
+                guides = guidance_only or not self.guidance_on_pose     # this call publishes guidance
+                window = (self.planner.obstacle_window(pose[:2], self.obstacle_radius)
+                          if guides and self.obstacles_pub is not None else None)
         except PlanningError as e:
             self.diag.set(Diagnostics.ERROR, e.message)
             self.get_logger().error(f"planning failed: {e.message}", throttle_duration_sec=2.0)
@@ -238,6 +249,8 @@ class PlannerNode(GuardedNode):
         g = world_to_agent(result.goal, pose)
         guidance.goal.x, guidance.goal.y = float(g[0]), float(g[1])
         self.guidance_pub.publish(guidance)
+        if window is not None:                # the marks the guidance was planned with, stamped as it
+            self.obstacles_pub.publish(floorplan_to_msg(window, stamp, self.frame_id))
         self.diag.set(Diagnostics.OK, "planning", path_length=f"{result.length:.2f}")
 
 

@@ -14,7 +14,10 @@ they have all arrived, whatever their order: the live run's waypoints, to the bi
 
 Inference runs in a worker thread (the executor only stores messages) and publishes
 /glocdiff/waypoints with the image's stamp, and, while someone subscribes, /glocdiff/markers
-(visualization_msgs/MarkerArray, map frame: the K samples, the chosen one, the guidance)."""
+(visualization_msgs/MarkerArray, map frame: the K samples, the chosen one, the guidance).
+With `map_clearance`, the choice among the samples also keeps off the walls and marks near the
+robot that planner_node publishes with each guidance on /glocdiff/obstacles (its
+`obstacle_radius`), what is beside the camera's view; a replay takes the recorded windows."""
 from __future__ import annotations
 
 import collections
@@ -29,8 +32,9 @@ from sensor_msgs.msg import Image
 from visualization_msgs.msg import MarkerArray
 
 from glocdiff_msgs.msg import NavStatus, PathGuidance, WaypointPlan
-from glocdiff_ros.core.errors import GlocDiffError
-from glocdiff_ros.core.loop import ContextSchedule
+from glocdiff_ros.core.errors import FloorPlanError, GlocDiffError
+from glocdiff_ros.core.loop import STAMP_TOLERANCE, ContextSchedule
+from glocdiff_ros.core.planner import obstacle_points
 from glocdiff_ros.core.policy import Policy, PolicyConfig, stamp_seed
 from glocdiff_ros.core.replay import InputStore, PlanRecord, remake_plan, resolve, stamp_sec
 from glocdiff_ros.core.settings import PolicyNodeConfig
@@ -85,6 +89,11 @@ class PolicyNode(GuardedNode):
         self.create_subscription(PoseWithCovarianceStamped, "/localization/pose", self._on_pose, 200,
                                  frames=(nc.map_frame,))
         self.create_subscription(PathGuidance, "/glocdiff/path_guidance", self._on_guidance, 200)
+        # map_clearance: the walls and marks near the robot, one window per guidance (planner_node obstacle_radius)
+        self.obstacles = collections.deque(maxlen=250)    # (stamp s, (N, 2) map-frame points)
+        if self.config.map_clearance:
+            self.create_subscription(OccupancyGrid, "/glocdiff/obstacles", self._on_obstacles, 200,
+                                     frames=(nc.map_frame,))
         self.create_subscription(PoseStamped, "/glocdiff/goal", self._on_goal, LATCHED,
                                  frames=(nc.map_frame, ""))   # "": no goal
         self.create_subscription(NavStatus, "/glocdiff/status", self._on_status, 100, frames=(nc.map_frame,))
@@ -136,6 +145,36 @@ class PolicyNode(GuardedNode):
                     self.guidances.clear()
                 self.guidances.append((t, points))
             self._cv.notify_all()
+
+    def _on_obstacles(self, msg):
+        try:
+            points = obstacle_points(msg_to_floorplan(msg))
+        except (FloorPlanError, ValueError) as e:
+            self.get_logger().warn(f"ignoring /glocdiff/obstacles: {e}", throttle_duration_sec=2.0)
+            return
+        with self._cv:
+            if self.replay:
+                self.store.add_obstacles(_key(msg.header.stamp), points)
+            else:
+                t = stamp_to_sec(msg.header.stamp)
+                if self.obstacles and t < self.obstacles[-1][0]:
+                    self.obstacles.clear()
+                self.obstacles.append((t, points))
+
+    def _obstacles_for(self, guidance_stamp: float):
+        """The window published with the guidance stamped guidance_stamp, or the newest before it
+        within guidance_timeout (it follows its guidance by a moment); None: none came, and the
+        choice is made on the depth alone (said so)."""
+        if not self.config.map_clearance:
+            return None
+        oldest = guidance_stamp - self.node_config.guidance_timeout
+        with self._cv:
+            points = next((p for t, p in reversed(self.obstacles)
+                           if oldest <= t <= guidance_stamp + STAMP_TOLERANCE), None)
+        if points is None:
+            self.get_logger().warn("map_clearance: no /glocdiff/obstacles with the guidance used (planner_node "
+                                   "obstacle_radius 0?); choosing on the depth alone", throttle_duration_sec=5.0)
+        return points
 
     def _on_goal(self, msg):
         with self._cv:
@@ -209,7 +248,8 @@ class PolicyNode(GuardedNode):
             self.policy.set_floorplan(floorplan, key=id(floorplan))
             fp_key = id(floorplan)
         t0 = time.perf_counter()
-        out = self.policy.step(pose, goal, guidance, seed=stamp_seed(self.config.seed, *_key(image.header.stamp)))
+        out = self.policy.step(pose, goal, guidance, seed=stamp_seed(self.config.seed, *_key(image.header.stamp)),
+                               map_obstacles=self._obstacles_for(used[1]))
         if self.node_config.slowdown > 1.0:              # a slower computer, on purpose
             time.sleep((self.node_config.slowdown - 1.0) * (time.perf_counter() - t0))
         plan = self._plan_msg(image.header.stamp, out, time.perf_counter() - t0, now - t_img)
@@ -255,7 +295,9 @@ class PolicyNode(GuardedNode):
                     self.policy.set_floorplan(floorplan, key=id(floorplan))
                     fp_key = id(floorplan)
                 t0 = time.perf_counter()
-                out = remake_plan(self.policy, record, inputs, self.config.seed)
+                with self._cv:
+                    near = self.store.obstacles.get(record.guidance_stamp) if self.config.map_clearance else None
+                out = remake_plan(self.policy, record, inputs, self.config.seed, map_obstacles=near)
                 plan = self._plan_msg(_time(record.stamp), out, time.perf_counter() - t0, 0.0)
                 plan.context_stamps = [_time(s) for s in record.context]
                 plan.pose_stamp, plan.guidance_stamp = _time(record.pose_stamp), _time(record.guidance_stamp)
