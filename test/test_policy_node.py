@@ -75,9 +75,10 @@ def _wait_subscribed(pubs):
     time.sleep(0.5)                      # the latched floor plan and goal reach the node
 
 
-def _drive(pubs, plans, status=(), frames=None):
+def _drive(pubs, plans, status=(), frames=None, windows=None):
     """As a robot produces them: status, pose, guidance, then the frame (frames: others in the
-    stream's images' place); each context frame's step is let finish (a robot whose policy keeps up)."""
+    stream's images' place); each context frame's step is let finish (a robot whose policy keeps up).
+    windows: {guidance stamp (s, 3 decimals): /glocdiff/obstacles message} sent after that guidance."""
     poses, guidance, images = _stream()
     images = images if frames is None else frames(images)
     status = list(status)
@@ -87,6 +88,8 @@ def _drive(pubs, plans, status=(), frames=None):
             pubs["status"].publish(status.pop(0))
         pubs["pose"].publish(p)
         pubs["guidance"].publish(g)
+        if windows and round(t, 3) in windows:
+            pubs["obstacles"].publish(windows[round(t, 3)])
         if k % 5 == 0:
             time.sleep(0.02)             # the pose and guidance are the newest when the frame comes
             pubs["image"].publish(images[k // 5])
@@ -99,19 +102,22 @@ def _drive(pubs, plans, status=(), frames=None):
     return poses, guidance, images
 
 
-def _live(ros_graph, name, status=(), shown=None, depths=None, **extra):
+def _live(ros_graph, name, status=(), shown=None, depths=None, windows=None, **extra):
     """The node live on _stream(): its plans by stamp, the inputs; shown (a dict) gets the
-    markers it published, by stamp, and depths (a dict) its /glocdiff/depth images."""
+    markers it published, by stamp, and depths (a dict) its /glocdiff/depth images; windows
+    (see _drive) are sent on /glocdiff/obstacles."""
     from sensor_msgs.msg import Image
 
     ros_graph.start(name, executable="policy_node", timeout=60,
                     parameters={**PARAMS, "require_navigating": bool(status), **extra})
     pubs = _publishers(ros_graph, status=bool(status))
+    if windows is not None:
+        pubs["obstacles"] = ros_graph.node.create_publisher(OccupancyGrid, "/glocdiff/obstacles", 100)
     plans = ros_graph.collect(WaypointPlan, "/glocdiff/waypoints", qos=50)
     markers = ros_graph.collect(MarkerArray, "/glocdiff/markers", qos=50)
     depth = ros_graph.collect(Image, "/glocdiff/depth", qos=50) if depths is not None else []
     _wait_subscribed(pubs)
-    inputs = _drive(pubs, plans, status)
+    inputs = _drive(pubs, plans, status, windows=windows)
     ros_graph.stop(name)
     if shown is not None:
         shown.update({round(stamp_to_sec(m.markers[0].header.stamp), 3): m for m in markers if m.markers})
@@ -259,3 +265,41 @@ def test_an_rgbd_model_plans_on_the_aligned_depth_topic(ros_graph, tmp_path):
     got = sorted(round(stamp_to_sec(p.header.stamp), 3) for p in plans)
     assert got == [round(T0 + 0.1 * k, 3) for k in range(12)][::2], got
     assert all(np.isfinite(msg_to_points(p.waypoints)).all() for p in plans)
+
+
+def test_map_clearance_keeps_the_choice_off_the_obstacles_planner_node_sends(ros_graph):
+    """The same drive twice: the samples are the same (seeded by the image stamps); with a
+    window that puts an obstacle on the sample chosen the first time, the node chooses among
+    the samples that keep off it (the first of them clear of the depth, as Policy.choose)."""
+    from glocdiff_ros.core.floorplan import FloorPlan
+    from glocdiff_ros.core.planner import obstacle_points
+
+    first, _ = _live(ros_graph, "policy_plain")
+    need = 0.18 + 0.05                                # robot_radius + safety_margin (params/policy.yaml)
+    windows, expected = {}, {}
+    for t, plan in first.items():
+        k, horizon = plan.num_samples, plan.horizon
+        samples = msg_to_points(plan.samples).reshape(k, horizon, 2)
+        pose = (0.5 + 0.4 * (t - T0), 0.0, 0.05 * (t - T0))           # _stream's pose at the frame
+        chosen = samples[plan.chosen_index]
+        # an obstacle 0.1 m beside the chosen sample's last waypoint, in the map frame, in a 5 cm cell
+        tip = chosen[-1] + 0.1 * np.array([-(chosen[-1] - chosen[-2])[1], (chosen[-1] - chosen[-2])[0]]) / max(
+            1e-9, np.linalg.norm(chosen[-1] - chosen[-2]))
+        xy = agent_to_world(tip[None], pose)[0]
+        cell = FloorPlan(np.full((1, 1), 100, np.int8), 0.05, (float(xy[0]) - 0.025, float(xy[1]) - 0.025, 0.0))
+        windows[t] = floorplan_to_msg(cell, sec_to_stamp(t))
+        obstacle = world_to_agent(obstacle_points(cell), pose)[0]
+        d = np.linalg.norm(samples - obstacle, axis=-1).min(axis=1)
+        robot = float(np.linalg.norm(obstacle))
+        on_map = d >= min(need, robot - 0.02)
+        assert not on_map[plan.chosen_index]
+        clearance = np.array(plan.clearance)          # from the depth, the same in both drives
+        allowed = np.nonzero(on_map)[0] if on_map.any() else np.arange(k)
+        safe = allowed[clearance[allowed] >= need]
+        expected[t] = int(safe[0]) if len(safe) else int(allowed[np.argmax(clearance[allowed])])
+    kept, _ = _live(ros_graph, "policy_map_clearance", windows=windows, map_clearance=True)
+    assert sorted(kept) == sorted(first)
+    for t, plan in kept.items():
+        assert np.array_equal(msg_to_points(plan.samples), msg_to_points(first[t].samples)), t
+        assert plan.chosen_index == expected[t], (t, plan.chosen_index, expected[t])
+    assert any(kept[t].chosen_index != first[t].chosen_index for t in kept)

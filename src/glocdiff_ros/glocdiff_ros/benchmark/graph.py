@@ -87,6 +87,10 @@ class GraphSceneRunner:
         if spec.seen_marks is not None:
             overrides["planner_node"]["seen_marks"] = bool(spec.seen_marks)
             overrides["policy_node"]["publish_depth"] = bool(spec.seen_marks)
+        if spec.map_clearance is not None:
+            overrides["policy_node"]["map_clearance"] = bool(spec.map_clearance)
+        if spec.obstacle_radius is not None:
+            overrides["planner_node"]["obstacle_radius"] = float(spec.obstacle_radius)
         for node_name, values in self.overrides.items():
             overrides.setdefault(node_name, {}).update(values)
         specs = load_graph(self.graph_file, overrides=overrides)

@@ -33,6 +33,7 @@ class MethodSpec:
     mark_inflation: float | None = None  # PlannerConfig.mark_inflation (None: planner_node's)
     seen_clear_after: int | None = None  # SeenObstacleConfig.clear_after (None: planner_node's seen.clear_after)
     map_clearance: bool | None = None    # PolicyConfig.map_clearance (None: policy_node's)
+    obstacle_radius: float | None = None  # m, planner_node obstacle_radius: the window map_clearance reads (None: its)
 
 
 METHODS = {
@@ -65,7 +66,8 @@ METHODS = {
                                    ablation=True),
     # the choice among the samples also keeps off the floor plan's walls and the planner's marks
     # near the robot (policy_node map_clearance), not only what the current depth shows
-    "glocdiff_mapclear": MethodSpec("glocdiff", "GlocDiff, samples kept off walls and marks (GT)", map_clearance=True),
+    "glocdiff_mapclear": MethodSpec("glocdiff", "GlocDiff, samples kept off walls and marks (GT)", map_clearance=True,
+                                    obstacle_radius=2.0),
     "glocdiff_oracle_depth": MethodSpec("glocdiff", "diagnostic: choice by true depth (GT)", oracle_depth=True),
     "glocdiff_ddim5": MethodSpec("glocdiff", "GlocDiff, 5 DDIM steps (GT)", diffusion_steps=5),
     "glocdiff_first": MethodSpec("glocdiff", "GlocDiff, first sample (GT)", selection="first"),
@@ -288,4 +290,5 @@ def make_method(name, world, cfg, models, ablations, params_dir=None):
             seen = dataclasses.replace(seen, clear_after=spec.seen_clear_after)
     return GlocDiffMethod(world, policy, cfg, guidance, planner, use_path=spec.use_path, contacts=spec.contacts,
                           contact_map=spec.contact_map and node.contact_marks, oracle_depth=spec.oracle_depth,
-                          contact_depth=depth_m, seen=seen)
+                          contact_depth=depth_m, seen=seen,
+                          obstacle_radius=node.obstacle_radius if spec.obstacle_radius is None else spec.obstacle_radius)

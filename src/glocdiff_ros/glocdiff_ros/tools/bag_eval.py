@@ -47,6 +47,7 @@ def main(argv=None) -> int:
     from glocdiff_ros.core.geometry import agent_to_world, world_to_agent
     from glocdiff_ros.core.guidance import resample_path
     from glocdiff_ros.core.loop import ContextSchedule
+    from glocdiff_ros.core.planner import obstacle_points
     from glocdiff_ros.core.policy import Policy, PolicyConfig
     from glocdiff_ros.core.replay import InputStore, PlanRecord, remake_plan, resolve, stamp_sec
     from glocdiff_ros.core.settings import node_config
@@ -61,7 +62,7 @@ def main(argv=None) -> int:
     if missing:
         print(f"bag eval: {args.bag} lacks {', '.join(missing)}", file=sys.stderr)
         return 2
-    wanted = set(needed) | {truth_topic, "/glocdiff/goal", "/glocdiff/waypoints"}
+    wanted = set(needed) | {truth_topic, "/glocdiff/goal", "/glocdiff/waypoints", "/glocdiff/obstacles"}
     store, floorplan, recorded, goals, truth, frames = InputStore(max_images=10 ** 6), None, [], [], [], []
     for m in reader.messages(sorted(wanted & set(topics))):
         cls = type_class(m.msgtype)
@@ -75,6 +76,8 @@ def main(argv=None) -> int:
             frames.append(_key(x.header.stamp))
         elif m.topic == "/glocdiff/path_guidance":
             store.add_guidance(_key(x.header.stamp), msg_to_points(x.points))
+        elif m.topic == "/glocdiff/obstacles":      # planner_node's windows (policy_node map_clearance)
+            store.add_obstacles(_key(x.header.stamp), obstacle_points(msg_to_floorplan(x)))
         elif m.topic == "/glocdiff/waypoints":
             recorded.append(x)
         elif m.topic == "/glocdiff/goal" and x.header.frame_id:
@@ -105,7 +108,8 @@ def main(argv=None) -> int:
         except KeyError:
             lacking += 1
             continue
-        out = remake_plan(policy, rec, inputs, args.seed)
+        near = store.obstacles.get(rec.guidance_stamp) if policy.config.map_clearance else None
+        out = remake_plan(policy, rec, inputs, args.seed, map_obstacles=near)
         remade += 1
         if rec.stamp in live:
             samples = np.array([(q.x, q.y) for q in live[rec.stamp].samples], dtype=np.float32)

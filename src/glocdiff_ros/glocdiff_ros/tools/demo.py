@@ -18,7 +18,7 @@ import numpy as np
 RECORDED_TOPICS = ("/camera/image_raw", "/glocdiff/image", "/scan", "/odom", "/sim/ground_truth",
                    "/localization/pose", "/glocdiff/path_guidance", "/glocdiff/waypoints", "/cmd_vel",
                    "/glocdiff/status", "/glocdiff/goal", "/floorplan", "/plan", "/sim/collision", "/clock",
-                   "/glocdiff/markers")   # the markers: the bag opens in Foxglove with params/glocdiff.foxglove.json
+                   "/glocdiff/markers", "/glocdiff/obstacles")   # the markers: the bag opens in Foxglove with params/glocdiff.foxglove.json
 
 
 def recorder_spec(bag_dir, topics=RECORDED_TOPICS):
