@@ -14,6 +14,7 @@ planner_node:
     depth_topic: /glocdiff/depth   # policy_node's predicted depth (or a depth camera's: 32FC1, metres)
     obstacle_radius: 0.0     # m; > 0: the walls and marks this near the pose on /glocdiff/obstacles with each
                              # guidance (OccupancyGrid), for policy_node's map_clearance (0: not published)
+    obstacles_seen: true     # that window holds the seen marks too (false: the walls and bumps only)
     # SeenObstacleConfig (with seen_marks)
     seen.min_hits: 2         # frames that show a cell occupied before it is marked
     seen.clear_after: 1      # frames that show a marked cell free before it is cleared

@@ -170,6 +170,9 @@ def test_the_guidance_goes_around_what_the_camera_shows():
     around = planner.plan(pose[:2], goal)
     assert around.length > straight.length + 0.05
     assert planner.marked_cells > 0
+    seen = planner.obstacles_near(pose[:2], 1.5)               # the box 1 m ahead, in the window
+    assert np.any(np.abs(seen[:, 0] - (x + 1.15)) < 0.2)
+    assert len(planner.obstacles_near(pose[:2], 1.5, seen=False)) < len(seen)   # walls and bumps only
     planner.mark_seen(depth_view(None), pose)                 # it is gone
     assert planner.marked_cells == 0
     assert planner.plan(pose[:2], goal).length == pytest.approx(straight.length)

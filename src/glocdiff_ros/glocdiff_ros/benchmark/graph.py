@@ -91,6 +91,8 @@ class GraphSceneRunner:
             overrides["policy_node"]["map_clearance"] = bool(spec.map_clearance)
         if spec.obstacle_radius is not None:
             overrides["planner_node"]["obstacle_radius"] = float(spec.obstacle_radius)
+        if spec.obstacles_seen is not None:
+            overrides["planner_node"]["obstacles_seen"] = bool(spec.obstacles_seen)
         for node_name, values in self.overrides.items():
             overrides.setdefault(node_name, {}).update(values)
         specs = load_graph(self.graph_file, overrides=overrides)

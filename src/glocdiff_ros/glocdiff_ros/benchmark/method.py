@@ -60,10 +60,10 @@ class GlocDiffMethod(Method):
     def __init__(self, world, policy, cfg, guidance: GuidanceConfig | None = None,
                  planner: PlannerConfig | None = None, use_path=True, contacts: bool = False,
                  contact_map: bool = False, oracle_depth: bool = False, contact_depth: float = 0.5,
-                 seen=None, obstacle_radius: float = 0.0):
+                 seen=None, obstacle_radius: float = 0.0, obstacles_seen: bool = True):
         self.policy = policy
         # > 0 with the policy's map_clearance: the walls and marks this near, as planner_node publishes them
-        self.obstacle_radius = float(obstacle_radius)
+        self.obstacle_radius, self.obstacles_seen = float(obstacle_radius), bool(obstacles_seen)
         self.oracle_depth = oracle_depth   # a diagnostic: choose by the simulator's true depth (RGB-D style)
         self.contacts = contacts           # tell the policy where the robot touched (Policy.mark_contact)
         self.cfg = cfg
@@ -108,7 +108,7 @@ class GlocDiffMethod(Method):
         guidance = world_to_agent(self.guidance_map, pose)
         if not self.use_path:
             guidance = np.zeros_like(guidance)
-        near = (self.planner.obstacles_near(pose[:2], self.obstacle_radius)
+        near = (self.planner.obstacles_near(pose[:2], self.obstacle_radius, self.obstacles_seen)
                 if self.policy.config.map_clearance and self.obstacle_radius > 0 else None)
         out = self.policy.step(pose, self.goal, guidance, map_obstacles=near)
         self.latencies.append(out.latency)

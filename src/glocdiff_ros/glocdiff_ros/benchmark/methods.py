@@ -34,6 +34,7 @@ class MethodSpec:
     seen_clear_after: int | None = None  # SeenObstacleConfig.clear_after (None: planner_node's seen.clear_after)
     map_clearance: bool | None = None    # PolicyConfig.map_clearance (None: policy_node's)
     obstacle_radius: float | None = None  # m, planner_node obstacle_radius: the window map_clearance reads (None: its)
+    obstacles_seen: bool | None = None    # planner_node obstacles_seen: that window holds the seen marks (None: its)
 
 
 METHODS = {
@@ -68,6 +69,9 @@ METHODS = {
     # near the robot (policy_node map_clearance), not only what the current depth shows
     "glocdiff_mapclear": MethodSpec("glocdiff", "GlocDiff, samples kept off walls and marks (GT)", map_clearance=True,
                                     obstacle_radius=2.0),
+    # the same, kept off the walls and the bumps only (planner_node obstacles_seen: false)
+    "glocdiff_mapclear_bumps": MethodSpec("glocdiff", "GlocDiff, samples kept off walls and bumps (GT)",
+                                          map_clearance=True, obstacle_radius=2.0, obstacles_seen=False),
     "glocdiff_oracle_depth": MethodSpec("glocdiff", "diagnostic: choice by true depth (GT)", oracle_depth=True),
     "glocdiff_ddim5": MethodSpec("glocdiff", "GlocDiff, 5 DDIM steps (GT)", diffusion_steps=5),
     "glocdiff_first": MethodSpec("glocdiff", "GlocDiff, first sample (GT)", selection="first"),
@@ -291,4 +295,5 @@ def make_method(name, world, cfg, models, ablations, params_dir=None):
     return GlocDiffMethod(world, policy, cfg, guidance, planner, use_path=spec.use_path, contacts=spec.contacts,
                           contact_map=spec.contact_map and node.contact_marks, oracle_depth=spec.oracle_depth,
                           contact_depth=depth_m, seen=seen,
-                          obstacle_radius=node.obstacle_radius if spec.obstacle_radius is None else spec.obstacle_radius)
+                          obstacle_radius=node.obstacle_radius if spec.obstacle_radius is None else spec.obstacle_radius,
+                          obstacles_seen=node.obstacles_seen if spec.obstacles_seen is None else spec.obstacles_seen)

@@ -271,10 +271,11 @@ class MarkedPlanner:
         self._contacts.append((pose, float(bearing)))
         self.grid.add_points(contact_points(bearing, self.config.robot_radius, depth=self.depth), pose)
 
-    def obstacle_window(self, xy, radius: float = 2.0) -> FloorPlan:
+    def obstacle_window(self, xy, radius: float = 2.0, seen: bool = True) -> FloorPlan:
         """The square of cells within radius (m) of xy, clipped to the map: 100 where the floor
-        plan or the marks make an obstacle, 0 elsewhere, placed in the map frame (planner_node
-        publishes it for policy_node's map_clearance, and for a view of the marks)."""
+        plan or the marks make an obstacle (seen: the seen marks too, not only the bumps and
+        sensed points), 0 elsewhere, placed in the map frame (planner_node publishes it for
+        policy_node's map_clearance, and for a view of the marks)."""
         _finite_point(xy, "position")
         if not (math.isfinite(radius) and radius > 0):
             raise PlanningError(PlanningError.INVALID_INPUT, f"window radius must be > 0 m, got {radius}")
@@ -285,17 +286,17 @@ class MarkedPlanner:
         c0, c1 = min(max(0, c - k), plan.width), max(0, min(plan.width, c + k + 1))
         r1, c1 = max(r0, r1), max(c0, c1)
         window = self._walls[r0:r1, c0:c1] | (self.grid.hits[r0:r1, c0:c1] >= self.grid.config.min_hits)
-        if self.seen is not None:
+        if seen and self.seen is not None:
             window |= self.seen.marked[r0:r1, c0:c1]
         ox, oy, yaw = (float(v) for v in plan.origin)
         dx, dy = c0 * plan.resolution, r0 * plan.resolution
         corner = (ox + math.cos(yaw) * dx - math.sin(yaw) * dy, oy + math.sin(yaw) * dx + math.cos(yaw) * dy, yaw)
         return FloorPlan(np.where(window, 100, 0).astype(np.int8), plan.resolution, corner)
 
-    def obstacles_near(self, xy, radius: float = 2.0) -> np.ndarray:
+    def obstacles_near(self, xy, radius: float = 2.0, seen: bool = True) -> np.ndarray:
         """(N, 2) map-frame centres of the cells within radius (m) of xy that the floor plan
         or the marks make obstacles: what the policy's choice keeps off (map_clearance)."""
-        return obstacle_points(self.obstacle_window(xy, radius), xy, radius)
+        return obstacle_points(self.obstacle_window(xy, radius, seen), xy, radius)
 
     def goal_cell(self, goal_xy):
         """As FloorPlanPlanner.goal_cell, on the floor plan (a goal is never refused for a mark)."""

@@ -76,6 +76,7 @@ class PlannerNodeConfig:
     # > 0: with each guidance, the floor plan's walls and the marks within this many metres of the
     # pose on /glocdiff/obstacles (OccupancyGrid, map frame), for policy_node's map_clearance (0: not published)
     obstacle_radius: float = 0.0
+    obstacles_seen: bool = True        # that window holds the seen marks too (false: the walls and bumps only)
 
 
 @dataclasses.dataclass

@@ -87,6 +87,7 @@ class PlannerNode(GuardedNode):
         if not (self.obstacle_radius >= 0.0 and self.obstacle_radius < 50.0):
             raise FloorPlanError(f"planner_node: obstacle_radius must be in [0, 50) m, got {self.obstacle_radius}")
         # the walls and marks near the robot, for policy_node's map_clearance (and a view of the marks)
+        self.obstacles_seen = bool(nc.obstacles_seen)
         self.obstacles_pub = (self.create_publisher(OccupancyGrid, "/glocdiff/obstacles", STREAM)
                               if self.obstacle_radius > 0 else None)
         self.create_subscription(PoseWithCovarianceStamped, "/localization/pose", self._on_pose, 10,
@@ -224,7 +225,7 @@ class PlannerNode(GuardedNode):
             with self._lock:                  # marks change the planner (collision callback)
                 result = self.planner.plan(pose[:2], goal)
                 guides = guidance_only or not self.guidance_on_pose     # this call publishes guidance
-                window = (self.planner.obstacle_window(pose[:2], self.obstacle_radius)
+                window = (self.planner.obstacle_window(pose[:2], self.obstacle_radius, self.obstacles_seen)
                           if guides and self.obstacles_pub is not None else None)
         except PlanningError as e:
             self.diag.set(Diagnostics.ERROR, e.message)
