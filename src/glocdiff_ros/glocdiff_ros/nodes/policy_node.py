@@ -140,10 +140,7 @@ class PolicyNode(GuardedNode):
             if self.replay:
                 self.store.add_guidance(_key(msg.header.stamp), points)
             else:
-                t = stamp_to_sec(msg.header.stamp)
-                if self.guidances and t < self.guidances[-1][0]:
-                    self.guidances.clear()
-                self.guidances.append((t, points))
+                _append_stamped(self.guidances, stamp_to_sec(msg.header.stamp), points)
             self._cv.notify_all()
 
     def _on_obstacles(self, msg):
@@ -156,10 +153,7 @@ class PolicyNode(GuardedNode):
             if self.replay:
                 self.store.add_obstacles(_key(msg.header.stamp), points)
             else:
-                t = stamp_to_sec(msg.header.stamp)
-                if self.obstacles and t < self.obstacles[-1][0]:
-                    self.obstacles.clear()
-                self.obstacles.append((t, points))
+                _append_stamped(self.obstacles, stamp_to_sec(msg.header.stamp), points)
 
     def _obstacles_for(self, guidance_stamp: float):
         """The window published with the guidance stamped guidance_stamp, or the newest before it
@@ -331,6 +325,14 @@ class PolicyNode(GuardedNode):
         with self._cv:
             self._cv.notify_all()
         self._worker.join(timeout=2.0)
+
+
+def _append_stamped(queue, t: float, item):
+    """(t, item) onto a stamp-ordered queue; a stamp before the newest means time went back (a
+    simulator reset, a bag looped): the queue starts over."""
+    if queue and t < queue[-1][0]:
+        queue.clear()
+    queue.append((t, item))
 
 
 def main(args=None):
