@@ -65,6 +65,9 @@ METHODS = {
     "glocdiff_rgbd_r0": MethodSpec("glocdiff", "GlocDiff RGB-D, no on-policy round (GT)",
                                    model="glocdiff_rgbd_r0.safetensors", depth="depth_autoencoder.safetensors",
                                    ablation=True),
+    # the shipped setting again, for rows run on the simulator since its floor render grid changed
+    # (1 grey level on 0.35% of the plain look's pixels, and the episodes' outcomes with it)
+    "glocdiff_rerun": MethodSpec("glocdiff", "GlocDiff, the shipped setting on the current simulator (GT)"),
     # the choice among the samples also keeps off the floor plan's walls and the planner's marks
     # near the robot (policy_node map_clearance), not only what the current depth shows
     "glocdiff_mapclear": MethodSpec("glocdiff", "GlocDiff, samples kept off walls and marks (GT)", map_clearance=True,
