@@ -214,9 +214,9 @@ def test_glocdiff_goes_on_with_the_last_guidance_while_it_is_young():
     made = m.guidance_map.copy()
     seen, real_step = [], policy.step
 
-    def step(p, goal, guidance):
+    def step(p, goal, guidance, **options):
         seen.append(guidance)
-        return real_step(p, goal, guidance)
+        return real_step(p, goal, guidance, **options)
 
     policy.step = step
 

@@ -22,7 +22,7 @@ def method_colours(n):
 
     hues = [h for h in range(0, 180, 10) if not (40 <= h <= 80 or 90 <= h <= 135)]
     shades = [(255, 255), (255, 140), (120, 255), (190, 200), (255, 200), (160, 110), (255, 90), (80, 200),
-              (200, 170), (120, 160), (255, 60), (60, 140)]   # (s, v)
+              (200, 170), (120, 160), (255, 60), (60, 140), (90, 255), (200, 90), (150, 230)]   # (s, v)
     hsv = [(hues[(k * 3) % len(hues)], *shades[k // len(hues)]) for k in range(len(hues) * len(shades))]
     wheel = cv2.cvtColor(np.uint8(hsv).reshape(1, -1, 3), cv2.COLOR_HSV2BGR).reshape(-1, 3)
     colours = list(DISTINCT_COLOURS)
