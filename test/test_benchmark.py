@@ -8,7 +8,9 @@ import numpy as np
 import pytest
 
 from glocdiff_ros.core.costmap import ObstacleGrid, ObstacleGridConfig, depth_obstacle_points, scan_points
+from glocdiff_ros.sim import fingerprint
 from glocdiff_ros.sim.agv import AgvSim
+from glocdiff_ros.sim.fingerprint import simulator_digest
 from glocdiff_ros.benchmark import logs, methods, plots, runner, tables
 from glocdiff_ros.benchmark.episode import EvalConfig, run_episode
 from glocdiff_ros.benchmark.method import LocAStar
@@ -78,6 +80,7 @@ def test_every_method_runs_two_episodes(ablations):
         for r in rows:
             assert r["method"] == method and r["time"] > 1.0 and r["path_length"] >= 0.0
             assert r["protocol"] == logs.PROTOCOL and r["loop"] == "fast"
+            assert r["simulator"] == simulator_digest(methods.METHODS[method].look)
             assert len(r["trace"]) >= 2 and r["geodesic"] > 0
         assert any(r["path_length"] > 0.05 for r in rows), f"{method} never moved"
         if methods.METHODS[method].kind == "glocdiff":
@@ -506,6 +509,56 @@ def test_failures_are_sorted_by_what_their_traces_show():
     assert classify(rocking, 120.0, to_goal, far, far) == "oscillating"
     away = np.hstack([-20.0 * t, 0 * t])                                 # steadily the other way
     assert classify(away, 120.0, to_goal, far, far) == "led the wrong way"
+
+
+def test_the_simulator_digest_sees_one_grey_level_and_one_millimetre(monkeypatch):
+    """The digest logged with each episode changes with one pixel's grey level or a step's
+    motion: a log refuses a simulator that would move its episodes."""
+    plain = simulator_digest("plain")
+    assert len(plain) == 12 and simulator_digest("plain") == plain
+    assert simulator_digest("held_out") != plain
+    render = AgvSim.render
+
+    def one_grey_level(self):
+        rgb, depth = render(self)
+        rgb = rgb.copy()
+        rgb[0, 0, 0] ^= 1
+        return rgb, depth
+
+    fingerprint._digest.cache_clear()
+    monkeypatch.setattr(AgvSim, "render", one_grey_level)
+    assert simulator_digest("plain") != plain
+    monkeypatch.setattr(AgvSim, "render", render)
+    step = AgvSim.step
+
+    def a_millimetre_short(self, v, w):
+        return step(self, 0.998 * v, w)
+
+    fingerprint._digest.cache_clear()
+    monkeypatch.setattr(AgvSim, "step", a_millimetre_short)
+    assert simulator_digest("plain") != plain
+    monkeypatch.setattr(AgvSim, "step", step)
+    fingerprint._digest.cache_clear()
+    assert simulator_digest("plain") == plain
+
+
+def test_a_log_holds_the_episodes_of_one_simulator(tmp_path):
+    """A log refuses episodes of another simulator; a comparison across simulators says so."""
+    row = {"scene": TEST_FIRST_SEED, "episode": 0, "protocol": 2, "loop": "fast", "recovery": "escape",
+           "success": True, "path_length": 10.0, "geodesic": 9.0, "collisions": 0, "time": 20.0,
+           "final_distance": 0.2, "blocked": False, "latency_ms": 5.0}
+    log = tmp_path / "glocdiff.jsonl"
+    log.write_text(json.dumps({**row, "simulator": "aaaaaaaaaaaa"}) + "\n" + json.dumps({**row, "episode": 1}) + "\n")
+    assert len(runner.check_log(log, "escape", simulator="aaaaaaaaaaaa")) == 2    # logged before digests: any
+    with pytest.raises(SystemExit, match="another simulator .digest aaaaaaaaaaaa; this run's: bbbbbbbbbbbb"):
+        runner.check_log(log, "escape", simulator="bbbbbbbbbbbb")
+    other = tmp_path / "map_astar.jsonl"
+    other.write_text(json.dumps({**row, "simulator": "aaaaaaaaaaaa"}) + "\n")
+    assert "simulator" not in tables.comparison(tmp_path, "glocdiff", "map_astar")
+    other.write_text(json.dumps({**row, "simulator": "bbbbbbbbbbbb"}) + "\n")
+    assert "a ran on simulator aaaaaaaaaaaa, b on bbbbbbbbbbbb" in tables.comparison(tmp_path, "glocdiff", "map_astar")
+    other.write_text(json.dumps({**row, "episode": 1, "simulator": "aaaaaaaaaaaa"}) + "\n")
+    assert "a ran on simulator unrecorded, b on aaaaaaaaaaaa" in tables.comparison(tmp_path, "glocdiff", "map_astar")
 
 
 def test_a_log_holds_the_episodes_of_one_model(tmp_path):

@@ -14,6 +14,7 @@ import numpy as np
 from glocdiff_ros.benchmark.logs import PROTOCOL, drop_unfinished_line, load_rows, protocol_of, traces_path
 from glocdiff_ros.benchmark.methods import METHODS, make_method, weights_for
 from glocdiff_ros.benchmark.splits import SPLITS, split_of
+from glocdiff_ros.sim.fingerprint import simulator_digest
 
 
 def scene_world(seed, episodes, map_yaml=None):
@@ -77,6 +78,7 @@ def run_scene(seed, method, episodes, models, map_yaml=None, ablations="runs/abl
     controller = node_config("controller_node", ControllerConfig, params_dir)
     m = make_method(method, world, cfg, models, ablations, params_dir)
     digest = weights_digest(method, models, ablations)     # of the files as this worker read them
+    simulator = simulator_digest(METHODS[method].look, params_dir)   # of the simulator as this worker runs it
     rows = []
     for i, ep in enumerate(world.episodes[:episodes]):
         if only is not None and i not in only:
@@ -88,6 +90,7 @@ def run_scene(seed, method, episodes, models, map_yaml=None, ablations="runs/abl
         r = run_episode(world, ep, m, sim, cfg, controller, rng=np.random.default_rng([seed, i]),
                         pose_source=pose_source(METHODS[method].pose))
         rows.append(episode_row(seed, i, method, r, time.perf_counter() - t0, cfg, look=sim_config.look))
+        rows[-1]["simulator"] = simulator
         if digest:
             rows[-1]["weights"] = digest
     sim.close()
@@ -149,14 +152,28 @@ def check_weights(path, old, weights: str | None):
                          f"{weights}): the model files changed since. Use another --out, or move that log aside")
 
 
+def check_simulator(path, old, simulator: str | None):
+    """A log's rows (`old`) ran on this run's simulator (simulator_digest; rows logged before
+    digests were: any): one grey level on a few pixels moves single episodes."""
+    if simulator is None:
+        return
+    others = {r["simulator"] for r in old if r.get("simulator")} - {simulator}
+    if others:
+        raise SystemExit(f"eval: {path} holds episodes of another simulator (digest {others.pop()}; this run's: "
+                         f"{simulator}): what the simulator renders or does changed since, and its episodes would "
+                         "not pair with this run's. Use another --out, or move that log aside")
+
+
 def check_log(path, recovery: str, loop: str = "fast", policy_latency: float = 0.0, seeds=None,
-              time_per_metre: float | None = None, weights: str | None = None):
+              time_per_metre: float | None = None, weights: str | None = None, simulator: str | None = None):
     """A log may be appended to only by the loop, settings and weights its episodes ran with,
     and only with scenes of the split its episodes are of (a split has its own worlds and time
     limit). time_per_metre: a --map run's time limit (a split's is its own), which its log's
-    rows share. weights: this run's weights_digest (rows logged before digests were: any)."""
+    rows share. weights, simulator: this run's weights_digest and simulator_digest (rows logged
+    before digests were: any)."""
     old = load_rows(path)
     check_weights(path, old, weights)
+    check_simulator(path, old, simulator)
     if time_per_metre is not None:
         rates = {float(r.get("time_per_metre", 0.0)) for r in old} - {float(time_per_metre)}
         if rates:
@@ -218,6 +235,8 @@ def run_rows(out, methods, seeds, episodes, models, ablations, workers, recovery
             continue
         digest = weights_digest(m, models, ablations)
         check_weights(path, old, digest)
+        simulator = simulator_digest(METHODS[m].look)
+        check_simulator(path, old, simulator)
         jobs = [(s, m, episodes, models, map_yaml, ablations, left, cfg) for s, left in todo.items()]
         with open(path, "a") as f, open(traces_path(path), "a") as ft, tqdm(total=len(todo), desc=m, unit="scene") as bar:
             if scene_runner is None:
@@ -231,8 +250,13 @@ def run_rows(out, methods, seeds, episodes, models, ablations, workers, recovery
                     if changed:
                         raise SystemExit(f"eval: {m}'s weights changed during this run (digest {changed.pop()}, "
                                          f"{digest} at its start); that scene's episodes are not logged")
+                    ran_on = {r.get("simulator") for r in rows} - {simulator, None}
+                    if ran_on:
+                        raise SystemExit(f"eval: {m}'s worker ran simulator {ran_on.pop()} (this run's: {simulator}); "
+                                         "that scene's episodes are not logged")
                     traces = [{"scene": r["scene"], "episode": r["episode"], "trace": r.pop("trace")} for r in rows]
                     for r in rows:
+                        r.setdefault("simulator", simulator)   # the graph's rows: the simulator of this tree
                         if digest:
                             r.setdefault("weights", digest)    # the graph's rows: the files it was given
                     ft.write("".join(json.dumps(t) + "\n" for t in traces))

@@ -29,6 +29,9 @@ def comparison(out_dir, a, b):
     if loops[a] != loops[b]:
         lines[1:1] = ["", f"Note: a ran on loop v{loops[a]}, b on loop v{loops[b]}: the difference is of the loop "
                           "as well as of the method."]
+    note = simulator_note(logged[a], logged[b], set(rows[a]) & set(rows[b]))
+    if note:
+        lines[1:1] = ["", note]
     for d in diffs:
         lines.append(f"| {d['tau_c']} | {d['SR']:+.1f} | [{d['SR_low']:+.1f}, {d['SR_high']:+.1f}] | "
                      f"{d['SPL']:+.1f} | [{d['SPL_low']:+.1f}, {d['SPL_high']:+.1f}] | {d['a_only']} | {d['b_only']} |")
@@ -37,6 +40,19 @@ def comparison(out_dir, a, b):
     text = "\n".join(lines) + "\n"
     (Path(out_dir) / f"compare_{a}_vs_{b}.md").write_text(text)
     return text
+
+
+def simulator_note(a_rows, b_rows, shared) -> str:
+    """A line for a comparison whose shared episodes ran on simulators that differ, or may (one
+    side's rows predate the simulator digest); '' when both sides' digests agree or neither has any."""
+    def digests(rows):
+        return {r.get("simulator") or "unrecorded" for r in rows if (r["scene"], r["episode"]) in shared}
+
+    da, db = digests(a_rows), digests(b_rows)
+    if da == db and len(da) == 1:
+        return ""
+    return (f"Note: a ran on simulator {', '.join(sorted(da))}, b on {', '.join(sorted(db))} (digests of "
+            "what the simulator renders and does): the difference may be of the simulator as well as of the method.")
 
 
 def logged_methods(out_dir) -> list[str]:
