@@ -20,6 +20,7 @@ policy_node:
     obstacle_memory: 0          # context frames whose seen obstacles clearance also avoids (0: the current depth)
     map_clearance: false        # the choice also keeps off the walls and marks near the robot (/glocdiff/obstacles:
                                 # planner_node obstacle_radius > 0), not only what the current depth shows
+    map_margin: 0.05            # m beyond robot_radius a chosen sample keeps from those (0: the planner's inflation)
     clearance_cell: 0.01        # m; clearance is exact to a cell of this size
     threads: 2
     jit: true

@@ -200,5 +200,10 @@ def test_map_clearance_keeps_the_choice_off_a_wall_beside_the_camera():
     assert p.map_clearance(samples, pose, np.zeros((0, 2))) is None
     off = Policy.load(dataclasses.replace(cfg, map_clearance=False))
     assert off.map_clearance(samples, pose, wall) is None
+    # a gap the planner leads through, 0.21 m from its middle to a mark ahead: map_margin 0 keeps
+    # the robot's radius (0.18, the planner's inflation) off it, the default 0.05 more than that
+    gap = np.stack([np.linspace(3.0, 3.5, 12), np.full(12, 1.21)], axis=1)
+    assert p.map_clearance(samples[1:], pose, gap).tolist() == [False]
+    assert Policy.load(dataclasses.replace(cfg, map_margin=0.0)).map_clearance(samples[1:], pose, gap).tolist() == [True]
     with pytest.raises(GlocDiffError, match="finite pose"):
         p.map_clearance(samples, (math.nan, 1.0, 0.0), wall)

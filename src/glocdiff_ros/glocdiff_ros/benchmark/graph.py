@@ -89,6 +89,8 @@ class GraphSceneRunner:
             overrides["policy_node"]["publish_depth"] = bool(spec.seen_marks)
         if spec.map_clearance is not None:
             overrides["policy_node"]["map_clearance"] = bool(spec.map_clearance)
+        if spec.map_margin is not None:
+            overrides["policy_node"]["map_margin"] = float(spec.map_margin)
         if spec.obstacle_radius is not None:
             overrides["planner_node"]["obstacle_radius"] = float(spec.obstacle_radius)
         if spec.obstacles_seen is not None:

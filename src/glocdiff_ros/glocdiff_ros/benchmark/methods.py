@@ -35,6 +35,7 @@ class MethodSpec:
     map_clearance: bool | None = None    # PolicyConfig.map_clearance (None: policy_node's)
     obstacle_radius: float | None = None  # m, planner_node obstacle_radius: the window map_clearance reads (None: its)
     obstacles_seen: bool | None = None    # planner_node obstacles_seen: that window holds the seen marks (None: its)
+    map_margin: float | None = None       # PolicyConfig.map_margin (None: policy_node's)
 
 
 METHODS = {
@@ -75,6 +76,9 @@ METHODS = {
     # the same, kept off the walls and the bumps only (planner_node obstacles_seen: false)
     "glocdiff_mapclear_bumps": MethodSpec("glocdiff", "GlocDiff, samples kept off walls and bumps (GT)",
                                           map_clearance=True, obstacle_radius=2.0, obstacles_seen=False),
+    # the same as glocdiff_mapclear, kept off them by the planner's inflation alone (map_margin 0)
+    "glocdiff_mapclear_m0": MethodSpec("glocdiff", "GlocDiff, samples kept off walls and marks by the robot's radius (GT)",
+                                       map_clearance=True, obstacle_radius=2.0, map_margin=0.0),
     "glocdiff_oracle_depth": MethodSpec("glocdiff", "diagnostic: choice by true depth (GT)", oracle_depth=True),
     "glocdiff_ddim5": MethodSpec("glocdiff", "GlocDiff, 5 DDIM steps (GT)", diffusion_steps=5),
     "glocdiff_first": MethodSpec("glocdiff", "GlocDiff, first sample (GT)", selection="first"),
@@ -267,7 +271,8 @@ def make_method(name, world, cfg, models, ablations, params_dir=None):
                              diffusion_steps=spec.diffusion_steps,
                              safety_margin=base.safety_margin if spec.safety_margin is None else spec.safety_margin,
                              num_samples=base.num_samples if spec.num_samples is None else spec.num_samples,
-                             map_clearance=base.map_clearance if spec.map_clearance is None else spec.map_clearance)
+                             map_clearance=base.map_clearance if spec.map_clearance is None else spec.map_clearance,
+                             map_margin=base.map_margin if spec.map_margin is None else spec.map_margin)
     # rows on the same weights and settings share one; weights rewritten in place (a training
     # round) are loaded again
     key = tuple(sorted(dataclasses.asdict(pc).items())) + tuple(os.stat(f).st_mtime_ns for f in (model, depth))

@@ -51,8 +51,10 @@ class PolicyConfig:
                                       # needs the frame's pose); 0 = the current depth only, as the paper
     # the choice also keeps samples off the map's obstacles the step is given (the floor plan's walls
     # and the planner's marks: what is beside or behind the camera's view): a sample may come no
-    # nearer to them than robot_radius + safety_margin, or than the robot is now when it is nearer
+    # nearer to them than robot_radius + map_margin, or than the robot is now when it is nearer
     map_clearance: bool = False
+    map_margin: float = 0.05          # m; 0: the planner's own inflation (its robot_radius), so a gap
+                                      # the guidance leads through is one the choice lets it take
     threads: int = 2
     jit: bool = True
     seed: int = 0
@@ -368,7 +370,7 @@ class Policy:
 
     def map_clearance(self, samples: np.ndarray, pose, map_obstacles) -> np.ndarray | None:
         """Per sample, whether it keeps off the map's obstacles (map_clearance): none of its
-        waypoints nearer to them than robot_radius + safety_margin, or than the robot is now
+        waypoints nearer to them than robot_radius + map_margin, or than the robot is now
         (less 2 cm) when it is nearer already (a robot in a doorway may leave it). None: not
         asked for, or nothing within reach."""
         if not self.config.map_clearance or map_obstacles is None or len(map_obstacles) == 0:
@@ -376,7 +378,7 @@ class Policy:
         if not np.all(np.isfinite(pose)):
             raise GlocDiffError(f"policy: map clearance needs a finite pose, got {tuple(pose)}")
         cfg = self.config
-        need = cfg.robot_radius + cfg.safety_margin
+        need = cfg.robot_radius + cfg.map_margin
         obs = world_to_agent(np.asarray(map_obstacles, float).reshape(-1, 2), np.asarray(pose, float))
         reach = max(0.5, 2 * need)
         pts = np.concatenate([np.zeros((1, 2)), samples.reshape(-1, 2)])
