@@ -5,7 +5,7 @@ policy_node:
     depth_path: models/depth_rgb.safetensors   # the RGB-D model: models/glocdiff_rgbd + depth_autoencoder,
                                                # planning on /glocdiff/image_depth (camera_node.depth_topic)
     num_samples: 8              # K
-    selection: clearance        # clearance | first
+    selection: clearance        # clearance | guidance (of the safe samples, the one nearest the guidance) | first
     safety_margin: 0.05         # m beyond robot_radius a chosen sample keeps from seen obstacles
     obstacle_min_height: 0.2    # m; lower depth points count as floor
     obstacle_max_range: 2.5     # m

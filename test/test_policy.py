@@ -200,6 +200,15 @@ def test_map_clearance_keeps_the_choice_off_a_wall_beside_the_camera():
     assert p.map_clearance(samples, pose, np.zeros((0, 2))) is None
     off = Policy.load(dataclasses.replace(cfg, map_clearance=False))
     assert off.map_clearance(samples, pose, wall) is None
+    # 'guidance': of the safe samples the one nearest the guidance, not the first; of the
+    # allowed ones only; with none safe, the farthest as before
+    guided = Policy.load(dataclasses.replace(cfg, selection="guidance"))
+    assert guided.choose(np.array([1.0, 1.0, 1.0]), None, np.array([0.5, 0.1, 0.3])) == 1
+    assert guided.choose(np.array([1.0, 0.1, 1.0]), None, np.array([0.5, 0.1, 0.3])) == 2
+    assert guided.choose(np.array([1.0, 1.0, 1.0]), np.array([True, False, False]), np.array([0.5, 0.1, 0.3])) == 0
+    assert guided.choose(np.array([0.1, 0.2, 0.15]), None, np.array([0.5, 0.1, 0.3])) == 1
+    with pytest.raises(GlocDiffError, match="selection must be one of"):
+        Policy.load(dataclasses.replace(cfg, selection="nearest"))
     # a gap the planner leads through, 0.21 m from its middle to a mark ahead: map_margin 0 keeps
     # the robot's radius (0.18, the planner's inflation) off it, the default 0.05 more than that
     gap = np.stack([np.linspace(3.0, 3.5, 12), np.full(12, 1.21)], axis=1)

@@ -76,6 +76,13 @@ METHODS = {
     # the same, kept off the walls and the bumps only (planner_node obstacles_seen: false)
     "glocdiff_mapclear_bumps": MethodSpec("glocdiff", "GlocDiff, samples kept off walls and bumps (GT)",
                                           map_clearance=True, obstacle_radius=2.0, obstacles_seen=False),
+    # the shipped setting choosing, of its safe samples, the one nearest the path guidance
+    # (policy_node selection: guidance), not the first
+    "glocdiff_guided": MethodSpec("glocdiff", "GlocDiff, the safe sample nearest the guidance (GT)", selection="guidance"),
+    # the same as glocdiff_mapclear, of the safe samples the one nearest the path guidance
+    # (policy_node selection: guidance), not the first
+    "glocdiff_mapclear_guided": MethodSpec("glocdiff", "GlocDiff, samples kept off walls and marks, nearest the guidance (GT)",
+                                           selection="guidance", map_clearance=True, obstacle_radius=2.0),
     # the same as glocdiff_mapclear, kept off them by the planner's inflation alone (map_margin 0)
     "glocdiff_mapclear_m0": MethodSpec("glocdiff", "GlocDiff, samples kept off walls and marks by the robot's radius (GT)",
                                        map_clearance=True, obstacle_radius=2.0, map_margin=0.0),

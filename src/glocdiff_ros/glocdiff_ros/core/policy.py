@@ -29,12 +29,15 @@ from glocdiff_ros.core.model.glocdiff import GlocDiffNet, ModelConfig
 from glocdiff_ros.core.weights import load_module, read_metadata
 
 
+SELECTIONS = ("clearance", "guidance", "first")
+
+
 @dataclasses.dataclass
 class PolicyConfig:
     model_path: str = "models/glocdiff.safetensors"
     depth_path: str = "models/depth_rgb.safetensors"
     num_samples: int = 8              # K
-    selection: str = "clearance"      # "clearance" | "first"
+    selection: str = "clearance"      # "clearance" | "guidance" | "first" (Policy.choose)
     safety_margin: float = 0.05       # m beyond robot_radius a sample must keep from seen obstacles
     obstacle_min_height: float = 0.2  # m; lower points are floor (predicted depth is noisy there)
     obstacle_max_range: float = 2.5   # m; farther points cannot touch a 1.4 m horizon
@@ -81,6 +84,8 @@ class Policy:
         """from_files: net and depth are config's model_path and depth_path (Policy.load), so an
         ONNX export of those files may run them."""
         self.config = cfg = config or PolicyConfig()
+        if cfg.selection not in SELECTIONS:
+            raise GlocDiffError(f"policy: selection must be one of {', '.join(SELECTIONS)}, got {cfg.selection!r}")
         torch.set_num_threads(cfg.threads)
         self.net = net.eval()
         self.depth = depth.eval()
@@ -247,7 +252,7 @@ class Policy:
         self._remember(contact_points(bearing, self.config.robot_radius, arc), pose, "contact")
 
     def _remembers(self) -> bool:
-        return self.config.obstacle_memory > 0 and self.config.selection == "clearance"
+        return self.config.obstacle_memory > 0 and self.config.selection != "first"
 
     def _remember(self, points_agent, pose, what: str):
         if not np.all(np.isfinite(pose)):   # a NaN pose is a bug upstream: say so
@@ -255,7 +260,7 @@ class Policy:
         self.memory.append(agent_to_world(points_agent, np.asarray(pose, float)))
 
     def _ensure_depth(self):
-        if self.last_depth is None and self._last_input is not None and self.config.selection == "clearance":
+        if self.last_depth is None and self._last_input is not None and self.config.selection != "first":
             with torch.no_grad():
                 x, z = self._last_input
                 from_latent = getattr(self.depth, "depth_from_latent", None)   # optional in the depth interface
@@ -315,7 +320,9 @@ class Policy:
         self._ensure_depth()
         phases["depth"] = (t3 := time.perf_counter()) - t2
         clearance = self.clearance(samples, pose)
-        index = self.choose(clearance, self.map_clearance(samples, pose, map_obstacles))
+        stray = (np.linalg.norm(samples - guidance[None], axis=2).mean(axis=1)
+                 if self.config.selection == "guidance" else None)
+        index = self.choose(clearance, self.map_clearance(samples, pose, map_obstacles), stray)
         phases["choice"] = (t4 := time.perf_counter()) - t3
         return PolicyOutput(samples, samples[index], index, clearance, t4 - t0, phases)
 
@@ -352,21 +359,28 @@ class Policy:
                 x = sched.step(eps, s, x, self.generator)
         return self.net.actions_to_waypoints(x)
 
-    def choose(self, clearance: np.ndarray, on_map: np.ndarray | None = None) -> int:
+    def choose(self, clearance: np.ndarray, on_map: np.ndarray | None = None,
+               stray: np.ndarray | None = None) -> int:
         """'first': sample 0. 'clearance': the first sample that keeps robot_radius +
         safety_margin from every obstacle seen in the current depth; if none does, the one
         that keeps farthest. (Always taking the farthest sample, as the prototype did with
-        exact depth, follows the noise of predicted depth: measured worse here.)
-        on_map (K,) bool, from map_clearance: the choice is made among these samples when
-        any is one."""
-        if self.config.selection != "clearance":
+        exact depth, follows the noise of predicted depth: measured worse here.) 'guidance':
+        of the samples that keep that, the one nearest the path guidance (stray (K,): mean
+        metres from it), so the robot wanders off the floor plan's route no more than the
+        depth asks. on_map (K,) bool, from map_clearance: the choice is made among these
+        samples when any is one."""
+        if self.config.selection == "first":
             return 0
         allowed = np.arange(len(clearance))
         if on_map is not None and on_map.any():
             allowed = np.nonzero(on_map)[0]
         c = clearance[allowed]
         safe = np.nonzero(c >= self.config.robot_radius + self.config.safety_margin)[0]
-        return int(allowed[safe[0]]) if len(safe) else int(allowed[np.argmax(c)])
+        if not len(safe):
+            return int(allowed[np.argmax(c)])
+        if self.config.selection == "guidance" and stray is not None:
+            return int(allowed[safe[np.argmin(stray[allowed[safe]])]])
+        return int(allowed[safe[0]])
 
     def map_clearance(self, samples: np.ndarray, pose, map_obstacles) -> np.ndarray | None:
         """Per sample, whether it keeps off the map's obstacles (map_clearance): none of its
