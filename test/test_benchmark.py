@@ -1,6 +1,7 @@
 """The benchmark's methods, pose sources, obstacle maps, logs and tables."""
 import json
 import math
+import re
 import shutil
 from pathlib import Path
 
@@ -81,6 +82,7 @@ def test_every_method_runs_two_episodes(ablations):
             assert r["method"] == method and r["time"] > 1.0 and r["path_length"] >= 0.0
             assert r["protocol"] == logs.PROTOCOL and r["loop"] == "fast"
             assert r["simulator"] == simulator_digest(methods.METHODS[method].look)
+            assert r["settings"] == methods.settings_digest(method)
             assert len(r["trace"]) >= 2 and r["geodesic"] > 0
         assert any(r["path_length"] > 0.05 for r in rows), f"{method} never moved"
         if methods.METHODS[method].kind == "glocdiff":
@@ -550,7 +552,7 @@ def test_a_log_holds_the_episodes_of_one_simulator(tmp_path):
     log = tmp_path / "glocdiff.jsonl"
     log.write_text(json.dumps({**row, "simulator": "aaaaaaaaaaaa"}) + "\n" + json.dumps({**row, "episode": 1}) + "\n")
     assert len(runner.check_log(log, "escape", simulator="aaaaaaaaaaaa")) == 2    # logged before digests: any
-    with pytest.raises(SystemExit, match="another simulator .digest aaaaaaaaaaaa; this run's: bbbbbbbbbbbb"):
+    with pytest.raises(SystemExit, match="other simulator .digest aaaaaaaaaaaa; this run's: bbbbbbbbbbbb"):
         runner.check_log(log, "escape", simulator="bbbbbbbbbbbb")
     other = tmp_path / "map_astar.jsonl"
     other.write_text(json.dumps({**row, "simulator": "aaaaaaaaaaaa"}) + "\n")
@@ -559,6 +561,35 @@ def test_a_log_holds_the_episodes_of_one_simulator(tmp_path):
     assert "a ran on simulator aaaaaaaaaaaa, b on bbbbbbbbbbbb" in tables.comparison(tmp_path, "glocdiff", "map_astar")
     other.write_text(json.dumps({**row, "episode": 1, "simulator": "aaaaaaaaaaaa"}) + "\n")
     assert "a ran on simulator unrecorded, b on aaaaaaaaaaaa" in tables.comparison(tmp_path, "glocdiff", "map_astar")
+
+
+def test_a_log_holds_the_episodes_of_one_setting(tmp_path):
+    """A default changed in params/ (or a graph's --set) changes every row's settings digest
+    that reads it, and a log refuses episodes of the old setting."""
+    import shutil
+
+    params = tmp_path / "params"
+    shutil.copytree(ROOT / "params", params)
+    shipped = methods.settings_digest("glocdiff", params)
+    assert len(shipped) == 12 and shipped == methods.settings_digest("glocdiff", ROOT / "params")
+    assert methods.settings_digest("glocdiff_rerun", params) == shipped        # the same setting, another log
+    assert methods.settings_digest("glocdiff_guided", params) != shipped       # its spec names another selection
+    policy = params / "policy.yaml"
+    text = policy.read_text()
+    now = re.search(r"^    selection: (\w+)", text, re.M).group(1)
+    other = "first" if now != "first" else "clearance"
+    flipped = {"policy_node": {"selection": other}}
+    assert methods.settings_digest("glocdiff", params, flipped) != shipped
+    policy.write_text(text.replace(f"selection: {now}", f"selection: {other}"))
+    edited = methods.settings_digest("glocdiff", params)
+    assert edited not in (shipped, methods.settings_digest("glocdiff_guided", ROOT / "params"))
+    assert edited == methods.settings_digest("glocdiff", ROOT / "params", flipped)
+    log = tmp_path / "glocdiff.jsonl"
+    row = {"scene": TEST_FIRST_SEED, "episode": 0, "protocol": 2, "loop": "fast", "recovery": "escape"}
+    log.write_text(json.dumps({**row, "settings": shipped}) + "\n" + json.dumps({**row, "episode": 1}) + "\n")
+    assert len(runner.check_log(log, "escape", settings=shipped)) == 2      # a row logged before digests: any
+    with pytest.raises(SystemExit, match=f"other settings .digest {shipped}; this run's: {edited}.: the row's param"):
+        runner.check_log(log, "escape", settings=edited)
 
 
 def test_a_log_holds_the_episodes_of_one_model(tmp_path):

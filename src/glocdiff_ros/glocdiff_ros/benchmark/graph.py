@@ -79,7 +79,9 @@ class GraphSceneRunner:
                              "real_time_factor": self.rtf},
             "planner_node": {"yaml_filename": str((Path(folder) / "floorplan.yaml").resolve())},
             "localization_node": {"mode": GRAPH_POSES[spec.pose], "initial_pose": [float(v) for v in ep.start]},
-            "policy_node": {"selection": spec.selection}})
+            "policy_node": {}})
+        if spec.selection is not None:
+            overrides["policy_node"]["selection"] = spec.selection
         if spec.look is not None:
             overrides["sim_agv_node"]["look"] = spec.look
         if spec.backup_distance is not None:

@@ -16,7 +16,7 @@ class MethodSpec:
     model: str = "glocdiff.safetensors"
     depth: str = "depth_rgb.safetensors"
     ablation: bool = False          # weights from --ablations (glocdiff train --ablation ...)
-    selection: str = "clearance"
+    selection: str | None = None    # PolicyConfig.selection (None: policy_node's)
     use_path: bool = True
     obstacle_memory: int = 0        # PolicyConfig.obstacle_memory (frames)
     diffusion_steps: int = 0        # PolicyConfig.diffusion_steps (0: the model's 10 DDPM steps)
@@ -246,6 +246,27 @@ def weights_for(spec: MethodSpec, models, ablations):
     return str(model), str(depth)
 
 
+# the nodes whose parameters the evaluator's loop reads (EvalConfig, the simulator, the controller,
+# the planner, the policy: every row reads all five)
+EVALUATOR_NODES = ("navigator_node", "controller_node", "sim_agv_node", "planner_node", "policy_node")
+
+
+def settings_digest(method, params_dir=None, overrides=None) -> str:
+    """The first 12 hex digits of the sha256 of what a row was set to: its MethodSpec (less its
+    label) and every parameter its loop reads (params/, with the graph's --set `overrides`).
+    Logged with each episode: a log holds the episodes of one setting, so a default changed in
+    params/ starts a new log rather than mixing into an old one."""
+    import hashlib
+    import json
+
+    from glocdiff_ros.core.settings import read_params
+
+    spec = {k: v for k, v in dataclasses.asdict(METHODS[method]).items() if k != "label"}
+    params = {n: {**read_params(n, params_dir), **((overrides or {}).get(n) or {})} for n in EVALUATOR_NODES}
+    text = json.dumps({"method": spec, "params": params}, sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:12]
+
+
 _POLICIES: dict = {}
 
 
@@ -273,7 +294,8 @@ def make_method(name, world, cfg, models, ablations, params_dir=None):
     base = config_from(PolicyConfig, read_params("policy_node", params_dir))
     # torch: the rows' weights include ablations that have no ONNX export; the two backends
     # give the same waypoints to 1e-5 m (test_onnx.py)
-    pc = dataclasses.replace(base, model_path=model, depth_path=depth, threads=1, selection=spec.selection, backend="torch",
+    pc = dataclasses.replace(base, model_path=model, depth_path=depth, threads=1, backend="torch",
+                             selection=base.selection if spec.selection is None else spec.selection,
                              jit=spec.kind == "glocdiff", obstacle_memory=spec.obstacle_memory,
                              diffusion_steps=spec.diffusion_steps,
                              safety_margin=base.safety_margin if spec.safety_margin is None else spec.safety_margin,

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from glocdiff_ros.benchmark.logs import PROTOCOL, drop_unfinished_line, load_rows, protocol_of, traces_path
-from glocdiff_ros.benchmark.methods import METHODS, make_method, weights_for
+from glocdiff_ros.benchmark.methods import METHODS, make_method, settings_digest, weights_for
 from glocdiff_ros.benchmark.splits import SPLITS, split_of
 from glocdiff_ros.sim.fingerprint import simulator_digest
 
@@ -79,6 +79,7 @@ def run_scene(seed, method, episodes, models, map_yaml=None, ablations="runs/abl
     m = make_method(method, world, cfg, models, ablations, params_dir)
     digest = weights_digest(method, models, ablations)     # of the files as this worker read them
     simulator = simulator_digest(METHODS[method].look, params_dir)   # of the simulator as this worker runs it
+    settings = settings_digest(method, params_dir)                    # of params/ as this worker read it
     rows = []
     for i, ep in enumerate(world.episodes[:episodes]):
         if only is not None and i not in only:
@@ -91,6 +92,7 @@ def run_scene(seed, method, episodes, models, map_yaml=None, ablations="runs/abl
                         pose_source=pose_source(METHODS[method].pose))
         rows.append(episode_row(seed, i, method, r, time.perf_counter() - t0, cfg, look=sim_config.look))
         rows[-1]["simulator"] = simulator
+        rows[-1]["settings"] = settings
         if digest:
             rows[-1]["weights"] = digest
     sim.close()
@@ -142,38 +144,47 @@ def weights_digest(method, models, ablations) -> str | None:
     return h.hexdigest()[:12]
 
 
-def check_weights(path, old, weights: str | None):
-    """A log's rows (`old`) are of this run's weights_digest (rows logged before digests were: any)."""
-    if weights is None:
+def check_digest(path, old, field: str, value: str | None, what: str):
+    """A log's rows (`old`) carry this run's `field` digest (rows logged before that digest was: any);
+    `what` says what changed when they do not."""
+    if value is None:
         return
-    others = {r["weights"] for r in old if r.get("weights")} - {weights}
+    others = {r[field] for r in old if r.get(field)} - {value}
     if others:
-        raise SystemExit(f"eval: {path} holds episodes of other weights (digest {others.pop()}; this run's: "
-                         f"{weights}): the model files changed since. Use another --out, or move that log aside")
+        raise SystemExit(f"eval: {path} holds episodes of other {field} (digest {others.pop()}; this run's: "
+                         f"{value}): {what}, and its episodes would not pair with this run's. Use another --out, "
+                         "or move that log aside")
+
+
+def check_weights(path, old, weights: str | None):
+    """A log's rows are of this run's weights_digest."""
+    check_digest(path, old, "weights", weights, "the model files changed since")
 
 
 def check_simulator(path, old, simulator: str | None):
-    """A log's rows (`old`) ran on this run's simulator (simulator_digest; rows logged before
-    digests were: any): one grey level on a few pixels moves single episodes."""
-    if simulator is None:
-        return
-    others = {r["simulator"] for r in old if r.get("simulator")} - {simulator}
-    if others:
-        raise SystemExit(f"eval: {path} holds episodes of another simulator (digest {others.pop()}; this run's: "
-                         f"{simulator}): what the simulator renders or does changed since, and its episodes would "
-                         "not pair with this run's. Use another --out, or move that log aside")
+    """A log's rows ran on this run's simulator (simulator_digest): one grey level on a few
+    pixels moves single episodes."""
+    check_digest(path, old, "simulator", simulator, "what the simulator renders or does changed since")
+
+
+def check_settings(path, old, settings: str | None):
+    """A log's rows ran with this run's settings (settings_digest): a default changed in params/
+    starts a new log rather than mixing into the old one."""
+    check_digest(path, old, "settings", settings, "the row's parameters in params/ (or its --set) changed since")
 
 
 def check_log(path, recovery: str, loop: str = "fast", policy_latency: float = 0.0, seeds=None,
-              time_per_metre: float | None = None, weights: str | None = None, simulator: str | None = None):
+              time_per_metre: float | None = None, weights: str | None = None, simulator: str | None = None,
+              settings: str | None = None):
     """A log may be appended to only by the loop, settings and weights its episodes ran with,
     and only with scenes of the split its episodes are of (a split has its own worlds and time
     limit). time_per_metre: a --map run's time limit (a split's is its own), which its log's
-    rows share. weights, simulator: this run's weights_digest and simulator_digest (rows logged
-    before digests were: any)."""
+    rows share. weights, simulator, settings: this run's weights_digest, simulator_digest and
+    settings_digest (rows logged before digests were: any)."""
     old = load_rows(path)
     check_weights(path, old, weights)
     check_simulator(path, old, simulator)
+    check_settings(path, old, settings)
     if time_per_metre is not None:
         rates = {float(r.get("time_per_metre", 0.0)) for r in old} - {float(time_per_metre)}
         if rates:
@@ -237,6 +248,8 @@ def run_rows(out, methods, seeds, episodes, models, ablations, workers, recovery
         check_weights(path, old, digest)
         simulator = simulator_digest(METHODS[m].look)
         check_simulator(path, old, simulator)
+        settings = settings_digest(m, overrides=getattr(scene_runner, "overrides", None))
+        check_settings(path, old, settings)
         jobs = [(s, m, episodes, models, map_yaml, ablations, left, cfg) for s, left in todo.items()]
         with open(path, "a") as f, open(traces_path(path), "a") as ft, tqdm(total=len(todo), desc=m, unit="scene") as bar:
             if scene_runner is None:
@@ -254,9 +267,14 @@ def run_rows(out, methods, seeds, episodes, models, ablations, workers, recovery
                     if ran_on:
                         raise SystemExit(f"eval: {m}'s worker ran simulator {ran_on.pop()} (this run's: {simulator}); "
                                          "that scene's episodes are not logged")
+                    moved = {r.get("settings") for r in rows} - {settings, None}
+                    if moved:
+                        raise SystemExit(f"eval: {m}'s parameters changed during this run (digest {moved.pop()}, "
+                                         f"{settings} at its start); that scene's episodes are not logged")
                     traces = [{"scene": r["scene"], "episode": r["episode"], "trace": r.pop("trace")} for r in rows]
                     for r in rows:
                         r.setdefault("simulator", simulator)   # the graph's rows: the simulator of this tree
+                        r.setdefault("settings", settings)     # and its parameters, with its --set
                         if digest:
                             r.setdefault("weights", digest)    # the graph's rows: the files it was given
                     ft.write("".join(json.dumps(t) + "\n" for t in traces))
