@@ -572,7 +572,7 @@ def test_a_log_holds_the_episodes_of_one_setting(tmp_path):
     shutil.copytree(ROOT / "params", params)
     shipped = methods.settings_digest("glocdiff", params)
     assert len(shipped) == 12 and shipped == methods.settings_digest("glocdiff", ROOT / "params")
-    assert methods.settings_digest("glocdiff_rerun", params) == shipped        # the same setting, another log
+    assert methods.settings_digest("glocdiff_lidar", params) != shipped        # its spec names another pose
     assert methods.settings_digest("glocdiff_guided", params) != shipped       # its spec names another selection
     policy = params / "policy.yaml"
     text = policy.read_text()

@@ -38,6 +38,12 @@ class MethodSpec:
     map_margin: float | None = None       # PolicyConfig.map_margin (None: policy_node's)
 
 
+# the choice shipped until 2026-12-24: the first sample clear of what the depth shows, the walls
+# and marks near the robot not read (policy_node selection: clearance, map_clearance: false;
+# planner_node obstacle_radius: 0). Rows logged to compare settings name theirs, so that their
+# logs keep their meaning whatever params/ ship
+DEPTH_CHOICE = {"selection": "clearance", "map_clearance": False, "obstacle_radius": 0.0}
+
 METHODS = {
     "loc_astar": MethodSpec("loc_astar", "Loc-A* (GT)"),
     "map_astar": MethodSpec("map_astar", "Map-A* (GT)"),
@@ -45,6 +51,7 @@ METHODS = {
     "map_astar_true_depth": MethodSpec("map_astar", "Map-A*, true depth (GT)", oracle_depth=True),
     "costmap_astar": MethodSpec("costmap_astar", "Floor plan + LiDAR costmap A* (GT)"),
     "glocdiff": MethodSpec("glocdiff", "GlocDiff (GT)"),
+    "glocdiff_clearance": MethodSpec("glocdiff", "GlocDiff, the first sample clear of the depth (GT)", **DEPTH_CHOICE),
     "glocdiff_nocontacts": MethodSpec("glocdiff", "GlocDiff w/o contact marks: the paper's pipeline (GT)",
                                       contact_map=False),
     "glocdiff_lidar": MethodSpec("glocdiff", "GlocDiff (LiDAR odometry)", pose="lidar"),
@@ -68,24 +75,27 @@ METHODS = {
                                    ablation=True),
     # the shipped setting again, for rows run on the simulator since its floor render grid changed
     # (1 grey level on 0.35% of the plain look's pixels, and the episodes' outcomes with it)
-    "glocdiff_rerun": MethodSpec("glocdiff", "GlocDiff, the shipped setting on the current simulator (GT)"),
+    "glocdiff_rerun": MethodSpec("glocdiff", "GlocDiff, the first sample clear of the depth, on the current simulator (GT)",
+                                 **DEPTH_CHOICE),
     # the choice among the samples also keeps off the floor plan's walls and the planner's marks
     # near the robot (policy_node map_clearance), not only what the current depth shows
     "glocdiff_mapclear": MethodSpec("glocdiff", "GlocDiff, samples kept off walls and marks (GT)", map_clearance=True,
-                                    obstacle_radius=2.0),
+                                    obstacle_radius=2.0, selection="clearance"),
     # the same, kept off the walls and the bumps only (planner_node obstacles_seen: false)
     "glocdiff_mapclear_bumps": MethodSpec("glocdiff", "GlocDiff, samples kept off walls and bumps (GT)",
-                                          map_clearance=True, obstacle_radius=2.0, obstacles_seen=False),
+                                          map_clearance=True, obstacle_radius=2.0, obstacles_seen=False,
+                                          selection="clearance"),
     # the shipped setting choosing, of its safe samples, the one nearest the path guidance
     # (policy_node selection: guidance), not the first
-    "glocdiff_guided": MethodSpec("glocdiff", "GlocDiff, the safe sample nearest the guidance (GT)", selection="guidance"),
+    "glocdiff_guided": MethodSpec("glocdiff", "GlocDiff, the safe sample nearest the guidance (GT)", selection="guidance",
+                                  map_clearance=False, obstacle_radius=0.0),
     # the same as glocdiff_mapclear, of the safe samples the one nearest the path guidance
     # (policy_node selection: guidance), not the first
     "glocdiff_mapclear_guided": MethodSpec("glocdiff", "GlocDiff, samples kept off walls and marks, nearest the guidance (GT)",
                                            selection="guidance", map_clearance=True, obstacle_radius=2.0),
     # the same as glocdiff_mapclear, kept off them by the planner's inflation alone (map_margin 0)
     "glocdiff_mapclear_m0": MethodSpec("glocdiff", "GlocDiff, samples kept off walls and marks by the robot's radius (GT)",
-                                       map_clearance=True, obstacle_radius=2.0, map_margin=0.0),
+                                       map_clearance=True, obstacle_radius=2.0, map_margin=0.0, selection="clearance"),
     "glocdiff_oracle_depth": MethodSpec("glocdiff", "diagnostic: choice by true depth (GT)", oracle_depth=True),
     "glocdiff_ddim5": MethodSpec("glocdiff", "GlocDiff, 5 DDIM steps (GT)", diffusion_steps=5),
     "glocdiff_first": MethodSpec("glocdiff", "GlocDiff, first sample (GT)", selection="first"),
@@ -168,17 +178,18 @@ METHODS = {
     # invariance): shipped since 2026-12-22, its weights read from the ablations folder, in the
     # plain and the held-out look
     "glocdiff_inv": MethodSpec("glocdiff", "GlocDiff, look-invariant depth encoder (GT)",
-                               model="glocdiff_dr_plainmix.safetensors", depth="depth_inv.safetensors", ablation=True),
+                               model="glocdiff_dr_plainmix.safetensors", depth="depth_inv.safetensors", ablation=True,
+                               **DEPTH_CHOICE),
     "glocdiff_inv_held_out": MethodSpec("glocdiff", "GlocDiff, look-invariant depth encoder, held-out look (GT)",
                                         model="glocdiff_dr_plainmix.safetensors", depth="depth_inv.safetensors",
-                                        ablation=True, look="held_out"),
+                                        ablation=True, look="held_out", **DEPTH_CHOICE),
     # the same choosing among its samples with more room (0.10 m beyond the radius), or among 16
     "glocdiff_inv_margin10": MethodSpec("glocdiff", "GlocDiff, look-invariant depth encoder, 0.10 m margin (GT)",
                                         model="glocdiff_dr_plainmix.safetensors", depth="depth_inv.safetensors",
-                                        ablation=True, safety_margin=0.10),
+                                        ablation=True, safety_margin=0.10, **DEPTH_CHOICE),
     "glocdiff_inv_k16": MethodSpec("glocdiff", "GlocDiff, look-invariant depth encoder, K = 16 (GT)",
                                    model="glocdiff_dr_plainmix.safetensors", depth="depth_inv.safetensors",
-                                   ablation=True, num_samples=16),
+                                   ablation=True, num_samples=16, **DEPTH_CHOICE),
     # the shipped model with its marks (bumps, seen depth) inflated: a gap beside furniture
     # is planned through only when it is 0.10 m wider than the robot
     "glocdiff_inflate10": MethodSpec("glocdiff", "GlocDiff, marks inflated 0.10 m (GT)", mark_inflation=0.10),
