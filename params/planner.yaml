@@ -12,7 +12,7 @@ planner_node:
     collision_topic: /sim/collision
     seen_marks: true         # what depth_topic shows ahead is marked on the plan too, cleared when seen free
     depth_topic: /glocdiff/depth   # policy_node's predicted depth (or a depth camera's: 32FC1, metres)
-    obstacle_radius: 0.0     # m; > 0: the walls and marks this near the pose on /glocdiff/obstacles with each
+    obstacle_radius: 2.0     # m; > 0: the walls and marks this near the pose on /glocdiff/obstacles with each
                              # guidance (OccupancyGrid), for policy_node's map_clearance (0: not published)
     obstacles_seen: true     # that window holds the seen marks too (false: the walls and bumps only)
     # SeenObstacleConfig (with seen_marks)

@@ -5,7 +5,7 @@ policy_node:
     depth_path: models/depth_rgb.safetensors   # the RGB-D model: models/glocdiff_rgbd + depth_autoencoder,
                                                # planning on /glocdiff/image_depth (camera_node.depth_topic)
     num_samples: 8              # K
-    selection: clearance        # clearance | guidance (of the safe samples, the one nearest the guidance) | first
+    selection: guidance         # guidance: of the safe samples, the one nearest the guidance | clearance: the first safe one | first
     safety_margin: 0.05         # m beyond robot_radius a chosen sample keeps from seen obstacles
     obstacle_min_height: 0.2    # m; lower depth points count as floor
     obstacle_max_range: 2.5     # m
@@ -18,7 +18,7 @@ policy_node:
     camera_forward_m: 0.108
     robot_radius: 0.18
     obstacle_memory: 0          # context frames whose seen obstacles clearance also avoids (0: the current depth)
-    map_clearance: false        # the choice also keeps off the walls and marks near the robot (/glocdiff/obstacles:
+    map_clearance: true         # the choice also keeps off the walls and marks near the robot (/glocdiff/obstacles:
                                 # planner_node obstacle_radius > 0), not only what the current depth shows
     map_margin: 0.05            # m beyond robot_radius a chosen sample keeps from those (0: the planner's inflation)
     clearance_cell: 0.01        # m; clearance is exact to a cell of this size

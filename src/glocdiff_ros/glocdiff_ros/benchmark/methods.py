@@ -51,7 +51,6 @@ METHODS = {
     "map_astar_true_depth": MethodSpec("map_astar", "Map-A*, true depth (GT)", oracle_depth=True),
     "costmap_astar": MethodSpec("costmap_astar", "Floor plan + LiDAR costmap A* (GT)"),
     "glocdiff": MethodSpec("glocdiff", "GlocDiff (GT)"),
-    "glocdiff_clearance": MethodSpec("glocdiff", "GlocDiff, the first sample clear of the depth (GT)", **DEPTH_CHOICE),
     "glocdiff_nocontacts": MethodSpec("glocdiff", "GlocDiff w/o contact marks: the paper's pipeline (GT)",
                                       contact_map=False),
     "glocdiff_lidar": MethodSpec("glocdiff", "GlocDiff (LiDAR odometry)", pose="lidar"),
