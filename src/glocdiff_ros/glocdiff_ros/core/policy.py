@@ -37,7 +37,7 @@ class PolicyConfig:
     model_path: str = "models/glocdiff.safetensors"
     depth_path: str = "models/depth_rgb.safetensors"
     num_samples: int = 8              # K
-    selection: str = "clearance"      # "clearance" | "guidance" | "first" (Policy.choose)
+    selection: str = "guidance"       # "guidance" | "clearance" | "first" (Policy.choose)
     safety_margin: float = 0.05       # m beyond robot_radius a sample must keep from seen obstacles
     obstacle_min_height: float = 0.2  # m; lower points are floor (predicted depth is noisy there)
     obstacle_max_range: float = 2.5   # m; farther points cannot touch a 1.4 m horizon
@@ -55,7 +55,7 @@ class PolicyConfig:
     # the choice also keeps samples off the map's obstacles the step is given (the floor plan's walls
     # and the planner's marks: what is beside or behind the camera's view): a sample may come no
     # nearer to them than robot_radius + map_margin, or than the robot is now when it is nearer
-    map_clearance: bool = False
+    map_clearance: bool = True
     map_margin: float = 0.05          # m; 0: the planner's own inflation (its robot_radius), so a gap
                                       # the guidance leads through is one the choice lets it take
     threads: int = 2

@@ -75,7 +75,7 @@ class PlannerNodeConfig:
     depth_topic: str = "/glocdiff/depth"   # policy_node's predicted depth, or a depth camera's (32FC1, metres)
     # > 0: with each guidance, the floor plan's walls and the marks within this many metres of the
     # pose on /glocdiff/obstacles (OccupancyGrid, map frame), for policy_node's map_clearance (0: not published)
-    obstacle_radius: float = 0.0
+    obstacle_radius: float = 2.0
     obstacles_seen: bool = True        # that window holds the seen marks too (false: the walls and bumps only)
 
 
