@@ -270,11 +270,12 @@ def test_an_rgbd_model_plans_on_the_aligned_depth_topic(ros_graph, tmp_path):
 def test_map_clearance_keeps_the_choice_off_the_obstacles_planner_node_sends(ros_graph):
     """The same drive twice: the samples are the same (seeded by the image stamps); with a
     window that puts an obstacle on the sample chosen the first time, the node chooses among
-    the samples that keep off it (the first of them clear of the depth, as Policy.choose)."""
+    the samples that keep off it (with selection clearance: the first of them clear of the depth,
+    as Policy.choose)."""
     from glocdiff_ros.core.floorplan import FloorPlan
     from glocdiff_ros.core.planner import obstacle_points
 
-    first, _ = _live(ros_graph, "policy_plain")
+    first, _ = _live(ros_graph, "policy_plain", selection="clearance", map_clearance=False)
     need = 0.18 + 0.05                                # robot_radius + safety_margin (params/policy.yaml)
     windows, expected = {}, {}
     for t, plan in first.items():
@@ -297,7 +298,7 @@ def test_map_clearance_keeps_the_choice_off_the_obstacles_planner_node_sends(ros
         allowed = np.nonzero(on_map)[0] if on_map.any() else np.arange(k)
         safe = allowed[clearance[allowed] >= need]
         expected[t] = int(safe[0]) if len(safe) else int(allowed[np.argmax(clearance[allowed])])
-    kept, _ = _live(ros_graph, "policy_map_clearance", windows=windows, map_clearance=True)
+    kept, _ = _live(ros_graph, "policy_map_clearance", windows=windows, map_clearance=True, selection="clearance")
     assert sorted(kept) == sorted(first)
     for t, plan in kept.items():
         assert np.array_equal(msg_to_points(plan.samples), msg_to_points(first[t].samples)), t
