@@ -68,6 +68,13 @@ METHODS = {
                                 depth="depth_autoencoder.safetensors"),
     "glocdiff_rgbd_lidar": MethodSpec("glocdiff", "GlocDiff RGB-D (LiDAR odometry)", pose="lidar",
                                       model="glocdiff_rgbd.safetensors", depth="depth_autoencoder.safetensors"),
+    # the same with the choice shipped until 2026-12-24 (the first sample clear of the depth)
+    "glocdiff_rgbd_depth_choice": MethodSpec("glocdiff", "GlocDiff RGB-D, the first sample clear of the depth (GT)",
+                                             model="glocdiff_rgbd.safetensors", depth="depth_autoencoder.safetensors",
+                                             **DEPTH_CHOICE),
+    "glocdiff_rgbd_lidar_depth_choice": MethodSpec("glocdiff", "GlocDiff RGB-D, the first sample clear of the depth "
+                                                   "(LiDAR odometry)", pose="lidar", model="glocdiff_rgbd.safetensors",
+                                                   depth="depth_autoencoder.safetensors", **DEPTH_CHOICE),
     # the same before its on-policy round (glocdiff train --input depth --dagger-rounds 0)
     "glocdiff_rgbd_r0": MethodSpec("glocdiff", "GlocDiff RGB-D, no on-policy round (GT)",
                                    model="glocdiff_rgbd_r0.safetensors", depth="depth_autoencoder.safetensors",
