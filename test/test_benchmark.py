@@ -513,6 +513,34 @@ def test_failures_are_sorted_by_what_their_traces_show():
     assert classify(away, 120.0, to_goal, far, far) == "led the wrong way"
 
 
+def test_the_path_length_table_says_why_long_routes_fail(tmp_path):
+    """SR by true path length, with how far and how fast the misses drove there: a long route
+    missed after a detour at a crawl reads as such; failures without a trace are counted, not
+    sorted (and need no world)."""
+    import json
+
+    from glocdiff_ros.benchmark.diagnosis import diagnose, report
+
+    def row(episode, geodesic, success, path_length, time, collisions):
+        return {"scene": 1, "episode": episode, "method": "m", "success": success, "geodesic": geodesic,
+                "path_length": path_length, "time": time, "collisions": collisions}
+    rows = [row(0, 5.0, True, 5.5, 12.0, 0), row(1, 30.0, True, 33.0, 75.0, 2),
+            row(2, 30.0, False, 45.0, 120.0, 10), row(3, 40.0, False, 48.0, 120.0, 6)]
+    (tmp_path / "m.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+    result = diagnose(tmp_path, "m")
+    assert result["failures"] == 2 and result["untraced"] == 2
+    short, middle, long = result["bins"]
+    assert short["episodes"] == 1 and short["sr"] == 100.0 and short["missed"][0] != short["missed"][0]  # NaN
+    assert middle["episodes"] == 0
+    assert long["episodes"] == 3 and abs(long["sr"] - 100.0 / 3) < 1e-9 and long["collisions"] == 6.0
+    assert long["reached"] == (1.1, 33.0 / 75.0)
+    assert abs(long["missed"][0] - (1.5 + 1.2) / 2) < 1e-9 and abs(long["missed"][1] - (45.0 + 48.0) / 240.0) < 1e-9
+    text = report(result)
+    assert "2 without a pose trace, not sorted" in text
+    assert "| over 25 m | 3 | 33.3 | 6.0 | 1.10 | 1.35 | 0.44 | 0.39 |" in text
+    assert "| 10-25 m | 0 | - | - | - | - | - | - |" in text
+
+
 def test_the_simulator_digest_sees_one_grey_level_and_one_millimetre(monkeypatch):
     """The digest logged with each episode changes with one pixel's grey level or a step's
     motion: a log refuses a simulator that would move its episodes."""

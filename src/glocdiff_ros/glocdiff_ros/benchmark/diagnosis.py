@@ -1,5 +1,6 @@
 """Why episodes fail: each failed episode of a log sorted by what its pose trace shows in its
-last 30 s, and success by the length of the true shortest path (`glocdiff eval --diagnose`).
+last 30 s, and success by the length of the true shortest path, with how far (against that
+path) and how fast the reached and the missed drove (`glocdiff eval --diagnose`).
 
 The sorting, first match wins (the world is regenerated from the scene's seed, the floor-plan
 distance to the goal is the A* length on the plan):
@@ -75,6 +76,24 @@ def _world_probes(seed, episodes, map_yaml=None):
     return world, FloorPlanPlanner(plan), distance_to(furniture), distance_to(walls)
 
 
+def length_bin(rows, lo: float, hi: float) -> dict:
+    """SR@inf of the episodes whose true shortest path is in [lo, hi) m, and why the rest fail
+    there: how much longer than that path they drove, how fast, how often they bumped."""
+    inside = [r for r in rows if lo <= r["geodesic"] < hi]
+    reached = [r for r in inside if r["success"]]
+    missed = [r for r in inside if not r["success"]]
+
+    def medians(group):
+        if not group:
+            return math.nan, math.nan
+        return (statistics.median(r["path_length"] / max(r["geodesic"], 1e-6) for r in group),
+                statistics.median(r["path_length"] / max(r["time"], 1e-6) for r in group))
+    return {"lo": lo, "hi": hi, "episodes": len(inside),
+            "sr": 100.0 * len(reached) / len(inside) if inside else math.nan,
+            "collisions": statistics.fmean(r["collisions"] for r in inside) if inside else math.nan,
+            "reached": medians(reached), "missed": medians(missed)}
+
+
 def diagnose(out, method: str) -> dict:
     """Failures of <out>/<method>.jsonl sorted (CATEGORIES) and SR by path length."""
     from glocdiff_ros.core.errors import PlanningError
@@ -104,10 +123,7 @@ def diagnose(out, method: str) -> dict:
             except PlanningError:
                 return math.inf
         counts[classify(trace, r["time"], to_goal, to_furniture, to_wall)].append(r["collisions"])
-    bins = []
-    for lo, hi in LENGTH_BINS:
-        inside = [r for r in rows if lo <= r["geodesic"] < hi]
-        bins.append((lo, hi, len(inside), 100.0 * sum(r["success"] for r in inside) / len(inside) if inside else math.nan))
+    bins = [length_bin(rows, lo, hi) for lo, hi in LENGTH_BINS]
     return {"method": method, "episodes": len(rows), "failures": sum(not r["success"] for r in rows),
             "untraced": untraced, "counts": counts, "bins": bins}
 
@@ -119,8 +135,17 @@ def report(result: dict) -> str:
     for c in CATEGORIES:
         hits = result["counts"][c]
         lines.append(f"| {c} | {len(hits)} | {statistics.median(hits) if hits else '-'} |")
-    lines += ["", "| true shortest path | episodes | SR@inf |", "|---|---|---|"]
-    for lo, hi, n, sr in result["bins"]:
+    lines += ["", "Driven / shortest and speed are medians of the reached and the missed episodes; "
+              "collisions the mean of all.", "",
+              "| true shortest path | episodes | SR@inf | collisions | driven / shortest, reached | missed "
+              "| speed m/s, reached | missed |", "|---|---|---|---|---|---|---|---|"]
+
+    def cell(value, digits):
+        return "-" if not math.isfinite(value) else f"{value:.{digits}f}"
+    for b in result["bins"]:
+        lo, hi = b["lo"], b["hi"]
         span = f"{lo:.0f}-{hi:.0f} m" if math.isfinite(hi) else f"over {lo:.0f} m"
-        lines.append(f"| {span} | {n} | {'-' if n == 0 else f'{sr:.1f}'} |")
+        lines.append(f"| {span} | {b['episodes']} | {cell(b['sr'], 1)} | {cell(b['collisions'], 1)} "
+                     f"| {cell(b['reached'][0], 2)} | {cell(b['missed'][0], 2)} "
+                     f"| {cell(b['reached'][1], 2)} | {cell(b['missed'][1], 2)} |")
     return "\n".join(lines) + "\n"
