@@ -2,6 +2,9 @@
 odometry_node:
   ros__parameters:
     source: scan
+    motion_prior: constant_velocity  # ICP's initial guess: KISS-ICP's (the last increment) | wheel: /wheel/odom's
+                                 # increment since the last scan (keeps the yaw of a robot that turns suddenly)
+    wheel_timeout: 0.5           # s: an older /wheel/odom at a scan is not used as the guess
     odom_frame: odom
     base_frame: base_link
     publish_tf: true             # odom -> base_link on /tf; the sensors below on /tf_static

@@ -562,3 +562,42 @@ def test_the_navigator_holds_the_goal_while_localization_is_lost(ros_graph, worl
     sigma[0] = 2.0
     r = _result(nav, 15)
     assert r.error_code == NavigateToGoal.Result.LOCALIZATION_LOST and "localization lost for" in r.error_msg
+
+
+def test_odometry_started_from_the_wheels_keeps_a_sudden_turn(ros_graph):
+    from sensor_msgs.msg import LaserScan
+
+    from glocdiff_ros.ros.conversions import xyyaw_to_pose
+    from worlds import room_ranges
+
+    ros_graph.start("odometry_node", executable="odometry_node", parameters={"motion_prior": "wheel"})
+    scans = ros_graph.node.create_publisher(LaserScan, "/scan", 10)
+    wheels = ros_graph.node.create_publisher(Odometry, "/wheel/odom", 10)
+    odom = ros_graph.collect(Odometry, "/odom")
+    deadline = time.monotonic() + 20
+    while (scans.get_subscription_count() == 0 or wheels.get_subscription_count() == 0) and time.monotonic() < deadline:
+        time.sleep(0.05)
+
+    def send(pose, n):
+        """The wheels' pose, then the scan from there; waits for the n-th /odom."""
+        stamp = ros_graph.node.get_clock().now().to_msg()
+        w = Odometry()
+        w.header.stamp, w.header.frame_id = stamp, "odom"
+        w.pose.pose = xyyaw_to_pose(*pose)
+        wheels.publish(w)
+        time.sleep(0.2)
+        s = LaserScan(angle_min=0.0, angle_increment=2 * math.pi / 360, range_min=0.1, range_max=12.0)
+        s.header.stamp, s.header.frame_id = stamp, "laser"
+        s.angle_max = s.angle_increment * 359
+        s.ranges = [float(r) for r in room_ranges(pose)]
+        scans.publish(s)
+        deadline = time.monotonic() + 10
+        while len(odom) < n and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert len(odom) >= n, f"no /odom for scan {n}"
+
+    for i in range(5):
+        send((0.0, 0.0, 0.0), i + 1)
+    send((0.3, 0.1, 0.8), 6)
+    x, y, yaw = pose_msg_xyyaw(odom[5])
+    assert abs(yaw - 0.8) < 0.02 and math.hypot(x - 0.3, y - 0.1) < 0.02   # KISS-ICP alone: 0.8 rad short

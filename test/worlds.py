@@ -30,3 +30,35 @@ def depth_view(box_depth=None, cols=(26, 38), size=64, fov=90.0, height=0.45):
         rows = (h > 0.0) & (h < 0.8)
         depth[np.ix_(rows, np.arange(*cols))] = box_depth
     return depth
+
+
+# a 6 x 4 m room with two pieces of furniture (segments: (x0, y0), (x1, y1)), for scan odometry
+ROOM = [((-3, -2), (3, -2)), ((3, -2), (3, 2)), ((3, 2), (-3, 2)), ((-3, 2), (-3, -2)),
+        ((1, 0.5), (1.6, 0.5)), ((1.6, 0.5), (1.6, 1.2)), ((-2, -1), (-1.2, -1))]
+
+
+def room_ranges(pose, beams=360):
+    """A 360-degree scan of ROOM from pose (x, y, yaw): ranges from angle 0 counter-clockwise
+    (inf: no return)."""
+    x, y, yaw = pose
+    ang = np.arange(beams) * 2 * np.pi / beams
+    d = np.stack([np.cos(yaw + ang), np.sin(yaw + ang)], 1)
+    r = np.full(beams, np.inf)
+    for p, q in ROOM:
+        p, q = np.asarray(p, float), np.asarray(q, float)
+        e = q - p
+        den = d[:, 0] * e[1] - d[:, 1] * e[0]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = ((p[0] - x) * e[1] - (p[1] - y) * e[0]) / den
+            u = ((p[0] - x) * d[:, 1] - (p[1] - y) * d[:, 0]) / den
+        hit = (np.abs(den) > 1e-9) & (t > 0) & (u >= 0) & (u <= 1)
+        r[hit] = np.minimum(r[hit], t[hit])
+    return r
+
+
+def room_scan(pose, beams=360):
+    """ROOM's points seen from pose (x, y, yaw), in the sensor frame, z = 0."""
+    r = room_ranges(pose, beams)
+    ang = np.arange(beams) * 2 * np.pi / beams
+    ok = np.isfinite(r)
+    return np.stack([r[ok] * np.cos(ang[ok]), r[ok] * np.sin(ang[ok]), np.zeros(int(ok.sum()))], 1)

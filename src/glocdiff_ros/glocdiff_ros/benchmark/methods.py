@@ -133,6 +133,10 @@ METHODS = {
                                            pose="drift:0.05+floorplan"),
     "glocdiff_lidar_floorplan": MethodSpec("glocdiff", "GlocDiff (LiDAR odometry + floor-plan localizer)",
                                            pose="lidar+floorplan"),
+    # KISS-ICP started from the wheel odometry's increment (odometry_node motion_prior wheel)
+    "glocdiff_lidar_wheel": MethodSpec("glocdiff", "GlocDiff (LiDAR odometry, wheel prior)", pose="lidar_wheel"),
+    "glocdiff_lidar_wheel_floorplan": MethodSpec("glocdiff", "GlocDiff (LiDAR odometry, wheel prior + floor-plan "
+                                                 "localizer)", pose="lidar_wheel+floorplan"),
     # the paper's robustness noise read as U(0, 1.0) m on each axis: 0.71 m of it persists (AxisNoisePose)
     "glocdiff_axis10": MethodSpec("glocdiff", "GlocDiff (GT + U(0, 1.0) m per axis)", pose="axis:1.0"),
     "glocdiff_noperturb_axis10": MethodSpec("glocdiff", "w/o perturbation (GT + U(0, 1.0) m per axis)",

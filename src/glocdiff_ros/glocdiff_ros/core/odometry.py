@@ -1,4 +1,10 @@
-"""LiDAR odometry: KISS-ICP on 2-D scans (points with z = 0), with a health check."""
+"""LiDAR odometry: KISS-ICP on 2-D scans (points with z = 0), with a health check.
+
+KISS-ICP starts each registration from its last increment (a constant-velocity guess). A robot
+that reverses its turn between two scans, as a wedged one rocking on the spot does, starts ICP
+a whole turn-rate off, and in a cluttered corner ICP can settle there: the yaw is lost for
+good. Given the wheels' increment since the last scan (`register(points, prior=...)`), ICP
+starts from what the wheels saw instead."""
 from __future__ import annotations
 
 import dataclasses
@@ -69,11 +75,19 @@ class ScanOdometry:
         self.healthy = True
         self.message = "no scan yet"
 
-    def register(self, points: np.ndarray) -> tuple:
-        """Register one scan; returns the (x, y, yaw) pose of the sensor in the odom frame."""
+    def register(self, points: np.ndarray, prior=None) -> tuple:
+        """Register one scan; returns the (x, y, yaw) pose of the sensor in the odom frame.
+        prior: the sensor's (dx, dy, dyaw) since the last registered scan, in its frame then
+        (the wheel odometry's, `sensor_increment`), as ICP's initial guess; None: KISS-ICP's
+        constant-velocity guess."""
         if len(points) < 10:
             self.healthy, self.message = False, f"only {len(points)} valid points"
             return self.pose
+        if prior is not None:
+            dx, dy, dyaw = (float(v) for v in prior)
+            if not all(math.isfinite(v) for v in (dx, dy, dyaw)):
+                raise ValueError(f"odometry prior must be finite, got ({dx}, {dy}, {dyaw})")
+            self.icp.last_delta = _se3(dx, dy, dyaw)
         before = self.icp.last_pose.copy()
         self.icp.register_frame(points, np.zeros(len(points)))
         jump = float(np.linalg.norm(self.icp.last_pose[:2, 3] - before[:2, 3]))
@@ -86,3 +100,21 @@ class ScanOdometry:
     def pose(self) -> tuple:
         T = self.icp.last_pose
         return float(T[0, 3]), float(T[1, 3]), math.atan2(T[1, 0], T[0, 0])
+
+
+def _se3(x: float, y: float, yaw: float) -> np.ndarray:
+    c, s = math.cos(yaw), math.sin(yaw)
+    T = np.eye(4)
+    T[:2, :2] = [[c, -s], [s, c]]
+    T[0, 3], T[1, 3] = x, y
+    return T
+
+
+def sensor_increment(base_then, base_now, sensor_xy=(0.0, 0.0)) -> tuple:
+    """Two base poses of the wheel odometry (x, y, yaw) -> the sensor's (dx, dy, dyaw) between
+    them in its own frame then (the sensor at sensor_xy on the base, facing forward)."""
+    from glocdiff_ros.core.geometry import compose, inverse
+
+    mount = (float(sensor_xy[0]), float(sensor_xy[1]), 0.0)
+    delta = compose(inverse(base_then), base_now)
+    return compose(compose(inverse(mount), delta), mount)

@@ -43,6 +43,8 @@ class CameraNodeConfig:
 @dataclasses.dataclass
 class OdometryNodeConfig:
     source: str = "scan"               # scan (KISS-ICP) | wheel (/wheel/odom passed through)
+    motion_prior: str = "constant_velocity"   # source scan: ICP's initial guess, KISS-ICP's own | wheel (/wheel/odom's increment)
+    wheel_timeout: float = 0.5         # s: a /wheel/odom older than this at a scan is not used as the guess
     odom_frame: str = "odom"
     base_frame: str = "base_link"
     publish_tf: bool = True            # odom -> base_link on /tf; the sensors' frames on /tf_static

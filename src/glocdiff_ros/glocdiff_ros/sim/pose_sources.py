@@ -48,12 +48,14 @@ class NoisyPose:
 
 
 class LidarOdometryPose:
-    """KISS-ICP on every scan (one per control period), composed with the start pose."""
+    """KISS-ICP on every scan (one per control period), composed with the start pose; with
+    wheel_prior, each registration starts from the wheel odometry's increment since the last
+    scan (the simulator's, with its noise: what it publishes on /wheel/odom), as odometry_node
+    does with motion_prior "wheel"."""
 
-    name = "LiDAR odometry"
-
-    def __init__(self, config=None):
-        self.config = config
+    def __init__(self, config=None, wheel_prior: bool = False):
+        self.config, self.wheel_prior = config, wheel_prior
+        self.name = "LiDAR odometry" + (" (wheel prior)" if wheel_prior else "")
 
     def reset(self, sim, start, rng):
         from glocdiff_ros.core.odometry import ScanOdometry
@@ -61,13 +63,21 @@ class LidarOdometryPose:
         self.icp = ScanOdometry(self.config)
         self.start = tuple(float(v) for v in start)
         self.angles = np.asarray(sim.lidar_angles, dtype=float)
+        self.wheel = None
         self.update(sim)
 
     def update(self, sim):
+        from glocdiff_ros.core.odometry import sensor_increment
+
         r = sim.scan().astype(np.float64)
         ok = np.isfinite(r)
         pts = np.stack([r[ok] * np.cos(self.angles[ok]), r[ok] * np.sin(self.angles[ok]), np.zeros(int(ok.sum()))], 1)
-        return compose(self.start, self.icp.register(pts))
+        prior = None
+        if self.wheel_prior:
+            wheel = tuple(float(v) for v in sim.odom)
+            prior = sensor_increment(self.wheel, wheel) if self.wheel is not None else None
+            self.wheel = wheel
+        return compose(self.start, self.icp.register(pts, prior))
 
 
 class DriftingOdometryPose:
@@ -139,17 +149,20 @@ class FloorPlanLocalizedPose:
 
 
 def pose_source(name: str):
-    """'gt', 'noise:<a>', 'axis:<a>', 'lidar', 'drift:<s>', and '<lidar or drift:<s>>+floorplan'."""
+    """'gt', 'noise:<a>', 'axis:<a>', 'lidar', 'lidar_wheel' (KISS-ICP started from the wheels'
+    increment), 'drift:<s>', and '<lidar, lidar_wheel or drift:<s>>+floorplan'."""
     if name.endswith("+floorplan"):
         odometry = name[:-len("+floorplan")]
-        if odometry != "lidar" and not odometry.startswith("drift:"):
+        if odometry not in ("lidar", "lidar_wheel") and not odometry.startswith("drift:"):
             raise ValueError(f"pose source {name!r}: the floor-plan localizer corrects odometry "
-                             "(lidar+floorplan, drift:<s>+floorplan)")
+                             "(lidar+floorplan, lidar_wheel+floorplan, drift:<s>+floorplan)")
         return FloorPlanLocalizedPose(pose_source(odometry))
     if name == "gt":
         return GroundTruthPose()
     if name == "lidar":
         return LidarOdometryPose()
+    if name == "lidar_wheel":
+        return LidarOdometryPose(wheel_prior=True)
     if name.startswith("noise:"):
         return NoisyPose(float(name.split(":", 1)[1]))
     if name.startswith("axis:"):
@@ -157,4 +170,4 @@ def pose_source(name: str):
     if name.startswith("drift:"):
         return DriftingOdometryPose(float(name.split(":", 1)[1]))
     raise ValueError(f"unknown pose source {name!r} (gt, lidar, noise:<metres>, axis:<metres>, "
-                     "drift:<rad per sqrt(m)>, lidar+floorplan, drift:<s>+floorplan)")
+                     "lidar_wheel, drift:<rad per sqrt(m)>, lidar+floorplan, drift:<s>+floorplan)")
