@@ -1,11 +1,11 @@
 """KISS-ICP odometry started from the wheels' increment (a wedged robot's sudden turn)."""
 import math
 
-import numpy as np
 import pytest
 
 from glocdiff_ros.core.odometry import ScanOdometry, sensor_increment
 from worlds import room_scan as scan
+
 
 def turn_after_standing(prior: bool, turn=0.8):
     od = ScanOdometry()
