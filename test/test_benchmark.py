@@ -246,13 +246,16 @@ def test_episodes_log_how_far_the_pose_told_was_from_the_truth():
     assert gt.pose_error == 0.0 and 0.1 < noisy.pose_error <= 0.4
 
 
-def test_lidar_odometry_tracks_a_drive_with_turns():
+@pytest.mark.parametrize("wheel_prior", [False, True])
+def test_lidar_odometry_tracks_a_drive_with_turns(wheel_prior):
     world = small_world()
     sim = AgvSim(world)
     ep = world.episodes[0]
+    source = LidarOdometryPose(wheel_prior=wheel_prior)
     worst = max(math.dist(est[:2], true[:2])                # 10 s along the floor-plan path
-                for est, true in drive_floorplan_path(world, sim, ep, LidarOdometryPose(), 100))
+                for est, true in drive_floorplan_path(world, sim, ep, source, 100))
     assert sim.distance > 1.0 and worst < 0.1
+    assert (source.wheel is not None and source.wheel.at_last_scan is not None) == wheel_prior
 
 
 def test_table_and_trajectory_pngs_from_episode_logs(tmp_path):

@@ -3,7 +3,7 @@ import math
 
 import pytest
 
-from glocdiff_ros.core.odometry import ScanOdometry, sensor_increment
+from glocdiff_ros.core.odometry import ScanOdometry, WheelPrior, sensor_increment
 from worlds import room_scan as scan
 
 
@@ -36,3 +36,17 @@ def test_a_non_finite_prior_is_named():
     od.register(scan((0.0, 0.0, 0.0)))
     with pytest.raises(ValueError, match="prior must be finite"):
         od.register(scan((0.0, 0.0, 0.0)), (float("nan"), 0.0, 0.0))
+
+
+def test_the_wheel_prior_pairs_scans_and_gives_none_for_a_stale_wheel():
+    prior = WheelPrior(sensor_xy=(0.2, 0.0), timeout=0.2)
+    assert prior.at_scan(0.0) == (None, "no wheel odometry within 0.2 s of the scan")
+    assert prior.wheel(0.0, (1.0, 2.0, 0.5)) == ""
+    assert prior.at_scan(0.05) == (None, "")                  # the first pair: nothing to take the increment from
+    prior.wheel(0.1, (1.0, 2.0, 0.5 + math.pi / 2))
+    guess, why = prior.at_scan(0.12)
+    assert why == "" and guess == pytest.approx(sensor_increment((1.0, 2.0, 0.5), (1.0, 2.0, 0.5 + math.pi / 2), (0.2, 0.0)))
+    assert "non-finite" in prior.wheel(0.2, (float("nan"), 0.0, 0.0))
+    assert prior.at_scan(0.5)[0] is None                      # the last wheel pose is 0.4 s old
+    prior.wheel(0.6, (1.0, 2.0, 0.0))
+    assert prior.at_scan(0.6) == (None, "")                   # the pairing starts again

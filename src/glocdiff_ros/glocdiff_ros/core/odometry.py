@@ -118,3 +118,30 @@ def sensor_increment(base_then, base_now, sensor_xy=(0.0, 0.0)) -> tuple:
     mount = (float(sensor_xy[0]), float(sensor_xy[1]), 0.0)
     delta = compose(inverse(base_then), base_now)
     return compose(compose(inverse(mount), delta), mount)
+
+
+class WheelPrior:
+    """Pairs each scan with the wheel odometry's latest pose: the sensor's increment since the
+    last scan is the guess ICP starts from. Wheel poses older than `timeout` seconds at a scan
+    give no guess (ICP's own), and the pairing starts again from the next one."""
+
+    def __init__(self, sensor_xy=(0.0, 0.0), timeout: float = math.inf):
+        self.sensor_xy, self.timeout = (float(sensor_xy[0]), float(sensor_xy[1])), float(timeout)
+        self.now = self.at_last_scan = None          # (stamp s, base pose)
+
+    def wheel(self, stamp: float, pose) -> str:
+        """Take a wheel pose; returns why it was ignored ("" when taken)."""
+        pose = tuple(float(v) for v in pose)
+        if not all(math.isfinite(v) for v in pose):
+            return f"ignoring a non-finite wheel odometry pose {pose}"
+        self.now = (float(stamp), pose)
+        return ""
+
+    def at_scan(self, stamp: float):
+        """The guess for a scan at `stamp` (None: ICP's own) and a note: "" or why there is none."""
+        then, now = self.at_last_scan, self.now
+        if now is None or abs(float(stamp) - now[0]) > self.timeout:
+            self.at_last_scan = None
+            return None, f"no wheel odometry within {self.timeout:g} s of the scan"
+        self.at_last_scan = now
+        return (None if then is None else sensor_increment(then[1], now[1], self.sensor_xy)), ""

@@ -5,13 +5,10 @@ since the last scan instead of KISS-ICP's constant-velocity guess. On /tf odom -
 /diagnostics."""
 from __future__ import annotations
 
-import math
-
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import LaserScan
 
-from glocdiff_ros.core.odometry import (ScanOdometry, ScanOdometryConfig, scan_geometry_error, scan_to_points,
-                                        sensor_increment)
+from glocdiff_ros.core.odometry import ScanOdometry, ScanOdometryConfig, WheelPrior, scan_geometry_error, scan_to_points
 from glocdiff_ros.core.settings import OdometryNodeConfig
 from glocdiff_ros.ros.conversions import pose_msg_xyyaw, xyyaw_to_pose
 from glocdiff_ros.ros.node import Diagnostics, GuardedNode, declare_config, run_node
@@ -36,9 +33,9 @@ class OdometryNode(GuardedNode):
 
             raise GlocDiffError("odometry_node: motion_prior must be 'constant_velocity' or 'wheel', got "
                                 f"{nc.motion_prior!r}")
-        self.wheel_prior = self.source == "scan" and nc.motion_prior == "wheel"
-        self.wheel_timeout, self.laser_xy = float(nc.wheel_timeout), (float(nc.laser_xyz[0]), float(nc.laser_xyz[1]))
-        self.wheel_now = self.wheel_at_scan = None       # (stamp s, pose) of /wheel/odom
+        self.wheel_prior = None
+        if self.source == "scan" and nc.motion_prior == "wheel":
+            self.wheel_prior = WheelPrior(nc.laser_xyz[:2], float(nc.wheel_timeout))
         self.pub = self.create_publisher(Odometry, "/odom", 10)
         self.diag = Diagnostics(self)
         self.tf = TfBroadcaster(self) if nc.publish_tf else None
@@ -50,7 +47,7 @@ class OdometryNode(GuardedNode):
         if self.source == "scan":
             self.icp = ScanOdometry(self.config)
             self.create_subscription(LaserScan, "/scan", self._on_scan, 10)
-            if self.wheel_prior:
+            if self.wheel_prior is not None:
                 self.create_subscription(Odometry, "/wheel/odom", self._on_wheel_prior, 10)
         else:
             self.create_subscription(Odometry, "/wheel/odom", self._on_wheel, 10)
@@ -70,27 +67,21 @@ class OdometryNode(GuardedNode):
         self.diag.set(level, f"KISS-ICP: {self.icp.message}{note}", scans=self.icp.scans, points=len(pts))
 
     def _on_wheel_prior(self, msg: Odometry):
-        pose = pose_msg_xyyaw(msg)
-        if all(math.isfinite(v) for v in pose):
-            self.wheel_now = (msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec, pose)
-        else:
-            self.warn_limited("/wheel/odom", f"ignoring a non-finite /wheel/odom pose {pose}")
+        why = self.wheel_prior.wheel(msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec, pose_msg_xyyaw(msg))
+        if why:
+            self.warn_limited("/wheel/odom", f"/wheel/odom: {why}")
 
     def _prior(self, scan_time: float):
         """The laser's increment since the last scan from /wheel/odom (None: KISS-ICP's own
         guess), and what the diagnostics say about it."""
-        if not self.wheel_prior:
+        if self.wheel_prior is None:
             return None, ""
-        then, now = self.wheel_at_scan, self.wheel_now
-        self.wheel_at_scan = now
-        if now is None or abs(scan_time - now[0]) > self.wheel_timeout:
-            self.warn_limited("/wheel/odom", f"no /wheel/odom within {self.wheel_timeout} s of the scan: "
+        prior, why = self.wheel_prior.at_scan(scan_time)
+        if why:
+            self.warn_limited("/wheel/odom", f"{why.replace('wheel odometry', '/wheel/odom')}: "
                                              "KISS-ICP's constant-velocity guess")
-            self.wheel_at_scan = None
             return None, "; no /wheel/odom for the guess"
-        if then is None:
-            return None, ""
-        return sensor_increment(then[1], now[1], self.laser_xy), ""
+        return prior, ""
 
     def _on_wheel(self, msg: Odometry):
         self._publish(msg.header.stamp, pose_msg_xyyaw(msg), msg.twist)

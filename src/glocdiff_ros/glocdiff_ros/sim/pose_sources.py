@@ -58,25 +58,22 @@ class LidarOdometryPose:
         self.name = "LiDAR odometry" + (" (wheel prior)" if wheel_prior else "")
 
     def reset(self, sim, start, rng):
-        from glocdiff_ros.core.odometry import ScanOdometry
+        from glocdiff_ros.core.odometry import ScanOdometry, WheelPrior
 
         self.icp = ScanOdometry(self.config)
         self.start = tuple(float(v) for v in start)
         self.angles = np.asarray(sim.lidar_angles, dtype=float)
-        self.wheel = None
+        self.wheel = WheelPrior() if self.wheel_prior else None
         self.update(sim)
 
     def update(self, sim):
-        from glocdiff_ros.core.odometry import sensor_increment
-
         r = sim.scan().astype(np.float64)
         ok = np.isfinite(r)
         pts = np.stack([r[ok] * np.cos(self.angles[ok]), r[ok] * np.sin(self.angles[ok]), np.zeros(int(ok.sum()))], 1)
         prior = None
-        if self.wheel_prior:
-            wheel = tuple(float(v) for v in sim.odom)
-            prior = sensor_increment(self.wheel, wheel) if self.wheel is not None else None
-            self.wheel = wheel
+        if self.wheel is not None:             # scan and wheel pose of one instant
+            self.wheel.wheel(0.0, sim.odom)
+            prior, _ = self.wheel.at_scan(0.0)
         return compose(self.start, self.icp.register(pts, prior))
 
 
