@@ -224,14 +224,14 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="glocdiff bag", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = ap.add_subparsers(dest="verb", required=True)
-    r = sub.add_parser("record")
+    r = sub.add_parser("record", help="record topics to an MCAP bag")
     r.add_argument("output", help="bag folder to create")
     r.add_argument("topics", nargs="*")
     r.add_argument("-a", "--all", action="store_true", help="every topic")
     r.add_argument("--duration", type=float, default=0.0,
                    help="s from the moment the named topics are subscribed (0: until Ctrl-C / SIGTERM)")
     r.add_argument("--discovery-timeout", type=float, default=10.0)
-    p = sub.add_parser("play")
+    p = sub.add_parser("play", help="publish a bag's messages")
     p.add_argument("bag")
     p.add_argument("--topics", nargs="*")
     p.add_argument("--rate", type=float, default=1.0)
@@ -239,7 +239,11 @@ def main(argv=None) -> int:
     p.add_argument("--remap", action="append", metavar="FROM:=TO")
     p.add_argument("--clock", action="store_true", help="publish /clock from the bag's time")
     p.add_argument("--wait-subscribers", type=float, default=0.0, help="s to wait for subscribers first")
-    i = sub.add_parser("info")
+    i = sub.add_parser("info", help="a bag's topics, types, counts and time span")
+    # dispatched above, before this parser: listed here so that --help names them
+    sub.add_parser("eval", help="the policy replayed on a recorded run: ADE/FDE against the path driven (glocdiff bag eval -h)")
+    sub.add_parser("depth-view", help="frames of a bag with the chosen waypoints and the predicted depth "
+                   "(glocdiff bag depth-view -h)")
     i.add_argument("bag")
     args = ap.parse_args(argv)
     if args.verb == "record" and not (args.topics or args.all):

@@ -80,7 +80,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="glocdiff", description=__doc__)
     sub = p.add_subparsers(dest="command", required=True)
     b = sub.add_parser("bringup", help="start a node graph (params/<graph>.yaml) as separate processes")
-    b.add_argument("graph", help="graph file, e.g. params/planner_demo.yaml")
+    b.add_argument("graph", help="graph file, e.g. params/sim_bringup.yaml")
     b.add_argument("--set", action="append", metavar="NODE.PARAM=VALUE", help="override a node parameter")
     b.add_argument("--one-process", action="store_true", help="the package's nodes in one process on one "
                    "executor, as a component container runs them (log lines prefixed 'container')")
