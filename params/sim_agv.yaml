@@ -37,6 +37,7 @@ sim_agv_node:
     odom_linear_noise: 0.02
     odom_angular_noise: 0.02
     odom_angular_bias: 0.0
+    odom_contact_slip: 0.0   # share of the wheels' motion counted while contact holds the base
     seed: 0
     # what the camera sees (sim.looks): plain (flat colours: the benchmark record's look),
     # randomized (textures, lights, shadows, camera faults: training data), held_out (benchmark only)

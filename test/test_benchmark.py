@@ -623,6 +623,37 @@ def test_a_log_holds_the_episodes_of_one_setting(tmp_path):
         runner.check_log(log, "escape", settings=edited)
 
 
+def test_a_parameter_added_at_its_off_value_leaves_the_logs_before_it_resumable(tmp_path):
+    from glocdiff_ros.core.settings import params_with
+
+    params = tmp_path / "params"
+    shutil.copytree(ROOT / "params", params)
+    shipped = methods.settings_digest("glocdiff", params)
+    sim = params / "sim_agv.yaml"
+    sim.write_text("".join(line for line in sim.read_text().splitlines(True) if "odom_contact_slip" not in line))
+    assert methods.settings_digest("glocdiff", params) == shipped       # as logged before the parameter was
+    slipping = params_with({"sim_agv_node": {"odom_contact_slip": 0.5}}, tmp_path / "slip", ROOT / "params")
+    assert methods.settings_digest("glocdiff", slipping) != shipped
+
+
+def test_eval_set_runs_the_fast_loop_on_the_parameters_given(tmp_path, capsys):
+    """--set without --graph: the workers read the overridden files; the rows log their digest."""
+    folder = small_world().save(tmp_path / "world")
+    base = ["--map", str(folder / "floorplan.yaml"), "--scenes", "1", "--episodes", "1", "--plots", "0",
+            "--workers", "1", "--methods", "costmap_astar"]
+    assert cli.main(base + ["--out", str(tmp_path / "as_is")]) == 0
+    assert cli.main(base + ["--out", str(tmp_path / "slow"), "--set", "controller_node.max_linear=0.2"]) == 0
+    as_is, = logs.load_rows(tmp_path / "as_is" / "costmap_astar.jsonl")
+    slow, = logs.load_rows(tmp_path / "slow" / "costmap_astar.jsonl")
+    assert slow["settings"] != as_is["settings"]
+    assert slow["path_length"] <= 0.2 * slow["time"] + 0.01 < as_is["path_length"]   # driven at 0.2 m/s, not 0.5
+    with pytest.raises(SystemExit, match="other settings"):              # a log holds one setting
+        cli.main(base + ["--out", str(tmp_path / "as_is"), "--episodes", "2", "--set", "controller_node.max_linear=0.2"])
+    with pytest.raises(SystemExit):
+        cli.main(base + ["--out", str(tmp_path / "bad"), "--set", "controller_node.max_speed=0.2"])
+    assert "controller_node has no parameter 'max_speed'" in capsys.readouterr().err
+
+
 def test_a_log_holds_the_episodes_of_one_model(tmp_path):
     """Episodes carry their weights' digest; a log refuses episodes of other weights (a model
     file replaced since), so a row never mixes two models."""

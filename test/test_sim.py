@@ -66,6 +66,24 @@ def test_driving_into_a_wall_is_blocked_and_counted_once():
     assert sim.collisions == 2
 
 
+@pytest.mark.parametrize("slip", [0.0, 0.5])
+def test_wheels_held_by_a_wall_count_their_slip_share_in_the_odometry(slip):
+    from glocdiff_ros.sim.agv import SimConfig
+
+    sim = AgvSim(box_room(), SimConfig(odom_linear_noise=0.0, odom_angular_noise=0.0, odom_contact_slip=slip))
+    sim.reset((3.0, 2.0, 0.0))                    # facing the east wall, 2.9 m from its inner face
+    sim.run(0.5, 0.0, 8.0)                        # there at ~5.8 s, then held for ~2 s
+    held_x, odom_x = sim.pose[0], sim.odom[0]
+    assert sim.in_contact
+    if slip == 0.0:                               # the wheels stopped with the base
+        assert odom_x == pytest.approx(held_x - 3.0, abs=1e-6)
+    sim.run(0.5, 0.0, 2.0)                        # 2 s more against the wall
+    assert sim.pose[0] == pytest.approx(held_x, abs=1e-6)
+    assert sim.odom[0] - odom_x == pytest.approx(slip * 0.5 * 2.0, abs=0.02)
+    sim.run(-0.3, 0.0, 1.0)                       # free again: the wheels and the base agree
+    assert sim.odom[0] - odom_x - slip * 1.0 == pytest.approx(sim.pose[0] - held_x, abs=0.02)
+
+
 def test_velocity_and_acceleration_limits():
     sim = AgvSim(box_room(20.0, 20.0))
     sim.reset((2.0, 10.0, 0.0))

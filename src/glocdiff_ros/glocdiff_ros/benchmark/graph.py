@@ -43,7 +43,7 @@ class GraphSceneRunner:
         self.overrides = overrides or {}     # {node: {param: value}}, over the graph file's (--set)
 
     def __call__(self, jobs):
-        for seed, method, episodes, models, map_yaml, ablations, only, cfg in jobs:
+        for seed, method, episodes, models, map_yaml, ablations, only, cfg, _world, _params in jobs:
             spec = METHODS[method]
             if spec.kind != "glocdiff" or spec.pose not in GRAPH_POSES or not spec.use_path or spec.ablation:
                 raise SystemExit(f"eval --graph: {method} is not a graph the nodes run (the shipped GlocDiff "

@@ -60,7 +60,7 @@ class GlocDiffMethod(Method):
     def __init__(self, world, policy, cfg, guidance: GuidanceConfig | None = None,
                  planner: PlannerConfig | None = None, use_path=True, contacts: bool = False,
                  contact_map: bool = False, oracle_depth: bool = False, contact_depth: float = 0.5,
-                 seen=None, obstacle_radius: float = 0.0, obstacles_seen: bool = True):
+                 seen=None, obstacle_radius: float = 0.0, obstacles_seen: bool = True, params_dir=None):
         self.policy = policy
         # > 0 with the policy's map_clearance: the walls and marks this near, as planner_node publishes them
         self.obstacle_radius, self.obstacles_seen = float(obstacle_radius), bool(obstacles_seen)
@@ -78,7 +78,7 @@ class GlocDiffMethod(Method):
         # an RGB-D model reads the depth camera's image, as sim_agv_node depth_faults gives it
         self.depth_camera = None
         if policy.reads_depth:
-            self.depth_camera = node_config("sim_agv_node", DepthCameraConfig, prefix="depth.")
+            self.depth_camera = node_config("sim_agv_node", DepthCameraConfig, params_dir, prefix="depth.")
 
     def reset(self, sim, goal):
         self.goal = goal

@@ -272,6 +272,11 @@ def weights_for(spec: MethodSpec, models, ablations):
 EVALUATOR_NODES = ("navigator_node", "controller_node", "sim_agv_node", "planner_node", "policy_node")
 
 
+# parameters added after rows were logged, at the value that drives as before them: left out of
+# settings_digest at that value, so those logs stay resumable; hashed when set otherwise
+ADDED_OFF = {"sim_agv_node": {"odom_contact_slip": 0.0}}
+
+
 def settings_digest(method, params_dir=None, overrides=None) -> str:
     """The first 12 hex digits of the sha256 of what a row was set to: its MethodSpec (less its
     label) and every parameter its loop reads (params/, with the graph's --set `overrides`).
@@ -284,6 +289,8 @@ def settings_digest(method, params_dir=None, overrides=None) -> str:
 
     spec = {k: v for k, v in dataclasses.asdict(METHODS[method]).items() if k != "label"}
     params = {n: {**read_params(n, params_dir), **((overrides or {}).get(n) or {})} for n in EVALUATOR_NODES}
+    params = {n: {k: v for k, v in values.items() if (k, v) not in ADDED_OFF.get(n, {}).items()}
+              for n, values in params.items()}
     text = json.dumps({"method": spec, "params": params}, sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()[:12]
 
@@ -354,4 +361,5 @@ def make_method(name, world, cfg, models, ablations, params_dir=None):
                           contact_map=spec.contact_map and node.contact_marks, oracle_depth=spec.oracle_depth,
                           contact_depth=depth_m, seen=seen,
                           obstacle_radius=node.obstacle_radius if spec.obstacle_radius is None else spec.obstacle_radius,
-                          obstacles_seen=node.obstacles_seen if spec.obstacles_seen is None else spec.obstacles_seen)
+                          obstacles_seen=node.obstacles_seen if spec.obstacles_seen is None else spec.obstacles_seen,
+                          params_dir=params_dir)

@@ -118,9 +118,9 @@ class RaySceneRunner:
         from glocdiff_ros.ray_tasks import ordered_map
 
         def absolute(job):     # a worker's working directory is not the driver's
-            s, m, episodes, models, map_yaml, ablations, left, cfg = job
+            s, m, episodes, models, map_yaml, ablations, left, cfg, world, params_dir = job
             return (s, m, episodes, str(Path(models).absolute()), map_yaml and str(Path(map_yaml).absolute()),
-                    str(Path(ablations).absolute()), left, cfg)
+                    str(Path(ablations).absolute()), left, cfg, world, params_dir and str(Path(params_dir).absolute()))
 
         return ordered_map(run_scene, [absolute(j) for j in jobs])
 
@@ -218,18 +218,19 @@ def check_log(path, recovery: str, loop: str = "fast", policy_latency: float = 0
 
 
 def run_rows(out, methods, seeds, episodes, models, ablations, workers, recovery="escape", map_yaml=None,
-             scene_runner=None, policy_latency: float = 0.0, time_per_metre: float = 0.0):
+             scene_runner=None, policy_latency: float = 0.0, time_per_metre: float = 0.0, params_dir=None):
     """Every method's missing episodes of `seeds` into out/<method>.jsonl, a scene a job.
     scene_runner(jobs) -> iterator of row lists (default: a pool of `workers` processes running
     the fast evaluator); rows are written as each scene completes, so a killed run resumes.
-    time_per_metre: a --map run's episodes get max(120 s, time_per_metre x shortest path)."""
+    time_per_metre: a --map run's episodes get max(120 s, time_per_metre x shortest path).
+    params_dir: the parameter files the fast evaluator reads (default: params/)."""
     from tqdm import tqdm
 
     from glocdiff_ros.benchmark.episode import EvalConfig
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    cfg = EvalConfig.from_params(recovery_direction=recovery, policy_latency=float(policy_latency),
+    cfg = EvalConfig.from_params(params_dir, recovery_direction=recovery, policy_latency=float(policy_latency),
                                  time_per_metre=float(time_per_metre) if map_yaml else 0.0)
     for m in methods:
         path = out / f"{m}.jsonl"
@@ -246,11 +247,11 @@ def run_rows(out, methods, seeds, episodes, models, ablations, workers, recovery
             continue
         digest = weights_digest(m, models, ablations)
         check_weights(path, old, digest)
-        simulator = simulator_digest(METHODS[m].look)
+        simulator = simulator_digest(METHODS[m].look, params_dir)
         check_simulator(path, old, simulator)
-        settings = settings_digest(m, overrides=getattr(scene_runner, "overrides", None))
+        settings = settings_digest(m, params_dir, overrides=getattr(scene_runner, "overrides", None))
         check_settings(path, old, settings)
-        jobs = [(s, m, episodes, models, map_yaml, ablations, left, cfg) for s, left in todo.items()]
+        jobs = [(s, m, episodes, models, map_yaml, ablations, left, cfg, None, params_dir) for s, left in todo.items()]
         with open(path, "a") as f, open(traces_path(path), "a") as ft, tqdm(total=len(todo), desc=m, unit="scene") as bar:
             if scene_runner is None:
                 pool = mp.get_context("spawn").Pool(min(workers, len(todo)))

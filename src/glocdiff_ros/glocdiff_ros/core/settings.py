@@ -264,3 +264,35 @@ def config_from(cls, values: dict, prefix: str = ""):
 def node_config(node: str, cls, params_dir=None, prefix: str = ""):
     """One of a node's config dataclasses, as its params file sets it."""
     return config_from(cls, read_params(node, params_dir), prefix)
+
+
+def params_with(overrides: dict, dest, params_dir=None) -> Path:
+    """A copy of the params folder in `dest` with `overrides` ({node: {param: value}}, as --set
+    gives them) written in, for a process that reads its settings from files, as the fast
+    evaluator's workers do. An unknown node or parameter, or a value of another type than the
+    file's, is refused by name."""
+    import shutil
+
+    import yaml
+
+    src, dest = Path(params_dir or project_root() / "params"), Path(dest)
+    dest.mkdir(parents=True, exist_ok=True)
+    for f in src.glob("*.yaml"):
+        shutil.copy(f, dest / f.name)
+    for node, values in overrides.items():
+        known = read_params(node, src)
+        for key, value in values.items():
+            if key not in known:
+                raise GlocDiffError(f"--set: {node} has no parameter {key!r} (params/{NODE_CONFIGS[node][0]})")
+            was = known[key]
+            number = (int, float)
+            same = (isinstance(value, bool) == isinstance(was, bool)
+                    and (isinstance(value, type(was)) or (isinstance(was, float) and isinstance(value, number))))
+            if not same:
+                raise GlocDiffError(f"--set: {node}.{key} takes a value of the type of {was!r} (its "
+                                    f"value in params/{NODE_CONFIGS[node][0]}), got {value!r}")
+        path = dest / NODE_CONFIGS[node][0]
+        doc = yaml.safe_load(path.read_text())
+        doc[node]["ros__parameters"].update(values)
+        path.write_text(yaml.safe_dump(doc, sort_keys=False))
+    return dest

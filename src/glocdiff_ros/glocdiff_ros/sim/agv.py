@@ -51,6 +51,9 @@ class SimConfig:
     odom_linear_noise: float = 0.02  # relative std of wheel odometry speed
     odom_angular_noise: float = 0.02
     odom_angular_bias: float = 0.0   # rad/s gyro-like drift
+    # the share of the wheels' motion the wheel odometry counts while contact holds the base
+    # (wheels turning against furniture, as on a real base); 0: they stop with it
+    odom_contact_slip: float = 0.0
     seed: int = 0
     look: str = "plain"              # sim.looks: plain | randomized | held_out
     look_seed: int = 0               # mixed with the world's seed (and the episode's, at randomize_look)
@@ -136,6 +139,7 @@ class AgvSim:
         if seed is not None:
             self.rng = np.random.default_rng(seed)
         self.v = self.w = 0.0
+        self.wheel_v = self.wheel_w = 0.0   # what the wheels turn at (the base's speed, but while held)
         self.time = 0.0
         self.collisions = 0
         self.in_contact = False
@@ -169,6 +173,8 @@ class AgvSim:
         dv, dw = cfg.max_linear_accel * cfg.dt, cfg.max_angular_accel * cfg.dt
         self.v += float(np.clip(v_cmd - self.v, -dv, dv))
         self.w += float(np.clip(w_cmd - self.w, -dw, dw))
+        self.wheel_v += float(np.clip(v_cmd - self.wheel_v, -dv, dv))
+        self.wheel_w += float(np.clip(w_cmd - self.wheel_w, -dw, dw))
         x, y, yaw = self.pose
         new = _unicycle(x, y, yaw, self.v, self.w, cfg.dt)
         self._set_pose(new)
@@ -185,7 +191,12 @@ class AgvSim:
             self.collisions += 1
         if not collided:
             self.distance += math.hypot(new[0] - x, new[1] - y)
+            self.wheel_v, self.wheel_w = self.v, self.w
             self._integrate_odom(self.v, self.w)
+        elif cfg.odom_contact_slip > 0.0:     # the base held, the wheels turning on
+            self._integrate_odom(cfg.odom_contact_slip * self.wheel_v, cfg.odom_contact_slip * self.wheel_w)
+        else:
+            self.wheel_v = self.wheel_w = 0.0
         self.time += cfg.dt
         return StepResult(collided, new_collision, bearing)
 

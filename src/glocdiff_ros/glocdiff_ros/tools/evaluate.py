@@ -26,6 +26,7 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import tempfile
 import time
 from pathlib import Path
 
@@ -86,7 +87,8 @@ def main(argv=None) -> int:
                     "by what their pose traces show (wedged at furniture or a door frame, oscillating, led the "
                     "wrong way, too slow) and give SR by path length (diagnosis_<method>.md); runs nothing")
     ap.add_argument("--set", action="append", metavar="NODE.PARAM=VALUE",
-                    help="with --graph: override a node parameter of the graph (as glocdiff bringup --set)")
+                    help="override a node parameter for this run (as glocdiff bringup --set); the rows log "
+                    "the settings digest, so a log holds the episodes of one setting: give each its own --out")
     ap.add_argument("--graph-rtf", type=float, default=1.0, help="with --graph: the simulator's real-time "
                     "factor (1: the policy's compute time costs the robot what it would on this CPU)")
     ap.add_argument("--ray", nargs="?", const="local", default=None, metavar="ADDRESS",
@@ -147,22 +149,35 @@ def main(argv=None) -> int:
     out = Path(args.out)
     t0 = time.time()
     scene_runner = None
+    from glocdiff_ros.tools.cli import parse_sets
+
+    try:
+        sets = parse_sets(args.set)
+    except ValueError as e:
+        ap.error(str(e))
     if args.graph:
         from glocdiff_ros.benchmark.graph import GraphSceneRunner
 
-        from glocdiff_ros.tools.cli import parse_sets
-
-        try:
-            sets = parse_sets(args.set)
-        except ValueError as e:
-            ap.error(str(e))
         scene_runner = GraphSceneRunner(real_time_factor=args.graph_rtf, overrides=sets)
     elif args.ray:
         from glocdiff_ros.benchmark.runner import RaySceneRunner
 
+        if sets:
+            ap.error("--set runs on the local workers or the graph, not with --ray")
         scene_runner = RaySceneRunner(args.ray, args.workers)
-    run_rows(out, methods, seeds, args.episodes, args.models, args.ablations, args.workers, args.recovery,
-             args.map, scene_runner, policy_latency=args.policy_latency, time_per_metre=args.time_per_metre)
+    with tempfile.TemporaryDirectory(prefix="glocdiff-params-") as tmp:
+        params_dir = None
+        if sets and not args.graph:      # the workers read their settings from files, as the nodes do
+            from glocdiff_ros.core.errors import GlocDiffError
+            from glocdiff_ros.core.settings import params_with
+
+            try:
+                params_dir = params_with(sets, tmp)
+            except GlocDiffError as e:
+                ap.error(str(e))
+        run_rows(out, methods, seeds, args.episodes, args.models, args.ablations, args.workers, args.recovery,
+                 args.map, scene_runner, policy_latency=args.policy_latency, time_per_metre=args.time_per_metre,
+                 params_dir=params_dir)
     elapsed = time.time() - t0
     text, _ = table(out, logged_methods(out))
     pngs = plot_episodes(out, methods, seeds, args.episodes, args.map, args.plots, args.plot_dir) if args.plots else []
