@@ -646,12 +646,16 @@ def test_eval_set_runs_the_fast_loop_on_the_parameters_given(tmp_path, capsys):
     as_is, = logs.load_rows(tmp_path / "as_is" / "costmap_astar.jsonl")
     slow, = logs.load_rows(tmp_path / "slow" / "costmap_astar.jsonl")
     assert slow["settings"] != as_is["settings"]
-    assert slow["path_length"] <= 0.2 * slow["time"] + 0.01 < as_is["path_length"]   # driven at 0.2 m/s, not 0.5
+    assert slow["path_length"] <= 0.2 * slow["time"] + 0.01           # driven at 0.2 m/s at most
+    assert as_is["path_length"] > 0.3 * as_is["time"]                  # where params/ drive faster
     with pytest.raises(SystemExit, match="other settings"):              # a log holds one setting
         cli.main(base + ["--out", str(tmp_path / "as_is"), "--episodes", "2", "--set", "controller_node.max_linear=0.2"])
     with pytest.raises(SystemExit):
         cli.main(base + ["--out", str(tmp_path / "bad"), "--set", "controller_node.max_speed=0.2"])
     assert "controller_node has no parameter 'max_speed'" in capsys.readouterr().err
+    with pytest.raises(SystemExit):                                      # a node the fast loop does not read
+        cli.main(base + ["--out", str(tmp_path / "bad"), "--set", "odometry_node.motion_prior=wheel"])
+    assert "does not read that node's parameters" in capsys.readouterr().err
 
 
 def test_a_log_holds_the_episodes_of_one_model(tmp_path):

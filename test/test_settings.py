@@ -80,15 +80,17 @@ def test_a_lease_shorter_than_the_publishers_offer_is_refused_by_name():
 
 
 def test_params_with_writes_overrides_into_a_copy_and_names_what_it_refuses(tmp_path):
-    out = params_with({"controller_node": {"max_linear": 0.3}, "sim_agv_node": {"odom_contact_slip": 1}},
-                      tmp_path / "set", PARAMS)
+    given = {"controller_node": {"max_linear": 0.3}, "sim_agv_node": {"odom_contact_slip": 1}}
+    out = params_with(given, tmp_path / "set", PARAMS)
+    assert given["sim_agv_node"]["odom_contact_slip"] == 1                        # the caller's dict as it was
     assert read_params("controller_node", out)["max_linear"] == 0.3
-    assert read_params("sim_agv_node", out)["odom_contact_slip"] == 1
+    slip = read_params("sim_agv_node", out)["odom_contact_slip"]
+    assert slip == 1.0 and isinstance(slip, float)                               # as the file's type
     assert read_params("policy_node", out) == read_params("policy_node", PARAMS)     # the rest as they are
     assert read_params("controller_node", PARAMS)["max_linear"] != 0.3                # params/ untouched
     with pytest.raises(GlocDiffError, match="controller_node has no parameter 'max_speed'"):
         params_with({"controller_node": {"max_speed": 0.3}}, tmp_path / "bad", PARAMS)
     with pytest.raises(GlocDiffError, match=r"policy_node.num_samples takes a value of the type of 8 .*got 'many'"):
         params_with({"policy_node": {"num_samples": "many"}}, tmp_path / "bad", PARAMS)
-    with pytest.raises(GlocDiffError, match="unknown node 'pilot_node'"):
+    with pytest.raises(GlocDiffError, match="--set: unknown node 'pilot_node'"):
         params_with({"pilot_node": {"x": 1}}, tmp_path / "bad", PARAMS)

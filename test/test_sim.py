@@ -82,6 +82,8 @@ def test_wheels_held_by_a_wall_count_their_slip_share_in_the_odometry(slip):
     assert sim.odom[0] - odom_x == pytest.approx(slip * 0.5 * 2.0, abs=0.02)
     sim.run(-0.3, 0.0, 1.0)                       # free again: the wheels and the base agree
     assert sim.odom[0] - odom_x - slip * 1.0 == pytest.approx(sim.pose[0] - held_x, abs=0.02)
+    with pytest.raises(ValueError, match=r"odom_contact_slip must be within \[0, 1\].*got nan"):
+        AgvSim(box_room(), SimConfig(odom_contact_slip=float("nan")))
 
 
 def test_velocity_and_acceleration_limits():

@@ -164,7 +164,8 @@ def check_weights(path, old, weights: str | None):
 def check_simulator(path, old, simulator: str | None):
     """A log's rows ran on this run's simulator (simulator_digest): one grey level on a few
     pixels moves single episodes."""
-    check_digest(path, old, "simulator", simulator, "what the simulator renders or does changed since")
+    check_digest(path, old, "simulator", simulator, "what the simulator renders or does changed since "
+                 "(code, params/sim_agv.yaml, or a --set of sim_agv_node)")
 
 
 def check_settings(path, old, settings: str | None):

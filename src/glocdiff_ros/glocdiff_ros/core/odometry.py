@@ -129,19 +129,20 @@ class WheelPrior:
         self.sensor_xy, self.timeout = (float(sensor_xy[0]), float(sensor_xy[1])), float(timeout)
         self.now = self.at_last_scan = None          # (stamp s, base pose)
 
-    def wheel(self, stamp: float, pose) -> str:
-        """Take a wheel pose; returns why it was ignored ("" when taken)."""
+    def wheel(self, stamp: float, pose) -> bool:
+        """Take a wheel pose; False (and ignored) when it is not finite."""
         pose = tuple(float(v) for v in pose)
         if not all(math.isfinite(v) for v in pose):
-            return f"ignoring a non-finite wheel odometry pose {pose}"
+            return False
         self.now = (float(stamp), pose)
-        return ""
+        return True
 
     def at_scan(self, stamp: float):
-        """The guess for a scan at `stamp` (None: ICP's own) and a note: "" or why there is none."""
+        """(the guess for a scan at `stamp`, None for ICP's own; whether the wheels were silent:
+        none within `timeout`)."""
         then, now = self.at_last_scan, self.now
         if now is None or abs(float(stamp) - now[0]) > self.timeout:
             self.at_last_scan = None
-            return None, f"no wheel odometry within {self.timeout:g} s of the scan"
+            return None, True
         self.at_last_scan = now
-        return (None if then is None else sensor_increment(then[1], now[1], self.sensor_xy)), ""
+        return (None if then is None else sensor_increment(then[1], now[1], self.sensor_xy)), False

@@ -280,6 +280,9 @@ def params_with(overrides: dict, dest, params_dir=None) -> Path:
     for f in src.glob("*.yaml"):
         shutil.copy(f, dest / f.name)
     for node, values in overrides.items():
+        values = dict(values)
+        if node not in NODE_CONFIGS:
+            raise GlocDiffError(f"--set: unknown node {node!r}; known: {', '.join(NODE_CONFIGS)}")
         known = read_params(node, src)
         for key, value in values.items():
             if key not in known:
@@ -291,6 +294,8 @@ def params_with(overrides: dict, dest, params_dir=None) -> Path:
             if not same:
                 raise GlocDiffError(f"--set: {node}.{key} takes a value of the type of {was!r} (its "
                                     f"value in params/{NODE_CONFIGS[node][0]}), got {value!r}")
+            if isinstance(was, float):
+                values[key] = float(value)       # 1 and 1.0 are one setting (and one digest)
         path = dest / NODE_CONFIGS[node][0]
         doc = yaml.safe_load(path.read_text())
         doc[node]["ros__parameters"].update(values)

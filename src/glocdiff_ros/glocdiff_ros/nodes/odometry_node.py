@@ -67,18 +67,18 @@ class OdometryNode(GuardedNode):
         self.diag.set(level, f"KISS-ICP: {self.icp.message}{note}", scans=self.icp.scans, points=len(pts))
 
     def _on_wheel_prior(self, msg: Odometry):
-        why = self.wheel_prior.wheel(msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec, pose_msg_xyyaw(msg))
-        if why:
-            self.warn_limited("/wheel/odom", f"/wheel/odom: {why}")
+        pose = pose_msg_xyyaw(msg)
+        if not self.wheel_prior.wheel(msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec, pose):
+            self.warn_limited("/wheel/odom", f"ignoring a non-finite /wheel/odom pose {pose}")
 
     def _prior(self, scan_time: float):
         """The laser's increment since the last scan from /wheel/odom (None: KISS-ICP's own
         guess), and what the diagnostics say about it."""
         if self.wheel_prior is None:
             return None, ""
-        prior, why = self.wheel_prior.at_scan(scan_time)
-        if why:
-            self.warn_limited("/wheel/odom", f"{why.replace('wheel odometry', '/wheel/odom')}: "
+        prior, silent = self.wheel_prior.at_scan(scan_time)
+        if silent:
+            self.warn_limited("/wheel/odom", f"no /wheel/odom within {self.wheel_prior.timeout} s of the scan: "
                                              "KISS-ICP's constant-velocity guess")
             return None, "; no /wheel/odom for the guess"
         return prior, ""

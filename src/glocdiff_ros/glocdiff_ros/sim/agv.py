@@ -75,6 +75,9 @@ class AgvSim:
     def __init__(self, world: World, config: SimConfig | None = None):
         self.world = world
         self.config = cfg = config or SimConfig()
+        if not 0.0 <= cfg.odom_contact_slip <= 1.0:        # NaN fails too
+            raise ValueError(f"odom_contact_slip must be within [0, 1] (a share of the wheels' motion), "
+                             f"got {cfg.odom_contact_slip}")
         self.look = Look(cfg.look, cfg.look_off)
         self.model = mujoco.MjModel.from_xml_string(world_xml(world, cfg.robot_radius, cfg.camera, cfg.lidar_height,
                                                               look=cfg.look))

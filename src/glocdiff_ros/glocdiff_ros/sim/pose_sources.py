@@ -72,7 +72,8 @@ class LidarOdometryPose:
         pts = np.stack([r[ok] * np.cos(self.angles[ok]), r[ok] * np.sin(self.angles[ok]), np.zeros(int(ok.sum()))], 1)
         prior = None
         if self.wheel is not None:             # scan and wheel pose of one instant
-            self.wheel.wheel(0.0, sim.odom)
+            if not self.wheel.wheel(0.0, sim.odom):
+                raise ValueError(f"the simulator's wheel odometry is not finite: {sim.odom}")
             prior, _ = self.wheel.at_scan(0.0)
         return compose(self.start, self.icp.register(pts, prior))
 

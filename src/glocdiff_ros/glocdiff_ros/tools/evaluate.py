@@ -168,8 +168,15 @@ def main(argv=None) -> int:
     with tempfile.TemporaryDirectory(prefix="glocdiff-params-") as tmp:
         params_dir = None
         if sets and not args.graph:      # the workers read their settings from files, as the nodes do
+            from glocdiff_ros.benchmark.methods import EVALUATOR_NODES
             from glocdiff_ros.core.errors import GlocDiffError
             from glocdiff_ros.core.settings import params_with
+
+            unread = sorted(set(sets) - set(EVALUATOR_NODES))
+            if unread:
+                ap.error(f"--set {unread[0]}: the fast evaluator does not read that node's parameters (it reads "
+                         f"{', '.join(EVALUATOR_NODES)}; its methods name the pose source, e.g. "
+                         "glocdiff_lidar_wheel); run it with --graph")
 
             try:
                 params_dir = params_with(sets, tmp)
