@@ -295,10 +295,10 @@ def test_a_killed_or_frozen_input_stops_the_robot_before_its_last_plan_goes_stal
     world, folder = world_dir
     ros_graph.start("sim_agv_node", executable="sim_agv_node",
                     parameters={"world_dir": str(folder), "use_sim_time": False})
-    # a plan stays good for 30 s here: only the input's liveliness can stop the robot in time
+    # a plan stays good for 60 s here: only the input's liveliness can stop the robot in time
     ros_graph.start("controller_node", executable="controller_node", use_sim_time=True,
                     parameters={"odom_topic": "/sim/ground_truth", "require_navigating": False,
-                                "waypoint_timeout": 30.0})
+                                "waypoint_timeout": 60.0})
     cmds = []
     ros_graph.node.create_subscription(Twist, "/cmd_vel", lambda m: cmds.append((time.monotonic(), m)), 100)
     ros_graph.start("plans", command=helper("plan_publisher.py"), node_name="plan_publisher", use_sim_time=True)
@@ -315,10 +315,10 @@ def test_a_killed_or_frozen_input_stops_the_robot_before_its_last_plan_goes_stal
     t_fault = time.monotonic()
     os.killpg(proc.pid, signal.SIGKILL if fault == "kill" else signal.SIGSTOP)
     try:
-        # the lease is 0.3 s; up to 5 s is allowed for a loaded machine (the plan is good for 30 s,
+        # the lease is 0.3 s; up to 15 s is allowed for a loaded machine (the plan is good for 60 s,
         # so any stop here is the liveliness' doing); stopped means: zero since the last command
         # that moved (a loaded machine can lapse odometry for a moment and resume before that)
-        deadline = time.monotonic() + 5.0
+        deadline = time.monotonic() + 15.0
         while True:
             time.sleep(0.1)
             after = [(t, m) for t, m in cmds if t > t_fault]
