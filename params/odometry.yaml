@@ -2,8 +2,9 @@
 odometry_node:
   ros__parameters:
     source: scan
-    motion_prior: constant_velocity  # ICP's initial guess: KISS-ICP's (the last increment) | wheel: /wheel/odom's
-                                 # increment since the last scan (keeps the yaw of a robot that turns suddenly)
+    motion_prior: wheel          # ICP's initial guess: /wheel/odom's increment since the last scan (keeps the yaw
+                                 # of a robot that turns suddenly; KISS-ICP's own until /wheel/odom is heard) |
+                                 # constant_velocity: KISS-ICP's (the last increment), for a robot without wheels' odometry
     wheel_timeout: 0.5           # s: an older /wheel/odom at a scan is not used as the guess
     odom_frame: odom
     base_frame: base_link

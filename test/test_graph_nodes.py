@@ -601,3 +601,53 @@ def test_odometry_started_from_the_wheels_keeps_a_sudden_turn(ros_graph):
     send((0.3, 0.1, 0.8), 6)
     x, y, yaw = pose_msg_xyyaw(odom[5])
     assert abs(yaw - 0.8) < 0.02 and math.hypot(x - 0.3, y - 0.1) < 0.02   # KISS-ICP alone: 0.8 rad short
+
+
+def test_odometry_without_wheels_runs_on_the_scans_and_wheels_that_fall_silent_warn(ros_graph):
+    """The wheel prior is the default: a robot without /wheel/odom is told once and stays OK;
+    wheels heard and then silent are a fault on /diagnostics."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+    from sensor_msgs.msg import LaserScan
+
+    from glocdiff_ros.ros.conversions import xyyaw_to_pose
+    from worlds import room_ranges
+
+    ros_graph.start("odometry_node", executable="odometry_node")
+    scans = ros_graph.node.create_publisher(LaserScan, "/scan", 10)
+    wheels = ros_graph.node.create_publisher(Odometry, "/wheel/odom", 10)
+    odom = ros_graph.collect(Odometry, "/odom")
+    deadline = time.monotonic() + 20
+    while (scans.get_subscription_count() == 0 or wheels.get_subscription_count() == 0) and time.monotonic() < deadline:
+        time.sleep(0.05)
+
+    def scan(pose):
+        s = LaserScan(angle_min=0.0, angle_increment=2 * math.pi / 360, range_min=0.1, range_max=12.0)
+        s.header.stamp, s.header.frame_id = ros_graph.node.get_clock().now().to_msg(), "laser"
+        s.angle_max = s.angle_increment * 359
+        s.ranges = [float(r) for r in room_ranges(pose)]
+        scans.publish(s)
+        time.sleep(0.1)
+
+    def status(text, timeout=10.0):
+        return ros_graph.wait_for_message(
+            DiagnosticArray, "/diagnostics", timeout,
+            predicate=lambda m: m.status and m.status[0].name.endswith("odometry_node") and text in m.status[0].message
+        ).status[0]
+
+    for i in range(10):
+        scan((0.02 * i, 0.0, 0.0))
+    assert len(odom) >= 5, "no /odom from scans alone"
+    x, _, _ = pose_msg_xyyaw(odom[-1])
+    assert abs(x - 0.18) < 0.05
+    assert status("no /wheel/odom heard").level == DiagnosticStatus.OK
+    assert "no /wheel/odom heard" in ros_graph.output("odometry_node")
+    w = Odometry()
+    w.header.stamp, w.header.frame_id = ros_graph.node.get_clock().now().to_msg(), "odom"
+    w.pose.pose = xyyaw_to_pose(0.0, 0.0, 0.0)
+    wheels.publish(w)
+    time.sleep(1.0)                                        # past wheel_timeout (0.5 s): silent since
+    n = len(odom)
+    for i in range(5):
+        scan((0.18, 0.0, 0.0))
+    assert len(odom) > n                                   # still odometry, on KISS-ICP's own guess
+    assert status("no /wheel/odom for the guess").level == DiagnosticStatus.WARN

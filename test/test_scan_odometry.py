@@ -40,14 +40,15 @@ def test_a_non_finite_prior_is_named():
 
 def test_the_wheel_prior_pairs_scans_and_gives_none_for_a_stale_wheel():
     prior = WheelPrior(sensor_xy=(0.2, 0.0), timeout=0.2)
-    assert prior.at_scan(0.0) == (None, True)                 # no wheel odometry yet
-    assert prior.wheel(0.0, (1.0, 2.0, 0.5))
+    assert prior.at_scan(0.0) == (None, True) and not prior.heard      # no wheel odometry yet
+    assert not prior.wheel(0.0, (float("nan"), 0.0, 0.0)) and not prior.heard
+    assert prior.wheel(0.0, (1.0, 2.0, 0.5)) and prior.heard
     assert prior.at_scan(0.05) == (None, False)               # the first pair: nothing to take the increment from
     prior.wheel(0.1, (1.0, 2.0, 0.5 + math.pi / 2))
     guess, silent = prior.at_scan(0.12)
     assert not silent
     assert guess == pytest.approx(sensor_increment((1.0, 2.0, 0.5), (1.0, 2.0, 0.5 + math.pi / 2), (0.2, 0.0)))
     assert not prior.wheel(0.2, (float("nan"), 0.0, 0.0))     # refused: the last good pose stays
-    assert prior.at_scan(0.5) == (None, True)                 # the last wheel pose is 0.4 s old
+    assert prior.at_scan(0.5) == (None, True) and prior.heard   # the last wheel pose is 0.4 s old: silent
     prior.wheel(0.6, (1.0, 2.0, 0.0))
     assert prior.at_scan(0.6) == (None, False)                # the pairing starts again

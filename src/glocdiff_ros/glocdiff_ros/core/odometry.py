@@ -137,6 +137,11 @@ class WheelPrior:
         self.now = (float(stamp), pose)
         return True
 
+    @property
+    def heard(self) -> bool:
+        """Whether any finite wheel pose has come (a robot without wheel odometry never has one)."""
+        return self.now is not None
+
     def at_scan(self, stamp: float):
         """(the guess for a scan at `stamp`, None for ICP's own; whether the wheels were silent:
         none within `timeout`)."""

@@ -43,7 +43,7 @@ class CameraNodeConfig:
 @dataclasses.dataclass
 class OdometryNodeConfig:
     source: str = "scan"               # scan (KISS-ICP) | wheel (/wheel/odom passed through)
-    motion_prior: str = "constant_velocity"   # source scan: ICP's initial guess, KISS-ICP's own | wheel (/wheel/odom's increment)
+    motion_prior: str = "wheel"        # source scan: ICP's initial guess, /wheel/odom's increment | constant_velocity
     wheel_timeout: float = 0.5         # s: a /wheel/odom older than this at a scan is not used as the guess
     odom_frame: str = "odom"
     base_frame: str = "base_link"

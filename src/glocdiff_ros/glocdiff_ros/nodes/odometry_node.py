@@ -33,7 +33,7 @@ class OdometryNode(GuardedNode):
 
             raise GlocDiffError("odometry_node: motion_prior must be 'constant_velocity' or 'wheel', got "
                                 f"{nc.motion_prior!r}")
-        self.wheel_prior = None
+        self.wheel_prior, self._told_no_wheels = None, False
         if self.source == "scan" and nc.motion_prior == "wheel":
             self.wheel_prior = WheelPrior(nc.laser_xyz[:2], float(nc.wheel_timeout))
         self.pub = self.create_publisher(Odometry, "/odom", 10)
@@ -64,6 +64,8 @@ class OdometryNode(GuardedNode):
         pose = self.icp.register(pts, prior)
         self._publish(scan.header.stamp, pose)
         level = Diagnostics.OK if self.icp.healthy and not note else Diagnostics.WARN
+        if self.wheel_prior is not None and not self.wheel_prior.heard:
+            note += "; no /wheel/odom heard (constant-velocity guess)"
         self.diag.set(level, f"KISS-ICP: {self.icp.message}{note}", scans=self.icp.scans, points=len(pts))
 
     def _on_wheel_prior(self, msg: Odometry):
@@ -73,10 +75,17 @@ class OdometryNode(GuardedNode):
 
     def _prior(self, scan_time: float):
         """The laser's increment since the last scan from /wheel/odom (None: KISS-ICP's own
-        guess), and what the diagnostics say about it."""
+        guess), and a WARN note for the diagnostics. A robot without wheel odometry (none ever
+        heard) runs on KISS-ICP's guess with one INFO; wheels heard and then silent are a fault."""
         if self.wheel_prior is None:
             return None, ""
         prior, silent = self.wheel_prior.at_scan(scan_time)
+        if silent and not self.wheel_prior.heard:
+            if not self._told_no_wheels:
+                self.get_logger().info("no /wheel/odom heard: KISS-ICP's constant-velocity guess until it comes "
+                                       "(motion_prior: constant_velocity says so without this line)")
+                self._told_no_wheels = True
+            return None, ""
         if silent:
             self.warn_limited("/wheel/odom", f"no /wheel/odom within {self.wheel_prior.timeout} s of the scan: "
                                              "KISS-ICP's constant-velocity guess")
