@@ -564,19 +564,37 @@ def test_the_navigator_holds_the_goal_while_localization_is_lost(ros_graph, worl
     assert r.error_code == NavigateToGoal.Result.LOCALIZATION_LOST and "localization lost for" in r.error_msg
 
 
-def test_odometry_started_from_the_wheels_keeps_a_sudden_turn(ros_graph):
+def _odometry_node(ros_graph, **parameters):
+    """odometry_node started, with publishers of /scan and /wheel/odom it hears and /odom collected."""
     from sensor_msgs.msg import LaserScan
 
-    from glocdiff_ros.ros.conversions import xyyaw_to_pose
-    from worlds import room_ranges
-
-    ros_graph.start("odometry_node", executable="odometry_node", parameters={"motion_prior": "wheel"})
+    ros_graph.start("odometry_node", executable="odometry_node", parameters=parameters)
     scans = ros_graph.node.create_publisher(LaserScan, "/scan", 10)
     wheels = ros_graph.node.create_publisher(Odometry, "/wheel/odom", 10)
     odom = ros_graph.collect(Odometry, "/odom")
     deadline = time.monotonic() + 20
     while (scans.get_subscription_count() == 0 or wheels.get_subscription_count() == 0) and time.monotonic() < deadline:
         time.sleep(0.05)
+    return scans, wheels, odom
+
+
+def _room_scan(stamp, pose):
+    """A 360-beam scan of the test room from `pose`."""
+    from sensor_msgs.msg import LaserScan
+
+    from worlds import room_ranges
+
+    s = LaserScan(angle_min=0.0, angle_increment=2 * math.pi / 360, range_min=0.1, range_max=12.0)
+    s.header.stamp, s.header.frame_id = stamp, "laser"
+    s.angle_max = s.angle_increment * 359
+    s.ranges = [float(r) for r in room_ranges(pose)]
+    return s
+
+
+def test_odometry_started_from_the_wheels_keeps_a_sudden_turn(ros_graph):
+    from glocdiff_ros.ros.conversions import xyyaw_to_pose
+
+    scans, wheels, odom = _odometry_node(ros_graph, motion_prior="wheel")
 
     def send(pose, n):
         """The wheels' pose, then the scan from there; waits for the n-th /odom."""
@@ -586,11 +604,7 @@ def test_odometry_started_from_the_wheels_keeps_a_sudden_turn(ros_graph):
         w.pose.pose = xyyaw_to_pose(*pose)
         wheels.publish(w)
         time.sleep(0.2)
-        s = LaserScan(angle_min=0.0, angle_increment=2 * math.pi / 360, range_min=0.1, range_max=12.0)
-        s.header.stamp, s.header.frame_id = stamp, "laser"
-        s.angle_max = s.angle_increment * 359
-        s.ranges = [float(r) for r in room_ranges(pose)]
-        scans.publish(s)
+        scans.publish(_room_scan(stamp, pose))
         deadline = time.monotonic() + 10
         while len(odom) < n and time.monotonic() < deadline:
             time.sleep(0.05)
@@ -607,25 +621,13 @@ def test_odometry_without_wheels_runs_on_the_scans_and_wheels_that_fall_silent_w
     """The wheel prior is the default: a robot without /wheel/odom is told once and stays OK;
     wheels heard and then silent are a fault on /diagnostics."""
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-    from sensor_msgs.msg import LaserScan
 
     from glocdiff_ros.ros.conversions import xyyaw_to_pose
-    from worlds import room_ranges
 
-    ros_graph.start("odometry_node", executable="odometry_node")
-    scans = ros_graph.node.create_publisher(LaserScan, "/scan", 10)
-    wheels = ros_graph.node.create_publisher(Odometry, "/wheel/odom", 10)
-    odom = ros_graph.collect(Odometry, "/odom")
-    deadline = time.monotonic() + 20
-    while (scans.get_subscription_count() == 0 or wheels.get_subscription_count() == 0) and time.monotonic() < deadline:
-        time.sleep(0.05)
+    scans, wheels, odom = _odometry_node(ros_graph)
 
     def scan(pose):
-        s = LaserScan(angle_min=0.0, angle_increment=2 * math.pi / 360, range_min=0.1, range_max=12.0)
-        s.header.stamp, s.header.frame_id = ros_graph.node.get_clock().now().to_msg(), "laser"
-        s.angle_max = s.angle_increment * 359
-        s.ranges = [float(r) for r in room_ranges(pose)]
-        scans.publish(s)
+        scans.publish(_room_scan(ros_graph.node.get_clock().now().to_msg(), pose))
         time.sleep(0.1)
 
     def status(text, timeout=10.0):
