@@ -2,7 +2,8 @@
 same episodes) and every counted collision is sorted by what was touched (a wall of the floor plan,
 which the guidance knows, or furniture, which only the camera shows), by the side of the robot
 that touched (ahead, within the camera's view, or beside and behind, which no camera frame shows),
-and by whether it came within 0.1 m of the last one (the same spot again: wedged). A lever aimed at
+by what the robot was doing (driving ahead, turning on the spot, backing out), and by whether it
+came within 0.1 m of the last one (the same spot again: wedged). A lever aimed at
 the collisions is worth what its share of them is.
 Run: source env.sh && python scripts/collision_sites.py --split validation --scenes 4 --episodes 5
 --method glocdiff  (about 25 s an episode on one core)."""
@@ -19,16 +20,30 @@ def replay(job):
     import numpy as np
 
     import glocdiff_ros.sim.agv as agv
+    from glocdiff_ros.benchmark import method as methods
     from glocdiff_ros.benchmark import runner
 
     sites = []
     step = agv.AgvSim.step
+    touched = []                          # the last collision's contact points, for on_collision
+    on_collision = methods.GlocDiffMethod.on_collision
+
+    def known(self, pose, bearing):
+        """Whether what was touched was on the plan the method knew then (a wall or a mark
+        within 0.1 m of the contact point), before this collision marks it."""
+        if sites and touched:
+            pts = self.planner.obstacles_near(pose[:2], 1.0, True)
+            near = (np.linalg.norm(pts[:, None, :] - np.asarray(touched)[None, :, :], axis=2).min()
+                    if len(pts) else np.inf)
+            sites[-1]["known"] = bool(near < 0.1)
+        return on_collision(self, pose, bearing)
 
     def traced(self, v_cmd, w_cmd):
         speed = self.v
         res = step(self, v_cmd, w_cmd)
         if res.new_collision:
             pts = np.array([self.data.contact[i].pos[:2] for i in range(self.data.ncon)])
+            touched[:] = list(pts)
             plan = self.world.floorplan
             near = 0
             for p in pts:                 # a floor-plan wall within 0.1 m of the contact point
@@ -39,11 +54,15 @@ def replay(job):
             x, y, _ = self.pose
             last = sites[-1] if sites and sites[-1]["scene"] == seed else None
             again = last is not None and math.dist(last["xy"], (x, y)) < 0.1
+            motion = ("ahead" if v_cmd > 0.05 else "backing" if v_cmd < -0.05
+                      else "turning" if abs(w_cmd) > 0.05 else "still")
             sites.append({"scene": seed, "xy": (x, y), "wall": near > 0, "speed": round(speed, 3),
-                          "ahead": abs(res.bearing) <= 0.5 * hfov, "again": again})
+                          "ahead": abs(res.bearing) <= 0.5 * hfov, "again": again, "motion": motion,
+                          "bearing": math.degrees(res.bearing)})
         return res
 
     agv.AgvSim.step = traced
+    methods.GlocDiffMethod.on_collision = known
     rows = runner.run_scene(seed, method, episodes, models, ablations=ablations)
     return rows, sites
 
@@ -85,6 +104,16 @@ def main() -> int:
         print(f"| {what} | {side} | {spot} | {k} | {100 * k / n:.0f}% |")
     for key in ("wall", "ahead", "again"):
         print(f"{key}: {100 * sum(s[key] for s in sites) / n:.0f}%")
+    motions = Counter(s["motion"] for s in sites)
+    print("driving: " + ", ".join(f"{m} {100 * k / n:.0f}%" for m, k in motions.most_common()))
+    sides = Counter("front" if abs(s["bearing"]) <= 45 else "side" if abs(s["bearing"]) <= 135 else "rear"
+                    for s in sites if math.isfinite(s["bearing"]))
+    print("touched at (bearing): " + ", ".join(f"{m} {100 * k / n:.0f}%" for m, k in sides.most_common()))
+    marked = [s["known"] for s in sites if "known" in s]
+    if marked:
+        print(f"on the plan the method knew (a wall or a mark within 0.1 m): {100 * sum(marked) / len(marked):.0f}% "
+              f"of {len(marked)}; furniture alone: "
+              f"{100 * sum(s['known'] for s in sites if 'known' in s and not s['wall']) / max(1, sum(1 for s in sites if 'known' in s and not s['wall'])):.0f}%")
     print(f"speed at contact (median): {sorted(s['speed'] for s in sites)[n // 2]:.2f} m/s")
     return 0
 

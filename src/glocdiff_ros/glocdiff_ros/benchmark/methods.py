@@ -32,6 +32,8 @@ class MethodSpec:
     num_samples: int | None = None       # PolicyConfig.num_samples, K (None: policy_node's)
     mark_inflation: float | None = None  # PlannerConfig.mark_inflation (None: planner_node's)
     seen_clear_after: int | None = None  # SeenObstacleConfig.clear_after (None: planner_node's seen.clear_after)
+    seen_columns: int | None = None      # SeenObstacleConfig.columns (None: planner_node's seen.columns)
+    seen_min_hits: int | None = None     # SeenObstacleConfig.min_hits (None: planner_node's seen.min_hits)
     map_clearance: bool | None = None    # PolicyConfig.map_clearance (None: policy_node's)
     obstacle_radius: float | None = None  # m, planner_node obstacle_radius: the window map_clearance reads (None: its)
     obstacles_seen: bool | None = None    # planner_node obstacles_seen: that window holds the seen marks (None: its)
@@ -100,6 +102,15 @@ METHODS = {
     "glocdiff_mapclear_guided": MethodSpec("glocdiff", "GlocDiff, samples kept off walls and marks, nearest the guidance (GT)",
                                            selection="guidance", map_clearance=True, obstacle_radius=2.0),
     # the same as glocdiff_mapclear, kept off them by the planner's inflation alone (map_margin 0)
+    # the shipped choice, backing out 0.3 m when wedged before the turn (navigator_node recovery_backup_distance)
+    "glocdiff_guided_backup": MethodSpec("glocdiff", "GlocDiff, backing out when wedged, the shipped choice (GT)",
+                                         selection="guidance", map_clearance=True, obstacle_radius=2.0,
+                                         backup_distance=0.3),
+    # the shipped choice, what the depth shows marked from every image column (planner_node seen.columns:
+    # 96 of the predicted depth's 96, not 24): a furniture side seen at a slant is hit in a new cell
+    # each frame by sparse rays, and seldom twice in one cell (seen.min_hits)
+    "glocdiff_seen96": MethodSpec("glocdiff", "GlocDiff, seen marks from every image column (GT)",
+                                  selection="guidance", map_clearance=True, obstacle_radius=2.0, seen_columns=96),
     "glocdiff_mapclear_m0": MethodSpec("glocdiff", "GlocDiff, samples kept off walls and marks by the robot's radius (GT)",
                                        map_clearance=True, obstacle_radius=2.0, map_margin=0.0, selection="clearance"),
     "glocdiff_oracle_depth": MethodSpec("glocdiff", "diagnostic: choice by true depth (GT)", oracle_depth=True),
@@ -355,8 +366,9 @@ def make_method(name, world, cfg, models, ablations, params_dir=None):
         from glocdiff_ros.core.costmap import SeenObstacleConfig
 
         seen = config_from(SeenObstacleConfig, planner_params, "seen.")
-        if spec.seen_clear_after is not None:
-            seen = dataclasses.replace(seen, clear_after=spec.seen_clear_after)
+        for field in ("clear_after", "columns", "min_hits"):
+            if getattr(spec, f"seen_{field}") is not None:
+                seen = dataclasses.replace(seen, **{field: getattr(spec, f"seen_{field}")})
     return GlocDiffMethod(world, policy, cfg, guidance, planner, use_path=spec.use_path, contacts=spec.contacts,
                           contact_map=spec.contact_map and node.contact_marks, oracle_depth=spec.oracle_depth,
                           contact_depth=depth_m, seen=seen,
