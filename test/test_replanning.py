@@ -156,6 +156,42 @@ def test_a_mark_seen_free_clears_only_after_clear_after_frames_since_its_last_hi
         SeenObstacles(plan, SeenObstacleConfig(clear_after=0))
 
 
+def _side_view(x_robot, side=0.5, x0=3.0, x1=5.0, top=0.8, size=96, fov=90.0, height=0.45, forward=0.108):
+    """A level camera's depth driving along +x at x_robot past a furniture side `side` m to its
+    left from x0 to x1 (world x), `top` m high."""
+    import math
+
+    depth = depth_view(None, size=size, fov=fov, height=height)
+    f = (size / 2) / math.tan(math.radians(fov) / 2)
+    v = np.arange(size) - (size - 1) / 2
+    for u in range(size):
+        lateral = -(u - (size - 1) / 2) / f          # y / x of the column's ray
+        if lateral <= 0 or not x0 <= x_robot + forward + side / lateral <= x1:
+            continue
+        d = side / lateral
+        h = height - v * d / f
+        rows = (h > 0.0) & (h < top) & (d < depth[:, u])
+        depth[rows, u] = d
+    return depth
+
+
+@pytest.mark.parametrize("columns", [24, 96])
+def test_a_furniture_side_driven_past_is_marked_along_its_length(columns):
+    from glocdiff_ros.core.costmap import SeenObstacleConfig, SeenObstacles
+    from glocdiff_ros.core.floorplan import FloorPlan
+
+    plan = FloorPlan(np.zeros((200, 200), np.int8), 0.05)
+    seen = SeenObstacles(plan, SeenObstacleConfig(columns=columns))
+    for k in range(25):                                   # 0.09 m a frame: 0.45 m/s at 5 Hz
+        x = 2.0 + 0.09 * k
+        seen.update(_side_view(x), (x, 5.0, 0.0), 90.0, 0.45, 0.108)
+    marks = plan.cell_to_world(np.argwhere(seen.marked)[:, ::-1])
+    assert np.abs(marks[:, 1] - 5.5).max() < 0.1          # on the side, nowhere else
+    along = np.arange(3.5, 4.5, 0.05)                    # its middle metre, every 5 cm
+    near = np.hypot(marks[None, :, 0] - along[:, None], marks[None, :, 1] - 5.5).min(axis=1)
+    assert (near < 0.1).all()
+
+
 def test_the_guidance_goes_around_what_the_camera_shows():
     from glocdiff_ros.core.costmap import SeenObstacleConfig
 

@@ -107,8 +107,8 @@ METHODS = {
                                          selection="guidance", map_clearance=True, obstacle_radius=2.0,
                                          backup_distance=0.3),
     # the shipped choice, what the depth shows marked from every image column (planner_node seen.columns:
-    # 96 of the predicted depth's 96, not 24): a furniture side seen at a slant is hit in a new cell
-    # each frame by sparse rays, and seldom twice in one cell (seen.min_hits)
+    # 96 of the predicted depth's 96, not 24): two thirds of the shipped setting's bumps are on what
+    # no mark showed (scripts/collision_sites.py)
     "glocdiff_seen96": MethodSpec("glocdiff", "GlocDiff, seen marks from every image column (GT)",
                                   selection="guidance", map_clearance=True, obstacle_radius=2.0, seen_columns=96),
     "glocdiff_mapclear_m0": MethodSpec("glocdiff", "GlocDiff, samples kept off walls and marks by the robot's radius (GT)",
