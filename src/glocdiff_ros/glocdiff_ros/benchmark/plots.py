@@ -17,18 +17,20 @@ DISTINCT_COLOURS = ((0, 0, 230), (0, 140, 255), (0, 170, 220), (200, 0, 200), (1
 def method_colours(n):
     """n BGR colours, one per method, none alike and none near the plots' own blue (floor-plan
     path) and green (true path): a hand-picked dozen, then hues spread over the rest of the
-    wheel (bright, dark, pale, muted), each kept only if it is unlike every colour before it."""
+    wheel (bright, dark, pale, muted), each kept only if it is unlike every colour before it;
+    then the hues halfway between those (the colours of the first rows stay as they were)."""
     import cv2
 
-    hues = [h for h in range(0, 180, 10) if not (40 <= h <= 80 or 90 <= h <= 135)]
     shades = [(255, 255), (255, 140), (120, 255), (190, 200), (255, 200), (160, 110), (255, 90), (80, 200),
               (200, 170), (120, 160), (255, 60), (60, 140), (90, 255), (200, 90), (150, 230)]   # (s, v)
-    hsv = [(hues[(k * 3) % len(hues)], *shades[k // len(hues)]) for k in range(len(hues) * len(shades))]
-    wheel = cv2.cvtColor(np.uint8(hsv).reshape(1, -1, 3), cv2.COLOR_HSV2BGR).reshape(-1, 3)
     colours = list(DISTINCT_COLOURS)
-    for c in wheel:
-        if all(math.dist(c, d) >= 40 for d in colours):
-            colours.append(tuple(int(v) for v in c))
+    for hues in ([h for h in range(0, 180, 10) if not (40 <= h <= 80 or 90 <= h <= 135)],
+                 [h for h in range(5, 180, 10) if not 35 <= h <= 145]):
+        hsv = [(hues[(k * 3) % len(hues)], *shades[k // len(hues)]) for k in range(len(hues) * len(shades))]
+        wheel = cv2.cvtColor(np.uint8(hsv).reshape(1, -1, 3), cv2.COLOR_HSV2BGR).reshape(-1, 3)
+        for c in wheel:
+            if all(math.dist(c, d) >= 40 for d in colours):
+                colours.append(tuple(int(v) for v in c))
     if n > len(colours):
         raise ValueError(f"method_colours: {n} methods on one PNG; {len(colours)} colours are told apart")
     return colours[:n]
