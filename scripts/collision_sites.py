@@ -111,9 +111,9 @@ def main() -> int:
     print("touched at (bearing): " + ", ".join(f"{m} {100 * k / n:.0f}%" for m, k in sides.most_common()))
     marked = [s["known"] for s in sites if "known" in s]
     if marked:
+        furniture = [s["known"] for s in sites if "known" in s and not s["wall"]]
         print(f"on the plan the method knew (a wall or a mark within 0.1 m): {100 * sum(marked) / len(marked):.0f}% "
-              f"of {len(marked)}; furniture alone: "
-              f"{100 * sum(s['known'] for s in sites if 'known' in s and not s['wall']) / max(1, sum(1 for s in sites if 'known' in s and not s['wall'])):.0f}%")
+              f"of {len(marked)}; furniture alone: {100 * sum(furniture) / max(1, len(furniture)):.0f}%")
     print(f"speed at contact (median): {sorted(s['speed'] for s in sites)[n // 2]:.2f} m/s")
     return 0
 

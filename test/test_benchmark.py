@@ -636,6 +636,23 @@ def test_a_parameter_added_at_its_off_value_leaves_the_logs_before_it_resumable(
     assert methods.settings_digest("glocdiff", slipping) != shipped
 
 
+def test_a_method_field_added_at_its_default_leaves_the_logs_before_it_resumable(tmp_path):
+    """The record's LiDAR row with the wheel prior was logged before MethodSpec had seen_columns
+    and seen_min_hits: at their default (None) they leave its digest as logged; a row logged
+    with one of them set (glocdiff_seen96) keeps its own. Both on the parameters they ran with
+    (seen marks from 24 columns)."""
+    from glocdiff_ros.core.settings import params_with
+
+    results = ROOT / "docs" / "results"
+    then = params_with({"planner_node": {"seen.columns": 24}}, tmp_path / "then", ROOT / "params")
+    for log in (results / "procedural-test" / "glocdiff_lidar_wheel.jsonl",
+                results / "record-candidates" / "glocdiff_seen96.jsonl"):
+        logged = {r["settings"] for r in logs.load_rows(log)}
+        assert logged == {methods.settings_digest(log.stem, then)}, log.name
+    assert methods.METHODS["glocdiff_lidar_wheel"].seen_columns is None
+    assert methods.settings_digest("glocdiff_seen96", then) != methods.settings_digest("glocdiff", then)
+
+
 def test_eval_set_runs_the_fast_loop_on_the_parameters_given(tmp_path, capsys):
     """--set without --graph: the workers read the overridden files; the rows log their digest."""
     folder = small_world().save(tmp_path / "world")

@@ -107,8 +107,8 @@ METHODS = {
                                          selection="guidance", map_clearance=True, obstacle_radius=2.0,
                                          backup_distance=0.3),
     # the shipped choice, what the depth shows marked from every image column (planner_node seen.columns:
-    # 96 of the predicted depth's 96, not 24): two thirds of the shipped setting's bumps are on what
-    # no mark showed (scripts/collision_sites.py)
+    # 96 of the predicted depth's 96, not 24): fewer bumps on the validation split, none on the
+    # record's 500 (docs/results/record-candidates); not adopted
     "glocdiff_seen96": MethodSpec("glocdiff", "GlocDiff, seen marks from every image column (GT)",
                                   selection="guidance", map_clearance=True, obstacle_radius=2.0, seen_columns=96),
     "glocdiff_mapclear_m0": MethodSpec("glocdiff", "GlocDiff, samples kept off walls and marks by the robot's radius (GT)",
@@ -286,6 +286,9 @@ EVALUATOR_NODES = ("navigator_node", "controller_node", "sim_agv_node", "planner
 # parameters added after rows were logged, at the value that drives as before them: left out of
 # settings_digest at that value, so those logs stay resumable; hashed when set otherwise
 ADDED_OFF = {"sim_agv_node": {"odom_contact_slip": 0.0}}
+# MethodSpec fields added (together) after rows were logged: left out while all are at their
+# default, as the rows before them were hashed; rows that set one were hashed with all of them
+SPEC_ADDED_OFF = {"seen_columns": None, "seen_min_hits": None}
 
 
 def settings_digest(method, params_dir=None, overrides=None) -> str:
@@ -299,6 +302,8 @@ def settings_digest(method, params_dir=None, overrides=None) -> str:
     from glocdiff_ros.core.settings import read_params
 
     spec = {k: v for k, v in dataclasses.asdict(METHODS[method]).items() if k != "label"}
+    if all(spec[k] == v for k, v in SPEC_ADDED_OFF.items()):
+        spec = {k: v for k, v in spec.items() if k not in SPEC_ADDED_OFF}
     params = {n: {**read_params(n, params_dir), **((overrides or {}).get(n) or {})} for n in EVALUATOR_NODES}
     params = {n: {k: v for k, v in values.items() if (k, v) not in ADDED_OFF.get(n, {}).items()}
               for n, values in params.items()}
